@@ -1,0 +1,27 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>diode_circuit</name>
+  <version>0.1.0</version>
+  <description>Tunnel-diode circuit rig of Papers A and B: circuit models, identification, open and closed loop, PWA verification, rig node.</description>
+  <maintainer email="maintainers@pwa-hybrid.org">PWA hybrid-control maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>pwa_plant</exec_depend>
+  <exec_depend>pwa_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-control</exec_depend>
+  <exec_depend>python3-cvxpy</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

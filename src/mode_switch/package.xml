@@ -1,0 +1,24 @@
+<?xml version="1.0"?>
+<?xml-model href="http://download.ros.org/schema/package_format3.xsd" schematypens="http://www.w3.org/2001/XMLSchema"?>
+<package format="3">
+  <name>mode_switch</name>
+  <version>0.1.0</version>
+  <description>Supervisor that switches position and force control with a hysteresis relay (or the other switching functions of Chapter 3), and the references of each scenario.</description>
+  <maintainer email="maintainers@pwa-hybrid.org">PWA hybrid-control maintainers</maintainer>
+  <license>Apache-2.0</license>
+
+  <exec_depend>pwa_plant</exec_depend>
+  <exec_depend>pwa_controller</exec_depend>
+  <exec_depend>rclpy</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
+  <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-scipy</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>
+  <exec_depend>python3-matplotlib</exec_depend>
+
+  <test_depend>python3-pytest</test_depend>
+
+  <export>
+    <build_type>ament_python</build_type>
+  </export>
+</package>

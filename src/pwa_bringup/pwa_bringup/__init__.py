@@ -1,0 +1,3 @@
+"""Scenario launcher, rosbag2 recorder, bag playback and analysis, the reproduce command and
+the scenario parameter files.
+"""
