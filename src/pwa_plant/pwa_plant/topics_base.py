@@ -1,0 +1,417 @@
+"""Self-describing Float64MultiArray topics and the lockstep protocol every node follows.
+
+Field-name scheme
+-----------------
+Every topic of the node graph is a ``std_msgs/msg/Float64MultiArray`` whose
+``layout.dim[0].label`` holds the field names as one comma-separated string
+(``'k,t,x,x_dot,p_a,p_b,p_l,f_l,spool'``), ``dim[0].size == dim[0].stride == len(fields)``
+and ``data_offset == 0``. A :class:`TopicSpec` fixes a topic's relative name, field order,
+SI units and description; it lives in one ``topics.py`` module per package
+(``pwa_plant.topics``, ``pwa_controller.topics``, ``mode_switch.topics``,
+``diode_circuit.topics``) and the publisher, the subscriber, the recorder, the bag analysis
+and the README table all import it. :func:`to_msg` builds a message, :func:`from_msg`
+checks one on receipt (labels, length, NaN/Inf) and raises :class:`TopicError` (a
+``ValueError``) naming the topic and the offending field; it works on rclpy messages and on
+messages deserialised by ``rosbags`` alike, so a bag explains itself without the package.
+
+Lockstep protocol (2 kHz simulated time, bit-for-bit repeatable)
+----------------------------------------------------------------
+Roles: one **stepper** owns time (``hydraulic_plant`` or ``diode_rig``); **answerers** reply
+to it (``supervisor`` optional, ``controller``); the **recorder** only listens.
+Topic names are relative (``--ros-args -r`` remapping and namespaces work), except
+``/clock``.
+
+==============  ===============  =====================================================
+topic           publisher        fields (first two always ``k``, ``t``)
+==============  ===============  =====================================================
+``/clock``      stepper          rosgraph_msgs/Clock, sim time ``t_k`` (every node runs
+                                 with ``use_sim_time: true``)
+``measurement`` stepper          ``k, t, <plant outputs>`` (pwa_plant.topics /
+                                 diode_circuit.topics)
+``setpoint``    supervisor       ``k, t, mode, <references>`` (mode_switch.topics)
+``command``     controller       ``k, t, u, ...`` (pwa_controller.topics)
+``run_status``  stepper          :data:`RUN_STATUS`: ``k, t, state, steps, faults``
+==============  ===============  =====================================================
+
+1. **Step index.** Every lockstep message starts with ``k`` (step index, an integer stored
+   as float64, exact below 2**53) and ``t`` (simulated time of step ``k``, ``t = k * dt``,
+   s). An answer to step ``k`` carries the same ``k`` and ``t``.
+   :func:`lockstep_topic` builds such a spec, :func:`step_index` reads ``k`` back.
+2. **QoS.** All lockstep topics use :func:`lockstep_qos` (reliable, transient-local,
+   keep-last 1000), publishers and subscriptions alike, so a message published before a
+   late reader matched (startup race between supervisor and controller, recorder) still
+   reaches it, and a slow recorder does not lose samples.
+3. **Start.** The stepper waits until ``measurement`` has at least ``min_subscribers``
+   matched subscriptions and ``command`` at least one matched publisher (parameter
+   ``start_timeout`` s wall-clock; on expiry it publishes ``run_status`` ABORTED and exits
+   non-zero with a message naming what is missing). Then it publishes step 0.
+4. **Step k.** The stepper publishes ``/clock = t_k``, then ``measurement`` k (noise from
+   its own seeded generator). The supervisor answers measurement k with ``setpoint`` k.
+   The controller, once it holds measurement k *and* setpoint k (either arrival order),
+   answers with ``command`` k. Only on receiving command k does the stepper hold ``u`` for
+   ``dt``, integrate to ``k + 1`` and publish measurement ``k + 1``. Nothing else is
+   published in between, so the run cannot depend on the machine's speed. Variant
+   ``supervisor_lag: 1``: the controller answers measurement k with the latest setpoint
+   (k - 1; setpoint 0 for k = 0) without waiting, saving one hop per step.
+   A controller without a supervisor (``law: state_feedback``, e.g. the diode loop) answers
+   measurement k at once, reading its reference from a parameter or from a measurement
+   field (``reference_field``).
+5. **Order.** Each receiver knows the ``k`` it expects next. ``k`` below it (a duplicate
+   or stale sample) is dropped and counted; ``k`` above it is a protocol fault: logged,
+   counted, rejected.
+6. **Faults.** A message failing :func:`from_msg` (wrong labels or length, NaN/Inf) is
+   rejected with a logged reason and counted. The controller then answers the step it
+   expects with ``u = 0`` (the rig's emergency circuit shuts the valve) so the loop goes
+   on. The stepper ignores a rejected command and keeps waiting; after ``command_timeout``
+   s wall-clock without a valid command k it publishes ``run_status`` ABORTED and exits 1
+   with a message naming the step it waited for. The controller's watchdog: if it holds a
+   measurement it cannot answer (setpoint missing) for ``watchdog_timeout`` s it answers it
+   with ``u = 0``; if measurements stop altogether it publishes ``u = 0`` with ``k = -1``
+   (:data:`WATCHDOG_STEP`), which steppers count as a fault and never integrate.
+7. **End of run.** After integrating the command of the last step ``N - 1`` the stepper
+   publishes ``run_status`` with ``state = DONE``, ``k = steps = N``, ``t = N * dt``,
+   ``faults`` = number of rejected messages, and exits 0 after a short linger. Measurements
+   are therefore ``k = 0 .. N-1``, each answered once: a complete bag holds N messages on
+   ``measurement``, ``setpoint`` (if a supervisor ran), ``command`` and ``/clock``. Every
+   other node exits 0 when it reads a ``run_status`` with ``state != RUNNING`` (the
+   recorder first writes it and closes the bag). ABORTED (``state = 2``) ends a run the
+   same way with ``steps`` = steps integrated, and the stepper exits 1.
+"""
+
+from __future__ import annotations
+
+import enum
+import math
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+__all__ = [
+    'CLOCK_TOPIC',
+    'FLOAT64_MULTI_ARRAY',
+    'LOCKSTEP_FIELDS',
+    'LOCKSTEP_UNITS',
+    'QOS_DEPTH',
+    'RUN_STATUS',
+    'STEP_FIELD',
+    'TIME_FIELD',
+    'WATCHDOG_STEP',
+    'RunState',
+    'TopicError',
+    'TopicSpec',
+    'from_msg',
+    'labels_of',
+    'lockstep_qos',
+    'lockstep_topic',
+    'markdown_table',
+    'step_index',
+    'to_msg',
+]
+
+FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
+CLOCK_TOPIC = '/clock'
+STEP_FIELD = 'k'
+TIME_FIELD = 't'
+LOCKSTEP_FIELDS = (STEP_FIELD, TIME_FIELD)
+LOCKSTEP_UNITS = ('1', 's')
+WATCHDOG_STEP = -1  # k of a controller watchdog's zero command: never integrated
+QOS_DEPTH = 1000
+
+
+class TopicError(ValueError):
+    """A message that does not match its :class:`TopicSpec` (reason in the text)."""
+
+
+class RunState(enum.IntEnum):
+    """``state`` field of :data:`RUN_STATUS`."""
+
+    RUNNING = 0
+    DONE = 1
+    ABORTED = 2
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """Name, field order, units and description of one Float64MultiArray topic.
+
+    Parameters
+    ----------
+    name : str
+        Relative topic name (``'measurement'``), or absolute where it must be.
+    fields : tuple of str
+        Field names in array order; no commas or whitespace, unique.
+    units : tuple of str
+        SI unit of each field (``'1'`` for dimensionless).
+    description : str
+        One line for the README/topic table.
+    msg_type : str
+        ROS message type (always Float64MultiArray for this scheme).
+    """
+
+    name: str
+    fields: tuple[str, ...]
+    units: tuple[str, ...]
+    description: str
+    msg_type: str = FLOAT64_MULTI_ARRAY
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, 'fields', tuple(self.fields))
+        object.__setattr__(self, 'units', tuple(self.units))
+        if not self.name or any(c.isspace() for c in self.name):
+            raise ValueError(f'TopicSpec: invalid topic name {self.name!r}')
+        if not self.fields:
+            raise ValueError(f'TopicSpec {self.name!r}: fields must not be empty')
+        if len(self.units) != len(self.fields):
+            raise ValueError(
+                f'TopicSpec {self.name!r}: {len(self.fields)} fields but '
+                f'{len(self.units)} units')
+        for f in self.fields:
+            if not f or ',' in f or any(c.isspace() for c in f):
+                raise ValueError(f'TopicSpec {self.name!r}: invalid field name {f!r}')
+        if len(set(self.fields)) != len(self.fields):
+            raise ValueError(f'TopicSpec {self.name!r}: duplicate field names {self.fields}')
+
+    @property
+    def label(self) -> str:
+        """The ``layout.dim[0].label`` string: field names joined by commas."""
+        return ','.join(self.fields)
+
+    @property
+    def size(self) -> int:
+        """Number of float64 values per message."""
+        return len(self.fields)
+
+    @property
+    def is_lockstep(self) -> bool:
+        """True if the first two fields are ``k, t`` (see the module docstring)."""
+        return self.fields[:2] == LOCKSTEP_FIELDS
+
+    def index(self, field: str) -> int:
+        """Position of ``field`` in the array; ``KeyError`` naming the topic if absent."""
+        try:
+            return self.fields.index(field)
+        except ValueError:
+            raise KeyError(
+                f'topic {self.name!r} has no field {field!r} (fields: {self.label})') from None
+
+    def unit(self, field: str) -> str:
+        """SI unit of ``field``."""
+        return self.units[self.index(field)]
+
+    def pack(self, values: Mapping[str, float] | Sequence[float] | np.ndarray) -> np.ndarray:
+        """Values in field order as a float64 array (mapping: every field, no extras)."""
+        if isinstance(values, Mapping):
+            missing = [f for f in self.fields if f not in values]
+            extra = [f for f in values if f not in self.fields]
+            if missing or extra:
+                raise TopicError(
+                    f'topic {self.name!r}: missing fields {missing}, unknown fields {extra}')
+            arr = np.array([float(values[f]) for f in self.fields], dtype=np.float64)
+        else:
+            arr = np.asarray(values, dtype=np.float64).reshape(-1)
+        if arr.size != self.size:
+            raise TopicError(
+                f'topic {self.name!r}: expected {self.size} values ({self.label}), '
+                f'got {arr.size}')
+        return arr
+
+    def as_dict(self, data: Sequence[float] | np.ndarray) -> dict[str, float]:
+        """Field name -> value for one message's data (length-checked)."""
+        arr = self.pack(data)
+        return {f: float(v) for f, v in zip(self.fields, arr)}
+
+    def validate(self, label: str, data: Any, *, allow_nonfinite: bool = False) -> np.ndarray:
+        """Check a received ``label`` and ``data`` against this spec; return a copy.
+
+        Raises
+        ------
+        TopicError
+            Labels differ from the spec's field names, the length is wrong, or (unless
+            ``allow_nonfinite``) a value is NaN or infinite; the text names topic and field.
+        """
+        if label != self.label:
+            if not label:
+                raise TopicError(f'topic {self.name!r}: message has no field labels '
+                                 f'(expected {self.label!r})')
+            raise TopicError(
+                f'topic {self.name!r}: field labels {label!r} differ from {self.label!r}')
+        arr = np.array(data, dtype=np.float64).reshape(-1)
+        if arr.size != self.size:
+            raise TopicError(
+                f'topic {self.name!r}: expected {self.size} values ({self.label}), '
+                f'got {arr.size}')
+        if not allow_nonfinite and not np.isfinite(arr).all():
+            i = int(np.flatnonzero(~np.isfinite(arr))[0])
+            raise TopicError(
+                f'topic {self.name!r}: field {self.fields[i]!r} is {float(arr[i])!r}')
+        return arr
+
+
+def lockstep_topic(name: str, fields: Iterable[str], units: Iterable[str],
+                   description: str) -> TopicSpec:
+    """A :class:`TopicSpec` whose fields are ``('k', 't') + fields`` (lockstep message).
+
+    Parameters
+    ----------
+    name : str
+        Relative topic name.
+    fields, units : iterable of str
+        The payload fields and their SI units (without ``k`` and ``t``).
+    description : str
+        One line for the topic table.
+    """
+    return TopicSpec(name, LOCKSTEP_FIELDS + tuple(fields), LOCKSTEP_UNITS + tuple(units),
+                     description)
+
+
+RUN_STATUS = lockstep_topic(
+    'run_status', ('state', 'steps', 'faults'), ('1', '1', '1'),
+    'End-of-run signal from the stepper: state 0 running, 1 done, 2 aborted; steps '
+    'integrated; messages rejected.')
+
+
+def labels_of(msg: Any) -> tuple[str, ...]:
+    """Field names carried by a Float64MultiArray (rclpy or rosbags message)."""
+    dims = msg.layout.dim
+    if not len(dims) or not dims[0].label:
+        return ()
+    return tuple(dims[0].label.split(','))
+
+
+_LAYOUT_CACHE: dict[str, Any] = {}
+
+
+def _layout(spec: TopicSpec) -> Any:
+    """A shared MultiArrayLayout for ``spec`` (messages only read it when serialised)."""
+    lay = _LAYOUT_CACHE.get(spec.label)
+    if lay is None:
+        from std_msgs.msg import MultiArrayDimension, MultiArrayLayout
+
+        lay = MultiArrayLayout(
+            dim=[MultiArrayDimension(label=spec.label, size=spec.size, stride=spec.size)],
+            data_offset=0)
+        _LAYOUT_CACHE[spec.label] = lay
+    return lay
+
+
+def to_msg(spec: TopicSpec, values: Mapping[str, float] | Sequence[float] | np.ndarray,
+           msg: Any = None) -> Any:
+    """Build (or refill ``msg``) a ``std_msgs/msg/Float64MultiArray`` for ``spec``.
+
+    Parameters
+    ----------
+    spec : TopicSpec
+        The topic.
+    values : mapping or sequence of float
+        Field values, in spec order or by name.
+    msg : Float64MultiArray, optional
+        A message to refill instead of allocating one.
+
+    Returns
+    -------
+    std_msgs.msg.Float64MultiArray
+        ``layout.dim[0].label`` = the spec's field names, ``data`` = the values.
+
+    Raises
+    ------
+    TopicError
+        Wrong number of values or wrong field names. Non-finite values are sent as they
+        are (the receiver rejects them); a publisher that must not send them checks first.
+    """
+    arr = spec.pack(values)
+    if msg is None:
+        from std_msgs.msg import Float64MultiArray
+
+        msg = Float64MultiArray()
+    msg.layout = _layout(spec)
+    msg.data = arr.tolist()
+    return msg
+
+
+def from_msg(spec: TopicSpec, msg: Any, *, allow_nonfinite: bool = False) -> np.ndarray:
+    """Check a received Float64MultiArray against ``spec`` and return its data.
+
+    Parameters
+    ----------
+    spec : TopicSpec
+        The topic the message arrived on.
+    msg : Float64MultiArray
+        An rclpy message or one deserialised by rosbags.
+    allow_nonfinite : bool
+        Accept NaN/Inf (bag analysis of faulty runs); default rejects them.
+
+    Returns
+    -------
+    numpy.ndarray
+        float64 values in the spec's field order (a copy).
+
+    Raises
+    ------
+    TopicError
+        Missing or different field labels, wrong length, NaN or Inf; the text names the
+        topic and the offending field or value.
+    """
+    try:
+        dims = msg.layout.dim
+        label = dims[0].label if len(dims) else ''
+        data = msg.data
+    except AttributeError as exc:
+        raise TopicError(f'topic {spec.name!r}: not a Float64MultiArray ({exc})') from None
+    return spec.validate(label, data, allow_nonfinite=allow_nonfinite)
+
+
+def step_index(spec: TopicSpec, data: Sequence[float] | np.ndarray) -> int:
+    """The step index ``k`` of a lockstep message's data (checked to be an integer >= -1).
+
+    Raises
+    ------
+    TopicError
+        ``spec`` is not a lockstep topic, or ``k`` is not an integer >= -1.
+    """
+    if not spec.is_lockstep:
+        raise TopicError(f'topic {spec.name!r} has no step index (fields {spec.label})')
+    k = float(data[0])
+    if not math.isfinite(k) or k != math.floor(k) or k < WATCHDOG_STEP:
+        raise TopicError(f'topic {spec.name!r}: step index k = {k!r} is not an integer >= -1')
+    return int(k)
+
+
+def lockstep_qos(depth: int = QOS_DEPTH) -> Any:
+    """rclpy QoS of every lockstep topic: reliable, transient-local, keep-last ``depth``.
+
+    Imports rclpy only when called, so this module stays usable without ROS.
+    """
+    if depth < 1:
+        raise ValueError(f'lockstep_qos: depth must be >= 1, got {depth}')
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def markdown_table(specs: Iterable[TopicSpec], direction: Mapping[str, str] | None = None) -> str:
+    """Markdown table of topics in the ros2_controllers style, for README/docs.
+
+    Parameters
+    ----------
+    specs : iterable of TopicSpec
+        Topics to list.
+    direction : mapping, optional
+        Topic name -> e.g. ``'output'``/``'input'`` for a node's own table.
+
+    Returns
+    -------
+    str
+        One row per topic: name, type, fields with units, description.
+    """
+    rows = ['| topic | type | fields [unit] | description |', '|---|---|---|---|']
+    for s in specs:
+        name = f'`{s.name}`'
+        if direction and s.name in direction:
+            name += f' ({direction[s.name]})'
+        fields = ', '.join(f'{f} [{u}]' for f, u in zip(s.fields, s.units))
+        rows.append(f'| {name} | {s.msg_type} | {fields} | {s.description} |')
+    return '\n'.join(rows) + '\n'

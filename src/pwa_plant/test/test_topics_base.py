@@ -1,0 +1,123 @@
+"""Field-name scheme of the Float64MultiArray topics (pwa_plant.topics_base)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pwa_plant.topics_base import (
+    RUN_STATUS,
+    RunState,
+    TopicError,
+    TopicSpec,
+    from_msg,
+    labels_of,
+    lockstep_qos,
+    lockstep_topic,
+    markdown_table,
+    step_index,
+    to_msg,
+)
+
+SPEC = lockstep_topic('measurement', ('x', 'f_l'), ('m', 'N'), 'test topic')
+
+
+def test_lockstep_spec_prepends_k_and_t():
+    assert SPEC.fields == ('k', 't', 'x', 'f_l')
+    assert SPEC.units == ('1', 's', 'm', 'N')
+    assert SPEC.label == 'k,t,x,f_l'
+    assert SPEC.is_lockstep and SPEC.size == 4
+    assert SPEC.index('f_l') == 3 and SPEC.unit('x') == 'm'
+    with pytest.raises(KeyError, match='no field'):
+        SPEC.index('p_a')
+
+
+@pytest.mark.parametrize('fields, units, match', [
+    ((), (), 'must not be empty'),
+    (('a', 'b'), ('m',), '2 fields but 1 units'),
+    (('a,b',), ('m',), 'invalid field name'),
+    (('a', 'a'), ('m', 'm'), 'duplicate'),
+])
+def test_bad_spec_rejected(fields, units, match):
+    with pytest.raises(ValueError, match=match):
+        TopicSpec('t', fields, units, 'd')
+
+
+def test_roundtrip_rclpy_message():
+    vals = [7.0, 0.0035, 0.0123456789, -1.5e3]
+    msg = to_msg(SPEC, vals)
+    assert msg.layout.dim[0].label == 'k,t,x,f_l'
+    assert msg.layout.dim[0].size == 4 and msg.layout.dim[0].stride == 4
+    assert labels_of(msg) == SPEC.fields
+    out = from_msg(SPEC, msg)
+    np.testing.assert_array_equal(out, vals)  # bit for bit
+    assert step_index(SPEC, out) == 7
+    by_name = to_msg(SPEC, {'k': 7, 't': 0.0035, 'x': 0.0123456789, 'f_l': -1.5e3})
+    np.testing.assert_array_equal(from_msg(SPEC, by_name), vals)
+    msg2 = to_msg(SPEC, [8, 0.004, 0.0, 1.0], msg=msg)
+    assert msg2 is msg and from_msg(SPEC, msg)[0] == 8.0
+
+
+def test_roundtrip_through_rosbags_cdr():
+    from rclpy.serialization import serialize_message
+    from rosbags.typesys import Stores, get_typestore
+
+    ts = get_typestore(Stores.ROS2_JAZZY)
+    raw = serialize_message(to_msg(SPEC, [1, 5e-4, 0.25, 2.0]))
+    msg = ts.deserialize_cdr(raw, 'std_msgs/msg/Float64MultiArray')
+    np.testing.assert_array_equal(from_msg(SPEC, msg), [1, 5e-4, 0.25, 2.0])
+
+
+@pytest.mark.parametrize('label, data, match', [
+    ('k,t,x,f_l', [1.0, 0.0, 0.0], 'expected 4 values'),
+    ('k,t,x', [1.0, 0.0, 0.0, 0.0], 'differ from'),
+    ('', [1.0, 0.0, 0.0, 0.0], 'no field labels'),
+    ('k,t,x,f_l', [1.0, 0.0, math.nan, 0.0], "field 'x' is nan"),
+    ('k,t,x,f_l', [1.0, 0.0, 0.0, math.inf], "field 'f_l' is inf"),
+])
+def test_bad_messages_rejected_with_reason(label, data, match):
+    from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+    msg = Float64MultiArray()
+    if label:
+        msg.layout.dim = [MultiArrayDimension(label=label, size=len(data), stride=len(data))]
+    msg.data = data
+    with pytest.raises(TopicError, match=match):
+        from_msg(SPEC, msg)
+    assert isinstance(TopicError('x'), ValueError)
+
+
+def test_nonfinite_allowed_on_request_and_pack_checks_length():
+    msg = to_msg(SPEC, [0, 0, math.nan, 0])
+    assert math.isnan(from_msg(SPEC, msg, allow_nonfinite=True)[2])
+    with pytest.raises(TopicError, match='expected 4 values'):
+        to_msg(SPEC, [0, 0, 0])
+    with pytest.raises(TopicError, match="missing fields \\['f_l'\\]"):
+        SPEC.pack({'k': 0, 't': 0, 'x': 0})
+
+
+@pytest.mark.parametrize('k', [0.5, -2.0, math.nan])
+def test_step_index_must_be_integer(k):
+    with pytest.raises(TopicError, match='step index'):
+        step_index(SPEC, [k, 0.0, 0.0, 0.0])
+
+
+def test_run_status_and_qos():
+    assert RUN_STATUS.fields == ('k', 't', 'state', 'steps', 'faults')
+    assert [int(s) for s in RunState] == [0, 1, 2]
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+
+    q = lockstep_qos()
+    assert q.depth == 1000 and q.reliability == ReliabilityPolicy.RELIABLE
+    assert q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+    with pytest.raises(ValueError, match='depth'):
+        lockstep_qos(0)
+
+
+def test_markdown_table_lists_fields_with_units():
+    table = markdown_table([SPEC, RUN_STATUS], direction={'measurement': 'output'})
+    assert '| `measurement` (output) | std_msgs/msg/Float64MultiArray | k [1], t [s], x [m], ' \
+        'f_l [N] | test topic |' in table
+    assert table.count('\n') == 4
