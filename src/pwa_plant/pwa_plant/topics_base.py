@@ -31,6 +31,9 @@ topic           publisher        fields (first two always ``k``, ``t``)
 ``setpoint``    supervisor       ``k, t, mode, <references>`` (mode_switch.topics)
 ``command``     controller       ``k, t, u, ...`` (pwa_controller.topics)
 ``run_status``  stepper          :data:`RUN_STATUS`: ``k, t, state, steps, faults``
+``run_info``    every node       std_msgs/String, JSON ``{"node": ..., "parameters":
+                                 {...}}``, once at start (transient-local), so a bag
+                                 carries the settings (e.g. the relay thresholds)
 ==============  ===============  =====================================================
 
 1. **Step index.** Every lockstep message starts with ``k`` (step index, an integer stored
@@ -94,7 +97,9 @@ __all__ = [
     'LOCKSTEP_FIELDS',
     'LOCKSTEP_UNITS',
     'QOS_DEPTH',
+    'RUN_INFO_TOPIC',
     'RUN_STATUS',
+    'STRING',
     'STEP_FIELD',
     'TIME_FIELD',
     'WATCHDOG_STEP',
@@ -111,6 +116,8 @@ __all__ = [
 ]
 
 FLOAT64_MULTI_ARRAY = 'std_msgs/msg/Float64MultiArray'
+STRING = 'std_msgs/msg/String'
+RUN_INFO_TOPIC = 'run_info'
 CLOCK_TOPIC = '/clock'
 STEP_FIELD = 'k'
 TIME_FIELD = 't'
