@@ -1,0 +1,114 @@
+"""Lockstep protocol bookkeeping (pwa_plant.lockstep), no ROS."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pwa_plant.lockstep import AHEAD, OK, STALE, StepGate, StepJoin, Stepper, salvage_step
+from pwa_plant.topics_base import TopicSpec, lockstep_topic, to_msg
+
+CMD = lockstep_topic('command', ('u',), ('1',), 'test command')
+
+
+class Integrator:
+    """x_dot = u, exact for a held input (a stand-in plant with a known solution)."""
+
+    def __init__(self):
+        self.x = 0.0
+
+    def step(self, u, dt):
+        self.x += u * dt
+
+    def measure(self):
+        return [self.x]
+
+
+def test_gate_classifies_steps():
+    g = StepGate()
+    assert g.check(0) == OK
+    g.advance()
+    assert g.check(0) == STALE and g.check(2) == AHEAD and g.check(1) == OK
+    assert (g.stale, g.ahead) == (1, 1)
+
+
+def test_stepper_integrates_only_the_expected_command():
+    p = Integrator()
+    s = Stepper(p.step, p.measure, 5e-4, 3, CMD)
+    np.testing.assert_array_equal(s.measurement(), [0.0, 0.0, 0.0])
+    assert s.on_command([1, 0.0, 2.0]) == AHEAD and p.x == 0.0
+    assert s.on_command([-1, 0.0, 9.0]) == 'watchdog' and p.x == 0.0
+    assert s.on_command([0, 0.0, 2.0]) == OK
+    assert s.on_command([0, 0.0, 2.0]) == STALE
+    assert p.x == pytest.approx(1e-3, rel=1e-15)
+    np.testing.assert_array_equal(s.measurement()[:2], [1.0, 5e-4])
+    assert s.on_command([1, 5e-4, 4.0]) == OK and s.on_command([2, 1e-3, 0.0]) == OK
+    assert s.done and s.k == 3 and s.t == 3 * 5e-4
+    assert p.x == pytest.approx(3e-3, rel=1e-14)
+    assert s.on_command([3, 0.0, 1.0]) == STALE   # nothing after the end
+
+
+def test_stepper_time_is_k_dt_exactly():
+    p = Integrator()
+    s = Stepper(p.step, p.measure, 5e-4, 20001, CMD)
+    s.gate.expected = 20000
+    assert s.t == 10.0   # 20000 * 5e-4, not a sum of 20000 rounded increments
+
+
+@pytest.mark.parametrize('kw, match', [
+    ({'dt': 0.0}, 'dt must be'), ({'steps': 0}, 'steps must be'),
+    ({'command_spec': TopicSpec('c', ('u',), ('1',), '')}, 'no step index'),
+])
+def test_stepper_bad_arguments(kw, match):
+    p = Integrator()
+    args = {'dt': 5e-4, 'steps': 3, 'command_spec': CMD} | kw
+    with pytest.raises(ValueError, match=match):
+        Stepper(p.step, p.measure, **args)
+
+
+def test_join_strict_either_order():
+    j = StepJoin()
+    m0, s0 = np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])
+    assert j.on_measurement(0, m0) == (OK, None)
+    v, joined = j.on_setpoint(0, s0)
+    assert v == OK and joined.k == 0 and joined.valid
+    np.testing.assert_array_equal(joined.setpoint, s0)
+    # setpoint first this time
+    assert j.on_setpoint(1, s0) == (OK, None)
+    v, joined = j.on_measurement(1, m0)
+    assert joined.k == 1
+    assert j.on_measurement(1, m0)[0] == STALE and j.on_setpoint(3, s0)[0] == AHEAD
+
+
+def test_join_with_lag_uses_the_previous_setpoint():
+    j = StepJoin(lag=1)
+    j.on_setpoint(0, np.array([0.0, 0, 10.0]))
+    v, joined = j.on_measurement(0, np.zeros(3))
+    assert joined.k == 0 and joined.setpoint[2] == 10.0
+    v, joined = j.on_measurement(1, np.zeros(3))     # needs setpoint 0: already there
+    assert joined.k == 1 and joined.setpoint[2] == 10.0
+    j.on_setpoint(1, np.array([1.0, 0, 11.0]))
+    v, joined = j.on_measurement(2, np.zeros(3))
+    assert joined.setpoint[2] == 11.0
+
+
+def test_join_rejected_inputs_and_watchdog():
+    j = StepJoin()
+    j.on_measurement(0, np.zeros(3))
+    v, joined = j.on_setpoint(0, None)
+    assert joined.k == 0 and not joined.valid
+    j.on_measurement(1, np.zeros(3))
+    assert j.pending() == 1
+    forced = j.force()
+    assert forced.k == 1 and not forced.valid and j.pending() is None
+    nj = StepJoin(with_setpoint=False)
+    assert nj.on_measurement(0, None)[1].valid is False
+    assert nj.on_measurement(1, np.zeros(3))[1].valid
+
+
+def test_salvage_step():
+    msg = to_msg(CMD, [7, 0.0, float('nan')])
+    assert salvage_step(CMD, msg) == 7
+    other = lockstep_topic('command', ('v',), ('1',), '')
+    assert salvage_step(CMD, to_msg(other, [7, 0.0, 1.0])) is None
+    assert salvage_step(CMD, to_msg(CMD, [0.5, 0.0, 1.0])) is None
