@@ -17,7 +17,7 @@ which inputs a controller answers together) are tested with plain pytest:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -88,10 +88,6 @@ class Stepper:
         Period [s], > 0.
     steps : int
         Run length ``N`` >= 1: measurements ``0 .. N-1`` are published and answered.
-    command_spec : TopicSpec
-        The command topic (a lockstep topic with field ``u_field``).
-    u_field : str
-        Field of the command holding the plant input.
 
     Notes
     -----
@@ -99,19 +95,15 @@ class Stepper:
     """
 
     def __init__(self, step: Callable[[float, float], Any], measure: Callable[[], Any],
-                 dt: float, steps: int, command_spec: TopicSpec, u_field: str = 'u') -> None:
+                 dt: float, steps: int) -> None:
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f'Stepper: dt must be finite and > 0 s, got {dt!r}')
         if int(steps) != steps or steps < 1:
             raise ValueError(f'Stepper: steps must be an integer >= 1, got {steps!r}')
-        if not command_spec.is_lockstep:
-            raise ValueError(f'Stepper: command topic {command_spec.name!r} has no step index')
         self._step = step
         self._measure = measure
         self.dt = float(dt)
         self.steps = int(steps)
-        self.command_spec = command_spec
-        self._iu = command_spec.index(u_field)
         self.gate = StepGate()
         self.watchdog_commands = 0
         self.u_last = float('nan')
@@ -136,8 +128,8 @@ class Stepper:
         y = np.asarray(self._measure(), dtype=np.float64).reshape(-1)
         return np.concatenate(([float(self.k), self.t], y))
 
-    def on_command(self, data: Sequence[float]) -> str:
-        """Take one checked command (``from_msg`` output); integrate if it is for step k.
+    def on_command(self, k: int, u: float) -> str:
+        """Take the (checked) command ``u`` of step ``k``; integrate if ``k`` is current.
 
         Returns
         -------
@@ -147,15 +139,13 @@ class Stepper:
         """
         if self.done:
             return STALE
-        k = step_index(self.command_spec, data)
         if k == WATCHDOG_STEP:
             self.watchdog_commands += 1
             return 'watchdog'
         verdict = self.gate.check(k)
         if verdict == OK:
-            u = float(data[self._iu])
-            self.u_last = u
-            self._step(u, self.dt)
+            self.u_last = float(u)
+            self._step(float(u), self.dt)
             self.gate.advance()
         return verdict
 

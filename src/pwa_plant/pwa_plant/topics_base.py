@@ -94,6 +94,7 @@ import numpy as np
 __all__ = [
     'CLOCK_TOPIC',
     'FLOAT64_MULTI_ARRAY',
+    'FieldReader',
     'LOCKSTEP_FIELDS',
     'LOCKSTEP_UNITS',
     'QOS_DEPTH',
@@ -367,6 +368,47 @@ def from_msg(spec: TopicSpec, msg: Any, *, allow_nonfinite: bool = False) -> np.
     except AttributeError as exc:
         raise TopicError(f'topic {spec.name!r}: not a Float64MultiArray ({exc})') from None
     return spec.validate(label, data, allow_nonfinite=allow_nonfinite)
+
+
+class FieldReader:
+    """Reads a topic whose full layout another package owns, by the fields it needs.
+
+    The first message fixes the layout (its labels must include every ``required`` field);
+    every later message is checked against that layout with :func:`from_msg`. Used where the
+    import graph forbids importing the owner's spec (the plant reads ``command`` of
+    pwa_controller) or the layout is not known in advance (a generic controller reading a
+    plant's ``measurement``).
+
+    Parameters
+    ----------
+    name : str
+        Topic name (for messages).
+    required : iterable of str
+        Fields the reader uses.
+    """
+
+    def __init__(self, name: str, required: Iterable[str]) -> None:
+        self.name = name
+        self.required = tuple(required)
+        self.spec: TopicSpec | None = None
+
+    def read(self, msg: Any, *, allow_nonfinite: bool = False) -> np.ndarray:
+        """Checked data of ``msg`` in its own field order (see :func:`from_msg`)."""
+        if self.spec is None:
+            fields = labels_of(msg)
+            missing = [f for f in self.required if f not in fields]
+            if missing:
+                raise TopicError(f'topic {self.name!r}: fields {missing} missing from the '
+                                 f'message labels {",".join(fields)!r}')
+            self.spec = TopicSpec(self.name, fields, ('',) * len(fields),
+                                  f'layout adopted from the first message on {self.name}')
+        return from_msg(self.spec, msg, allow_nonfinite=allow_nonfinite)
+
+    def index(self, field: str) -> int:
+        """Position of ``field`` (after the first message)."""
+        if self.spec is None:
+            raise RuntimeError(f'FieldReader {self.name!r}: no message read yet')
+        return self.spec.index(field)
 
 
 def step_index(spec: TopicSpec, data: Sequence[float] | np.ndarray) -> int:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from pwa_plant.lockstep import AHEAD, OK, STALE, StepGate, StepJoin, Stepper, salvage_step
-from pwa_plant.topics_base import TopicSpec, lockstep_topic, to_msg
+from pwa_plant.topics_base import lockstep_topic, to_msg
 
 CMD = lockstep_topic('command', ('u',), ('1',), 'test command')
 
@@ -34,34 +34,33 @@ def test_gate_classifies_steps():
 
 def test_stepper_integrates_only_the_expected_command():
     p = Integrator()
-    s = Stepper(p.step, p.measure, 5e-4, 3, CMD)
+    s = Stepper(p.step, p.measure, 5e-4, 3)
     np.testing.assert_array_equal(s.measurement(), [0.0, 0.0, 0.0])
-    assert s.on_command([1, 0.0, 2.0]) == AHEAD and p.x == 0.0
-    assert s.on_command([-1, 0.0, 9.0]) == 'watchdog' and p.x == 0.0
-    assert s.on_command([0, 0.0, 2.0]) == OK
-    assert s.on_command([0, 0.0, 2.0]) == STALE
+    assert s.on_command(1, 2.0) == AHEAD and p.x == 0.0
+    assert s.on_command(-1, 9.0) == 'watchdog' and p.x == 0.0
+    assert s.on_command(0, 2.0) == OK
+    assert s.on_command(0, 2.0) == STALE
     assert p.x == pytest.approx(1e-3, rel=1e-15)
     np.testing.assert_array_equal(s.measurement()[:2], [1.0, 5e-4])
-    assert s.on_command([1, 5e-4, 4.0]) == OK and s.on_command([2, 1e-3, 0.0]) == OK
+    assert s.on_command(1, 4.0) == OK and s.on_command(2, 0.0) == OK
     assert s.done and s.k == 3 and s.t == 3 * 5e-4
     assert p.x == pytest.approx(3e-3, rel=1e-14)
-    assert s.on_command([3, 0.0, 1.0]) == STALE   # nothing after the end
+    assert s.on_command(3, 1.0) == STALE   # nothing after the end
 
 
 def test_stepper_time_is_k_dt_exactly():
     p = Integrator()
-    s = Stepper(p.step, p.measure, 5e-4, 20001, CMD)
+    s = Stepper(p.step, p.measure, 5e-4, 20001)
     s.gate.expected = 20000
     assert s.t == 10.0   # 20000 * 5e-4, not a sum of 20000 rounded increments
 
 
 @pytest.mark.parametrize('kw, match', [
-    ({'dt': 0.0}, 'dt must be'), ({'steps': 0}, 'steps must be'),
-    ({'command_spec': TopicSpec('c', ('u',), ('1',), '')}, 'no step index'),
+    ({'dt': 0.0}, 'dt must be'), ({'steps': 0}, 'steps must be'), ({'steps': 2.5}, 'steps'),
 ])
 def test_stepper_bad_arguments(kw, match):
     p = Integrator()
-    args = {'dt': 5e-4, 'steps': 3, 'command_spec': CMD} | kw
+    args = {'dt': 5e-4, 'steps': 3} | kw
     with pytest.raises(ValueError, match=match):
         Stepper(p.step, p.measure, **args)
 

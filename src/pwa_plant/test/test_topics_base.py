@@ -121,3 +121,20 @@ def test_markdown_table_lists_fields_with_units():
     assert '| `measurement` (output) | std_msgs/msg/Float64MultiArray | k [1], t [s], x [m], ' \
         'f_l [N] | test topic |' in table
     assert table.count('\n') == 4
+
+
+def test_field_reader_adopts_the_first_layout():
+    from pwa_plant.topics_base import FieldReader
+
+    cmd = lockstep_topic('command', ('u', 'u_c', 'status'), ('1', '1', '1'), 'cmd')
+    r = FieldReader('command', ('k', 't', 'u'))
+    with pytest.raises(RuntimeError, match='no message read yet'):
+        r.index('u')
+    np.testing.assert_array_equal(r.read(to_msg(cmd, [3, 0.0015, 0.2, 0.1, 0])),
+                                  [3, 0.0015, 0.2, 0.1, 0])
+    assert r.index('u') == 2
+    with pytest.raises(TopicError, match='differ from'):
+        r.read(to_msg(SPEC, [0, 0, 0, 0]))
+    r2 = FieldReader('command', ('k', 't', 'u'))
+    with pytest.raises(TopicError, match=r"fields \['u'\] missing"):
+        r2.read(to_msg(SPEC, [0, 0, 0, 0]))
