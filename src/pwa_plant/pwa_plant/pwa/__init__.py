@@ -1,8 +1,40 @@
 """The PWA systems core: piecewise affine functions, cells, simulation, hybrid automata.
 
 ROS-free (numpy and scipy only); every other package builds its PWA models on it.
+
+- :mod:`.piecewise` — :class:`PiecewiseAffine1D` (tables of cells ``k v + d``);
+- :mod:`.system` — :class:`Cell`, :class:`PWASystem` (1.16) with partition / continuity checks
+  and the Lyapunov matrices of (1.22)-(1.26); :func:`slab_cells` (B.21)-(B.26);
+- :mod:`.linearise` — tangent (2.18)-(2.21) and secant (2.22) cells in one and two variables,
+  automatic breakpoints, per-cell error reports;
+- :mod:`.simulate` — exact per-cell ZOH simulation (:func:`simulate_pwa`, :class:`PWAStepper`)
+  and the solve_ivp reference (:func:`simulate_pwa_ivp`);
+- :mod:`.automaton` — :class:`HybridAutomaton` (1.3) with Zeno detection;
+- :mod:`.examples` — the thesis' examples (1.14), (2.4)-(2.26), Figs. 1.1 and 1.6;
+- :mod:`.benchmark` — PWA against nonlinear simulation cost at equal error.
 """
 
+from .automaton import Edge, HybridAutomaton, HybridResult, Mode
+from .linearise import (
+    AffinePiece,
+    CellError,
+    PiecewiseAffine2D,
+    error_report,
+    secant_breakpoints,
+    secant_linearise,
+    secant_linearise_2d,
+    tangent_linearise,
+    tangent_linearise_2d,
+)
 from .piecewise import PiecewiseAffine1D
+from .simulate import OUTCOMES, PWAResult, PWAStepper, simulate_pwa, simulate_pwa_ivp
+from .system import Cell, ContinuityReport, PartitionReport, PWASystem, slab_cells
 
-__all__ = ['PiecewiseAffine1D']
+__all__ = [
+    'PiecewiseAffine1D',
+    'Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells',
+    'tangent_linearise', 'secant_linearise', 'secant_breakpoints', 'error_report', 'CellError',
+    'AffinePiece', 'PiecewiseAffine2D', 'tangent_linearise_2d', 'secant_linearise_2d',
+    'PWAStepper', 'PWAResult', 'simulate_pwa', 'simulate_pwa_ivp', 'OUTCOMES',
+    'Mode', 'Edge', 'HybridAutomaton', 'HybridResult',
+]

@@ -1,0 +1,469 @@
+"""Simulating a PWA system under a zero-order-hold input, exactly within each cell.
+
+Inside cell ``q`` with the input held at ``u`` the flow is affine, so one step of length
+``h`` is exact: ``[x(h); u; 1] = expm(M_q h) [x; u; 1]`` with the augmented matrix
+``M_q = [[A_q, B_q, f_q], [0, 0, 0]]``. The blocks ``Phi, Gamma_u, gamma_f`` of that
+exponential are cached per cell and step length, so a step that stays in its cell costs a few
+small matrix-vector products.
+
+A step that would leave the cell is cut at the first face crossing: the face functions
+``G_q [x(tau); u; 1]`` are evaluated along the exact in-cell solution on a sub-grid and the
+crossing is bracketed and found with ``brentq``, so a crossing is never missed even when the
+end of the step is back inside the cell (a thin cell is never stepped over: an excursion is
+flagged by the face derivatives at both ends of every step and then checked on the
+sub-grid). At a crossing the next cell is the one that holds the point and whose vector
+field points into it. If the field of every neighbour points back (both
+sides point into the face: sliding, Fig. 1.7) the run ends with outcome ``'sliding'``; more
+than ``max_switches`` switches within one step ends it with ``'chattering'``; a point in
+no cell ends it with ``'left_domain'``.
+
+:func:`simulate_pwa_ivp` is an independent reference: scipy's ``solve_ivp`` per cell with
+the faces as terminal events (``direction=-1``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+from scipy.optimize import brentq
+
+from .system import PWASystem
+
+__all__ = ['PWAStepper', 'PWAResult', 'simulate_pwa', 'simulate_pwa_ivp', 'OUTCOMES']
+
+OUTCOMES = ('ok', 'sliding', 'chattering', 'left_domain')
+
+
+@dataclass
+class PWAResult:
+    """A simulated trajectory.
+
+    ``t`` (N+1,), ``x`` (N+1, n_x) at the sample instants; ``u`` (N, n_u) the held inputs;
+    ``cell`` (N+1,) the active cell index at each instant; ``switches`` a list of
+    ``(time, from_cell_name, to_cell_name)``; ``outcome`` one of :data:`OUTCOMES` with a
+    ``message``; if the run stopped early the arrays end at the last completed sample and
+    ``t_stop``/``x_stop`` hold where it stopped.
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    cell: np.ndarray
+    switches: list[tuple[float, str, str]] = field(default_factory=list)
+    outcome: str = 'ok'
+    message: str = ''
+    t_stop: float = float('nan')
+    x_stop: np.ndarray | None = None
+
+    def cell_names(self, system: PWASystem) -> list[str]:
+        return [system.names[q] for q in self.cell]
+
+
+def _scaled_faces(system: PWASystem):
+    out = []
+    for c in system.cells:
+        G = c.G
+        nrm = np.linalg.norm(G[:, :-1], axis=1)
+        nrm[nrm == 0] = 1.0
+        Gs = G / nrm[:, None]
+        nx = system.n_x
+        out.append((np.ascontiguousarray(Gs[:, :nx]), np.ascontiguousarray(Gs[:, nx:-1]),
+                    Gs[:, -1].copy()))
+    return out
+
+
+def _tolerance(Gx, x, c0) -> np.ndarray:
+    # relative to the size of the terms, so the checks are scale-free (states near 0 work)
+    # (rows have unit normals, so the state's largest entry sets the scale of a face value)
+    return 1e-9 * (np.abs(c0) + np.max(np.abs(x), initial=0.0)) + 1e-300
+
+
+_S = np.linspace(0.0, 1.0, 9)[1:-1, None]
+_H = np.hstack([2 * _S**3 - 3 * _S**2 + 1, _S**3 - 2 * _S**2 + _S, -2 * _S**3 + 3 * _S**2,
+                _S**3 - _S**2])
+
+
+def _hermite_low(g0, g1, d0, d1) -> np.ndarray:
+    """Rows whose cubic Hermite interpolant dips below a tenth of its end values."""
+    cubic = _H @ np.vstack([g0, d0, g1, d1])
+    return np.min(cubic, axis=0) < 0.1 * np.minimum(g0, g1)
+
+
+def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
+              exclude: int | None, slack_time: float = 0.0) -> tuple[int | None, str]:
+    """Cell to continue in from the face point ``x`` (not ``exclude``).
+
+    Returns ``(q, '')`` for a cell holding ``x`` whose field points into it (on every
+    active face of that cell), or ``(None, 'sliding')`` if cells hold ``x`` but every field
+    points out, or ``(None, 'left_domain')`` if no cell holds ``x``. ``slack_time`` is the
+    time resolution of the crossing: faces are loosened by the distance the exiting flow
+    covers in that time.
+    """
+    v_exit = system.cells[exclude].rhs(x, u) if exclude is not None else None
+    holders = []
+    for q, (Gx, Gu, g0) in enumerate(faces):
+        if q == exclude:
+            continue
+        c0 = Gu @ u + g0
+        vals = Gx @ x + c0
+        tol = _tolerance(Gx, x, c0) * 100
+        if v_exit is not None and slack_time:
+            tol = tol + 4.0 * np.abs(Gx @ v_exit) * slack_time
+        if np.all(vals >= -tol):
+            holders.append((q, vals, tol))
+    if not holders:
+        return None, 'left_domain'
+    for q, vals, tol in holders:
+        v = system.cells[q].rhs(x, u)
+        active = vals <= tol
+        rates = faces[q][0][active] @ v
+        scale = 1e-12 * (1.0 + np.abs(faces[q][0][active]) @ np.abs(v))
+        if np.all(rates >= -scale):
+            return q, ''
+    return None, 'sliding'
+
+
+class PWAStepper:
+    """Advance a PWA system by zero-order-hold steps, ``step(u, dt)``, exactly per cell.
+
+    Parameters
+    ----------
+    system : PWASystem
+    x0 : array (n_x,)
+        Initial state; must lie in some cell at the first input, else ``ValueError``.
+    t0 : float
+    max_switches : int
+        More switches than this within one step ends the run (``'chattering'``).
+    n_sub : int
+        Sub-grid used to bracket a face crossing inside a step (only when the fast check
+        flags the step).
+    """
+
+    def __init__(self, system: PWASystem, x0, t0: float = 0.0, max_switches: int = 50,
+                 n_sub: int = 16) -> None:
+        self.system = system
+        self.x = system._x(x0).copy()
+        if not np.all(np.isfinite(self.x)):
+            raise ValueError(f'PWAStepper: x0 = {list(self.x)} is not finite')
+        self.t = float(t0)
+        self.q: int | None = None
+        self.max_switches = int(max_switches)
+        self.n_sub = int(n_sub)
+        self.switches: list[tuple[float, str, str]] = []
+        self.outcome = 'ok'
+        self.message = ''
+        self._faces = _scaled_faces(system)
+        self._cache: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._aug = []
+        n, m = system.n_x, system.n_u
+        for c in system.cells:
+            M = np.zeros((n + m + 1, n + m + 1))
+            M[:n, :n] = c.A
+            M[:n, n:n + m] = c.B
+            M[:n, -1] = c.f
+            self._aug.append(M)
+        # face rates: d/dt (Gx x) = GA x + GB u + Gf inside the cell
+        self._rates = [(Gx @ c.A, Gx @ c.B, Gx @ c.f)
+                       for (Gx, _, _), c in zip(self._faces, system.cells)]
+
+    # -------------------------------------------------------------- discretisation
+    def _blocks(self, q: int, h: float, cache: bool = True):
+        key = (q, h)
+        if cache and key in self._cache:
+            return self._cache[key]
+        n, m = self.system.n_x, self.system.n_u
+        E = expm(self._aug[q] * h)
+        blk = (np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:n + m]),
+               E[:n, -1].copy())
+        if cache:
+            if len(self._cache) > 4096:
+                self._cache.clear()
+            self._cache[key] = blk
+        return blk
+
+    def _flow(self, q: int, x, u, h: float, cache: bool = True) -> np.ndarray:
+        P, Gu, gf = self._blocks(q, h, cache)
+        return P @ x + Gu @ u + gf
+
+    def _initial_cell(self, u) -> int:
+        q, why = next_cell(self.system, self._faces, self.x, u, None)
+        if q is None:
+            if why == 'left_domain':
+                raise ValueError(f'PWAStepper: initial state x0 = {list(self.x)} (u = '
+                                 f'{list(u)}) lies in no cell')
+            # on a face where every field points out: start in any cell holding it
+            q = self.system.containing(self.x, u, tol=1e-7)[0]
+        return q
+
+    # -------------------------------------------------------------- stepping
+    def step(self, u=None, dt: float = 5e-4) -> np.ndarray:
+        """Hold ``u`` for ``dt`` seconds; return the new state.
+
+        After the run has ended (outcome not ``'ok'``) a further step raises
+        ``RuntimeError`` with the outcome.
+        """
+        if self.outcome != 'ok':
+            raise RuntimeError(f'PWAStepper: run ended at t = {self.t:.6g} s with outcome '
+                               f'{self.outcome!r}: {self.message}')
+        sys_ = self.system
+        u = sys_._u(u)
+        dt = float(dt)
+        if not dt > 0:
+            raise ValueError(f'PWAStepper.step: dt must be > 0, got {dt}')
+        if self.q is None:
+            self.q = self._initial_cell(u)
+        remaining, cached, n_sw = dt, True, 0
+        while True:
+            q = self.q
+            Gx, Gu, g0 = self._faces[q]
+            c0 = Gu @ u + g0
+            P, Gam, gam = self._blocks(q, remaining, cached)
+            x1 = P @ self.x + Gam @ u + gam
+            vals1 = Gx @ x1 + c0
+            ok = bool((vals1 >= -1e-9 * (np.abs(c0) + np.abs(x1).max())).all())
+            if ok and len(c0):
+                # excursion check: a face heading out at the start and back in at the end
+                GA, GB, Gf = self._rates[q]
+                gbu = GB @ u + Gf
+                d0 = GA @ self.x + gbu
+                d1 = GA @ x1 + gbu
+                sus = (d0 < 0) & (d1 > 0)
+                if sus.any():
+                    sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * remaining,
+                                        d1 * remaining)
+                    if np.any(sus):
+                        ok = not self._dips(q, u, remaining, sus)
+            if ok:
+                self.x = x1
+                self.t += remaining
+                return self.x
+            tau = self._first_exit(q, u, remaining)
+            if tau is None:          # flagged but no crossing found on the sub-grid
+                self.x = x1
+                self.t += remaining
+                return self.x
+            xs = self._flow(q, self.x, u, tau, cache=False) if tau > 0 else self.x
+            t_s = self.t + tau
+            nq, why = next_cell(sys_, self._faces, xs, u, exclude=q,
+                                slack_time=self._xtol(remaining))
+            if nq is None:
+                self._stop(why, t_s, xs, q)
+                return self.x
+            self.switches.append((t_s, sys_.names[q], sys_.names[nq]))
+            n_sw += 1
+            self.x, self.t, self.q = xs, t_s, nq
+            remaining -= tau
+            cached = False
+            if n_sw > self.max_switches:
+                self._stop('chattering', t_s, xs, nq)
+                return self.x
+            if remaining <= 1e-15 * max(1.0, abs(self.t)):
+                self.t = self.t + remaining
+                return self.x
+
+    def _stop(self, why: str, t: float, x: np.ndarray, q: int) -> None:
+        names = self.system.names
+        self.x, self.t = x, t
+        self.outcome = why
+        if why == 'sliding':
+            self.message = (f'the flow slides along a face of cell {names[q]!r} at t = {t:.6g} '
+                            f's, x = {list(np.round(x, 12))}: the neighbouring fields point '
+                            'back into the face')
+        elif why == 'chattering':
+            self.message = (f'more than {self.max_switches} switches within one step at t = '
+                            f'{t:.6g} s near x = {list(np.round(x, 12))} (cell {names[q]!r})')
+        else:
+            self.message = (f'the state left every cell at t = {t:.6g} s, x = '
+                            f'{list(np.round(x, 12))} (last cell {names[q]!r})')
+
+    def _min_face(self, q: int, u, tau: float) -> float:
+        Gx, Gu, g0 = self._faces[q]
+        x = self._flow(q, self.x, u, tau, cache=False) if tau > 0 else self.x
+        c0 = Gu @ u + g0
+        return float(np.min(Gx @ x + c0 + _tolerance(Gx, x, c0)))
+
+    def _dips(self, q: int, u, h: float, rows) -> bool:
+        taus = np.linspace(0.0, h, self.n_sub + 1)[1:-1]
+        Gx, Gu, g0 = self._faces[q]
+        c0 = Gu @ u + g0
+        for tau in taus:
+            x = self._flow(q, self.x, u, tau, cache=False)
+            v = Gx[rows] @ x + c0[rows]
+            if np.any(v < -_tolerance(Gx[rows], x, c0[rows])):
+                return True
+        return False
+
+    def _xtol(self, h: float) -> float:
+        return max(4 * np.finfo(float).eps * max(1.0, abs(self.t)), 1e-13 * h)
+
+    def _first_exit(self, q: int, u, h: float) -> float | None:
+        taus = np.linspace(0.0, h, self.n_sub + 1)
+        prev = 0.0
+        m_prev = self._min_face(q, u, 0.0)
+        if m_prev < 0:
+            return 0.0
+        for tau in taus[1:]:
+            m = self._min_face(q, u, tau)
+            if m < 0:
+                return brentq(lambda s: self._min_face(q, u, s), prev, tau,
+                              xtol=self._xtol(h), rtol=4 * np.finfo(float).eps)
+            prev, m_prev = tau, m
+        return None
+
+
+def _inputs(system: PWASystem, u, n_steps: int, dt: float) -> Callable:
+    if u is None:
+        if system.n_u:
+            raise ValueError(f'simulate: the system has n_u = {system.n_u} inputs; pass u')
+        zero = np.zeros(0)
+        return lambda k, t, x: zero
+    if callable(u):
+        return lambda k, t, x: u(t, x)
+    arr = np.asarray(u, dtype=float)
+    if arr.ndim <= 1 and arr.size == system.n_u:
+        const = arr.reshape(system.n_u)
+        return lambda k, t, x: const
+    if arr.ndim == 1 and system.n_u == 1:
+        arr = arr.reshape(-1, 1)
+    if arr.ndim != 2 or arr.shape[1] != system.n_u or arr.shape[0] < n_steps:
+        raise ValueError(f'simulate: u must be a constant of {system.n_u} entries, a callable '
+                         f'u(t, x) or an array ({n_steps}, {system.n_u}); got shape {arr.shape}')
+    return lambda k, t, x: arr[k]
+
+
+def _n_steps(dt: float, n_steps: int | None, t_end: float | None) -> int:
+    if not dt > 0:
+        raise ValueError(f'simulate: dt must be > 0, got {dt}')
+    if (n_steps is None) == (t_end is None):
+        raise ValueError('simulate: give exactly one of n_steps and t_end')
+    if n_steps is None:
+        n_steps = int(round(t_end / dt))
+    if n_steps < 1:
+        raise ValueError(f'simulate: need at least one step, got {n_steps}')
+    return int(n_steps)
+
+
+def simulate_pwa(system: PWASystem, x0, u=None, dt: float = 5e-4, n_steps: int | None = None,
+                 t_end: float | None = None, max_switches: int = 50) -> PWAResult:
+    """Simulate under a zero-order-hold input with exact per-cell steps.
+
+    Parameters
+    ----------
+    system : PWASystem
+    x0 : array (n_x,)
+    u : None, constant (n_u,), array (n_steps, n_u) or callable ``u(t, x) -> (n_u,)``
+        The input held over each sample period ``[k dt, (k+1) dt)``; a callable is sampled
+        at the start of the period (sampled feedback).
+    dt : float
+        Sample period (s).
+    n_steps, t_end : int or float
+        Horizon: exactly one of them.
+
+    Returns
+    -------
+    PWAResult
+    """
+    n = _n_steps(dt, n_steps, t_end)
+    uf = _inputs(system, u, n, dt)
+    st = PWAStepper(system, x0, max_switches=max_switches)
+    X = np.empty((n + 1, system.n_x))
+    U = np.empty((n, system.n_u))
+    Q = np.empty(n + 1, dtype=int)
+    X[0] = st.x
+    k_done = 0
+    for k in range(n):
+        uk = system._u(uf(k, st.t, st.x))
+        U[k] = uk
+        if k == 0:
+            st.q = st._initial_cell(uk)
+            Q[0] = st.q
+        st.step(uk, dt)
+        if st.outcome != 'ok':
+            break
+        X[k + 1] = st.x
+        Q[k + 1] = st.q
+        k_done = k + 1
+    t = dt * np.arange(k_done + 1)
+    res = PWAResult(t, X[:k_done + 1], U[:k_done], Q[:k_done + 1], st.switches, st.outcome,
+                    st.message)
+    res.t_stop, res.x_stop = st.t, st.x.copy()
+    return res
+
+
+def simulate_pwa_ivp(system: PWASystem, x0, u=None, dt: float = 5e-4,
+                     n_steps: int | None = None, t_end: float | None = None,
+                     rtol: float = 1e-10, atol: float = 1e-12,
+                     max_switches: int = 50) -> PWAResult:
+    """Reference simulation: ``solve_ivp`` (RK45) per cell, faces as terminal events.
+
+    Same inputs and result as :func:`simulate_pwa`; every face row of the active cell is an
+    event function with ``terminal=True`` and ``direction=-1`` (leaving the cell).
+    """
+    n = _n_steps(dt, n_steps, t_end)
+    uf = _inputs(system, u, n, dt)
+    faces = _scaled_faces(system)
+    x = system._x(x0).copy()
+    X = np.empty((n + 1, system.n_x))
+    U = np.empty((n, system.n_u))
+    Q = np.empty(n + 1, dtype=int)
+    X[0] = x
+    switches: list[tuple[float, str, str]] = []
+    q = None
+    outcome, message, t_stop = 'ok', '', float('nan')
+    k_done = 0
+    for k in range(n):
+        t0, t1 = k * dt, (k + 1) * dt
+        uk = system._u(uf(k, t0, x))
+        U[k] = uk
+        if q is None:
+            q, why = next_cell(system, faces, x, uk, None)
+            if q is None:
+                raise ValueError(f'simulate_pwa_ivp: initial state x0 = {list(x)} lies in '
+                                 'no cell')
+            Q[0] = q
+        t, n_sw = t0, 0
+        while t < t1 - 1e-15 * max(1.0, t1):
+            c = system.cells[q]
+            Gx, Gu, g0 = faces[q]
+            c0 = Gu @ uk + g0
+            events = []
+            for i in range(len(c0)):
+                def ev(_t, y, i=i, Gx=Gx, c0=c0):
+                    return Gx[i] @ y + c0[i]
+                ev.terminal = True
+                ev.direction = -1
+                events.append(ev)
+            bu = c.B @ uk + c.f
+            sol = solve_ivp(lambda _t, y, A=c.A, bu=bu: A @ y + bu, (t, t1), x,
+                            method='RK45', rtol=rtol, atol=atol, events=events or None)
+            hit = [(te[0], ye[0]) for te, ye in zip(sol.t_events or [], sol.y_events or [])
+                   if len(te) and te[0] > t]
+            if sol.status == 1 and hit:
+                te, ye = min(hit, key=lambda p: p[0])
+                nq, why = next_cell(system, faces, ye, uk, exclude=q)
+                if nq is None:
+                    outcome, t_stop, x = why, te, ye
+                    message = f'{why} at t = {te:.6g} s leaving cell {system.names[q]!r}'
+                    break
+                switches.append((float(te), system.names[q], system.names[nq]))
+                n_sw += 1
+                t, x, q = float(te), ye.copy(), nq
+                if n_sw > max_switches:
+                    outcome, t_stop = 'chattering', t
+                    message = f'more than {max_switches} switches in one step at t = {t:.6g}'
+                    break
+            else:
+                t, x = t1, sol.y[:, -1].copy()
+        if outcome != 'ok':
+            break
+        X[k + 1], Q[k + 1] = x, q
+        k_done = k + 1
+    res = PWAResult(dt * np.arange(k_done + 1), X[:k_done + 1], U[:k_done], Q[:k_done + 1],
+                    switches, outcome, message)
+    res.t_stop = t_stop if outcome != 'ok' else k_done * dt
+    res.x_stop = x.copy()
+    return res

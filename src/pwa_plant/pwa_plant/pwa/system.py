@@ -1,0 +1,568 @@
+"""PWA systems (1.16): polyhedral cells over state and input, each with affine dynamics.
+
+A :class:`Cell` ``C_q`` is the polyhedron ``{z = [x; u] : G_q [x; u; 1] >= 0}`` (every entry
+non-negative, as (B.20)) with the dynamics and output
+
+    x_dot = A_q x + B_q u + f_q,        y = C_q x + D_q u + g_q.
+
+A :class:`PWASystem` is a list of cells of equal dimensions. Besides evaluating the vector
+field it runs the checks a user needs before trusting a partition:
+
+- :meth:`PWASystem.check_partition`: the cells cover a declared box ``domain`` and their
+  interiors do not overlap (holes by sampling, overlaps exactly by linear programming);
+- :meth:`PWASystem.continuity`: the largest jump of the vector field where two cells meet,
+  and where it is (exact: the jump is affine, its maximum over the shared face is an LP);
+- :meth:`PWASystem.extended_A` (1.22), :meth:`PWASystem.cell_bounding` (1.23)-(1.24) and
+  :meth:`PWASystem.continuity_matrices` (1.25)-(1.26): the matrices of the piecewise
+  quadratic Lyapunov analysis (1.27)-(1.29).
+
+:func:`slab_cells` builds the cell matrices of a partition along one coordinate, as the
+thesis' (B.21)-(B.26) for the tunnel diode.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import linprog
+
+__all__ = ['Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells']
+
+_TOL = 1e-9
+
+
+def _matrix(name: str, what: str, value, shape: tuple[int, int] | None = None) -> np.ndarray:
+    a = np.array(value, dtype=float)
+    if a.ndim == 0:
+        a = a.reshape(1, 1)
+    if a.ndim != 2:
+        raise ValueError(f'cell {name!r}: {what} must be a matrix, got {a.ndim} dimensions')
+    if shape is not None and a.shape != shape:
+        raise ValueError(f'cell {name!r}: {what} has shape {a.shape}, expected {shape}')
+    if not np.all(np.isfinite(a)):
+        i, j = np.argwhere(~np.isfinite(a))[0]
+        raise ValueError(f'cell {name!r}: {what}[{i}, {j}] is not finite ({a[i, j]})')
+    return a
+
+
+def _vector(name: str, what: str, value, n: int) -> np.ndarray:
+    v = np.array(value, dtype=float).reshape(-1)
+    if v.shape != (n,):
+        raise ValueError(f'cell {name!r}: {what} has {v.size} entries, expected {n}')
+    if not np.all(np.isfinite(v)):
+        i = int(np.argwhere(~np.isfinite(v))[0, 0])
+        raise ValueError(f'cell {name!r}: {what}[{i}] is not finite ({v[i]})')
+    return v
+
+
+@dataclass(frozen=True, eq=False)
+class Cell:
+    """One cell ``C_q = {[x; u] : G [x; u; 1] >= 0}`` with affine dynamics and output.
+
+    Parameters
+    ----------
+    name : str
+        Label used in every report and error (the thesis' Roman numerals).
+    G : array (m, n_x + n_u + 1)
+        Cell matrix over ``[x; u; 1]`` as (B.20); ``m = 0`` rows is the whole space.
+    A : array (n_x, n_x)
+    B : array (n_x, n_u)
+        A 1-D array of length ``n_x`` is one input column; ``None`` means no input.
+    f : array (n_x,)
+        Affine term.
+    C, D, g : arrays (n_y, n_x), (n_y, n_u), (n_y,), optional
+        Output; ``C=None`` means ``y = x``.
+    """
+
+    name: str
+    G: np.ndarray
+    A: np.ndarray
+    B: np.ndarray | None
+    f: np.ndarray
+    C: np.ndarray | None = None
+    D: np.ndarray | None = None
+    g: np.ndarray | None = None
+    n_x: int = field(init=False)
+    n_u: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        name = str(self.name)
+        object.__setattr__(self, 'name', name)
+        A = _matrix(name, 'A', self.A)
+        n = A.shape[0]
+        if A.shape != (n, n):
+            raise ValueError(f'cell {name!r}: A has shape {A.shape}, must be square')
+        if self.B is None:
+            B = np.zeros((n, 0))
+        else:
+            B = np.array(self.B, dtype=float)
+            if B.ndim == 1:
+                B = B.reshape(-1, 1)
+            B = _matrix(name, 'B', B)
+            if B.shape[0] != n:
+                raise ValueError(f'cell {name!r}: B has {B.shape[0]} rows, A has {n}')
+        m = B.shape[1]
+        f = _vector(name, 'f', self.f, n)
+        G = np.array(self.G, dtype=float)
+        if G.size == 0:
+            G = np.zeros((0, n + m + 1))
+        if G.ndim == 1:
+            G = G.reshape(1, -1)
+        G = _matrix(name, 'G', G)
+        if G.shape[1] != n + m + 1:
+            raise ValueError(f'cell {name!r}: G has {G.shape[1]} columns, expected '
+                             f'n_x + n_u + 1 = {n} + {m} + 1 = {n + m + 1} (over [x; u; 1])')
+        if self.C is None:
+            C = np.eye(n)
+        else:
+            C = np.array(self.C, dtype=float)
+            if C.ndim == 1:
+                C = C.reshape(1, -1)
+            C = _matrix(name, 'C', C)
+            if C.shape[1] != n:
+                raise ValueError(f'cell {name!r}: C has {C.shape[1]} columns, A has {n}')
+        p = C.shape[0]
+        if self.D is None:
+            D = np.zeros((p, m))
+        else:
+            D = np.array(self.D, dtype=float)
+            D = _matrix(name, 'D', D.reshape(p, -1) if D.ndim < 2 else D, (p, m))
+        g = np.zeros(p) if self.g is None else _vector(name, 'g', self.g, p)
+        for key, val in (('A', A), ('B', B), ('f', f), ('G', G), ('C', C), ('D', D), ('g', g)):
+            val.setflags(write=False)
+            object.__setattr__(self, key, val)
+        object.__setattr__(self, 'n_x', n)
+        object.__setattr__(self, 'n_u', m)
+
+    def faces(self, x, u) -> np.ndarray:
+        """``G [x; u; 1]``: one entry per face, non-negative inside."""
+        return self.G[:, :self.n_x] @ x + self.G[:, self.n_x:-1] @ u + self.G[:, -1]
+
+    def contains(self, x, u, tol: float = _TOL) -> bool:
+        """Whether ``[x; u]`` lies in the closed cell (faces >= -tol)."""
+        return bool(np.all(self.faces(x, u) >= -tol))
+
+    def rhs(self, x, u) -> np.ndarray:
+        """``A x + B u + f``."""
+        return self.A @ x + self.B @ u + self.f
+
+
+@dataclass(frozen=True)
+class PartitionReport:
+    """Outcome of :meth:`PWASystem.check_partition`.
+
+    ``holes``: sample points ``[x; u]`` that lie in no cell (at most ``max_listed``);
+    ``overlaps``: ``(cell_a, cell_b, depth)`` pairs whose interiors meet, ``depth`` being the
+    radius of the largest ball-like slack (LP value ``t``) common to both.
+    """
+
+    holes: tuple[tuple[float, ...], ...]
+    n_holes: int
+    n_samples: int
+    overlaps: tuple[tuple[str, str, float], ...]
+
+    @property
+    def ok(self) -> bool:
+        return self.n_holes == 0 and not self.overlaps
+
+    def describe(self) -> str:
+        parts = []
+        if self.n_holes:
+            parts.append(f'{self.n_holes} of {self.n_samples} samples lie in no cell, e.g. '
+                         f'[x; u] = {list(self.holes[0])}')
+        for a, b, depth in self.overlaps:
+            parts.append(f'cells {a!r} and {b!r} overlap (common interior depth {depth:.3g})')
+        return '; '.join(parts) or 'cells cover the domain without overlap'
+
+
+@dataclass(frozen=True)
+class ContinuityReport:
+    """Outcome of :meth:`PWASystem.continuity`.
+
+    ``max_jump`` is ``max |(A_a x + B_a u + f_a) - (A_b x + B_b u + f_b)|`` (max over state
+    components) over every intersection of two cells; ``cells`` and ``where`` (a point
+    ``[x; u]``) tell where it is attained; ``component`` is the state index. ``pairs`` lists
+    ``(a, b, jump)`` for every pair of cells that meet.
+    """
+
+    max_jump: float
+    cells: tuple[str, str] | None
+    where: tuple[float, ...] | None
+    component: int | None
+    pairs: tuple[tuple[str, str, float], ...]
+
+
+class PWASystem:
+    """Piecewise affine system (1.16) over polyhedral cells of ``[x; u]``.
+
+    Parameters
+    ----------
+    cells : sequence of Cell
+        Names must be unique; every cell has ``n_x`` states and ``n_u`` inputs.
+    n_x, n_u : int
+    domain : sequence of (lo, hi) pairs, length ``n_x + n_u``, optional
+        The box over ``[x; u]`` the cells are meant to cover; needed by the partition and
+        continuity checks (LPs need bounds) and by :meth:`continuity_matrices`.
+    """
+
+    def __init__(self, cells: Sequence[Cell], n_x: int, n_u: int,
+                 domain: Sequence[tuple[float, float]] | None = None) -> None:
+        cells = tuple(cells)
+        if not cells:
+            raise ValueError('PWASystem: need at least one cell')
+        if int(n_x) < 1 or int(n_u) < 0:
+            raise ValueError(f'PWASystem: n_x = {n_x} must be >= 1 and n_u = {n_u} >= 0')
+        seen = set()
+        for c in cells:
+            if not isinstance(c, Cell):
+                raise ValueError(f'PWASystem: {c!r} is not a Cell')
+            if c.name in seen:
+                raise ValueError(f'PWASystem: two cells are named {c.name!r}')
+            seen.add(c.name)
+            if c.n_x != n_x:
+                raise ValueError(f'cell {c.name!r}: A is {c.n_x}x{c.n_x}, system has n_x = {n_x}')
+            if c.n_u != n_u:
+                raise ValueError(f'cell {c.name!r}: B has {c.n_u} columns, system has '
+                                 f'n_u = {n_u}')
+        self.cells = cells
+        self.n_x = int(n_x)
+        self.n_u = int(n_u)
+        self.names = tuple(c.name for c in cells)
+        if domain is not None:
+            d = np.array(domain, dtype=float)
+            if d.shape != (n_x + n_u, 2):
+                raise ValueError(f'PWASystem: domain must be {n_x + n_u} (lo, hi) pairs over '
+                                 f'[x; u], got shape {d.shape}')
+            for i, (lo, hi) in enumerate(d):
+                if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                    raise ValueError(f'PWASystem: domain[{i}] = ({lo}, {hi}) is not a finite '
+                                     'interval with lo < hi')
+            domain = d
+        self.domain = domain
+        # stacked face matrices for a vectorised find_cell
+        self._G_all = np.vstack([c.G for c in cells]) if any(c.G.shape[0] for c in cells) \
+            else np.zeros((0, n_x + n_u + 1))
+        self._rows = np.cumsum([0] + [c.G.shape[0] for c in cells])
+
+    # ------------------------------------------------------------------ evaluation
+    def index(self, name: str) -> int:
+        """Position of the cell called ``name``."""
+        try:
+            return self.names.index(name)
+        except ValueError:
+            raise ValueError(f'PWASystem: no cell named {name!r}; cells are '
+                             f'{list(self.names)}') from None
+
+    def _u(self, u) -> np.ndarray:
+        if u is None:
+            u = np.zeros(self.n_u)
+        u = np.asarray(u, dtype=float).reshape(-1)
+        if u.shape != (self.n_u,):
+            raise ValueError(f'PWASystem: u has {u.size} entries, system has n_u = {self.n_u}')
+        return u
+
+    def _x(self, x) -> np.ndarray:
+        x = np.asarray(x, dtype=float).reshape(-1)
+        if x.shape != (self.n_x,):
+            raise ValueError(f'PWASystem: x has {x.size} entries, system has n_x = {self.n_x}')
+        return x
+
+    def containing(self, x, u=None, tol: float = _TOL) -> list[int]:
+        """Indices of every cell whose closure holds ``[x; u]``."""
+        x, u = self._x(x), self._u(u)
+        vals = self._G_all @ np.concatenate([x, u, [1.0]])
+        r = self._rows
+        return [q for q in range(len(self.cells)) if np.all(vals[r[q]:r[q + 1]] >= -tol)]
+
+    def find_cell(self, x, u=None, tol: float = _TOL) -> int:
+        """Index of the (first) cell holding ``[x; u]``.
+
+        Raises
+        ------
+        ValueError
+            If the point lies in no cell (outside the partition or in a hole).
+        """
+        qs = self.containing(x, u, tol)
+        if not qs:
+            raise ValueError(f'PWASystem: [x; u] = {list(np.r_[self._x(x), self._u(u)])} '
+                             'lies in no cell')
+        return qs[0]
+
+    def rhs(self, x, u=None, q: int | None = None) -> np.ndarray:
+        """Vector field ``A_q x + B_q u + f_q`` of the cell holding ``[x; u]`` (or of ``q``)."""
+        x, u = self._x(x), self._u(u)
+        c = self.cells[self.find_cell(x, u) if q is None else q]
+        return c.rhs(x, u)
+
+    def output(self, x, u=None, q: int | None = None) -> np.ndarray:
+        """Output ``C_q x + D_q u + g_q`` of the cell holding ``[x; u]`` (or of ``q``)."""
+        x, u = self._x(x), self._u(u)
+        c = self.cells[self.find_cell(x, u) if q is None else q]
+        return c.C @ x + c.D @ u + c.g
+
+    # ------------------------------------------------------------------ checks
+    def _need_domain(self, what: str) -> np.ndarray:
+        if self.domain is None:
+            raise ValueError(f'PWASystem.{what}: declare a domain (box over [x; u]) first')
+        return self.domain
+
+    def _lp(self, c_obj, G_list, t_var: bool):
+        """Solve max c.z (+t) s.t. G z_ext >= t (or >= 0) for all G in G_list, z in domain."""
+        dom = self._need_domain('check')
+        nz = self.n_x + self.n_u
+        rows, rhs = [], []
+        for G in G_list:
+            if G.shape[0] == 0:
+                continue
+            # G[:, :nz] z + G[:, -1] >= t  ->  -G z + t <= G[:, -1]
+            a = -G[:, :nz]
+            if t_var:
+                a = np.hstack([a, np.ones((G.shape[0], 1))])
+            rows.append(a)
+            rhs.append(G[:, -1])
+        bounds = [tuple(b) for b in dom]
+        if t_var:
+            bounds.append((None, 1.0))
+        A_ub = np.vstack(rows) if rows else None
+        b_ub = np.concatenate(rhs) if rhs else None
+        res = linprog(-np.asarray(c_obj, float), A_ub=A_ub, b_ub=b_ub, bounds=bounds,
+                      method='highs')
+        return res
+
+    def check_partition(self, n_samples: int = 20000, seed: int = 0,
+                        max_listed: int = 10) -> PartitionReport:
+        """Check that the cells cover ``domain`` and that no two interiors overlap.
+
+        Holes are found by sampling (``n_samples`` uniform points plus the box corners), so
+        a hole thinner than the sample spacing can be missed; overlaps are exact: for each
+        pair of cells an LP maximises ``t`` with ``G_a z >= t``, ``G_b z >= t``, ``z`` in the
+        domain, and a positive ``t`` means the interiors meet.
+        """
+        dom = self._need_domain('check_partition')
+        nz = self.n_x + self.n_u
+        rng = np.random.default_rng(seed)
+        pts = dom[:, 0] + (dom[:, 1] - dom[:, 0]) * rng.random((n_samples, nz))
+        corners = np.array(np.meshgrid(*dom, indexing='ij')).reshape(nz, -1).T
+        pts = np.vstack([pts, corners])
+        vals = np.hstack([pts, np.ones((len(pts), 1))]) @ self._G_all.T
+        inside = np.zeros(len(pts), bool)
+        r = self._rows
+        for q in range(len(self.cells)):
+            inside |= np.all(vals[:, r[q]:r[q + 1]] >= -1e-9, axis=1)
+        holes = pts[~inside]
+        overlaps = []
+        for a in range(len(self.cells)):
+            for b in range(a + 1, len(self.cells)):
+                Ga, Gb = self._scaled(a), self._scaled(b)
+                res = self._lp(np.r_[np.zeros(nz), 1.0], [Ga, Gb], t_var=True)
+                if res.status == 0 and -res.fun > 1e-7:
+                    overlaps.append((self.names[a], self.names[b], float(-res.fun)))
+        return PartitionReport(tuple(tuple(map(float, h)) for h in holes[:max_listed]),
+                               int(len(holes)), int(len(pts)), tuple(overlaps))
+
+    def _scaled(self, q: int) -> np.ndarray:
+        """Face rows of cell ``q`` normalised to unit normals over ``[x; u]``."""
+        G = self.cells[q].G
+        nrm = np.linalg.norm(G[:, :-1], axis=1)
+        nrm[nrm == 0] = 1.0
+        return G / nrm[:, None]
+
+    def validate(self, n_samples: int = 20000) -> None:
+        """Raise ``ValueError`` naming the cells if the partition has holes or overlaps."""
+        rep = self.check_partition(n_samples=n_samples)
+        if not rep.ok:
+            raise ValueError(f'PWASystem: {rep.describe()}')
+
+    def continuity(self) -> ContinuityReport:
+        """Largest jump of the vector field across every intersection of two cells.
+
+        The jump ``(A_a - A_b) x + (B_a - B_b) u + (f_a - f_b)`` is affine, so its largest
+        absolute component over the (bounded) intersection is attained at a vertex: one LP
+        per component and sign. Requires ``domain``.
+        """
+        nz = self.n_x + self.n_u
+        best = (0.0, None, None, None)
+        pairs = []
+        for a in range(len(self.cells)):
+            for b in range(a + 1, len(self.cells)):
+                ca, cb = self.cells[a], self.cells[b]
+                feas = self._lp(np.zeros(nz), [ca.G, cb.G], t_var=False)
+                if feas.status != 0:
+                    continue
+                J = np.hstack([ca.A - cb.A, ca.B - cb.B])
+                j0 = ca.f - cb.f
+                worst = (0.0, None, None)
+                for i in range(self.n_x):
+                    for sgn in (1.0, -1.0):
+                        res = self._lp(sgn * J[i], [ca.G, cb.G], t_var=False)
+                        if res.status != 0:
+                            continue
+                        val = abs(J[i] @ res.x + j0[i])
+                        if val > worst[0]:
+                            worst = (val, res.x, i)
+                if worst[1] is None:
+                    worst = (float(np.max(np.abs(J @ feas.x + j0))) if self.n_x else 0.0,
+                             feas.x, int(np.argmax(np.abs(J @ feas.x + j0))))
+                pairs.append((ca.name, cb.name, float(worst[0])))
+                if worst[0] >= best[0]:
+                    best = (float(worst[0]), (ca.name, cb.name),
+                            tuple(map(float, worst[1])), int(worst[2]))
+        return ContinuityReport(best[0], best[1], best[2], best[3], tuple(pairs))
+
+    # ------------------------------------------------------------------ Lyapunov matrices
+    def extended_A(self, q: int, u=None) -> np.ndarray:
+        """``Ā_q = [[A_q, f_q + B_q u], [0, 0]]`` of (1.22), shape ``(n_x+1, n_x+1)``.
+
+        With ``u`` (a constant input, default 0 for ``n_u = 0`` systems) folded into the affine
+        term, ``d/dt [x; 1] = Ā_q [x; 1]`` inside cell ``q``.
+        """
+        c = self.cells[q]
+        if u is None and self.n_u and np.any(c.B):
+            raise ValueError(f'cell {c.name!r}: B is non-zero; pass the constant input u '
+                             'to fold into the affine term')
+        u = self._u(u)
+        Ab = np.zeros((self.n_x + 1, self.n_x + 1))
+        Ab[:-1, :-1] = c.A
+        Ab[:-1, -1] = c.f + c.B @ u
+        return Ab
+
+    def contains_origin(self, q: int, u=None, tol: float = _TOL) -> bool:
+        """Whether cell ``q`` holds ``x = 0`` (the set ``I_0`` of (1.24))."""
+        return self.cells[q].contains(np.zeros(self.n_x), self._u(u), tol)
+
+    def cell_bounding(self, q: int, u=None) -> np.ndarray:
+        """Cell bounding matrix ``Ē_q = [E_q, e_q]`` of (1.23), shape ``(m_q, n_x+1)``.
+
+        ``Ē_q [x; 1] >= 0`` (entry-wise) for every ``x`` in cell ``q`` (at input ``u``; the
+        input columns of ``G_q`` are folded into the last column). For a cell of ``I_0``
+        (it holds the origin) (1.24) asks ``e_q = 0``: only the homogeneous rows of ``G_q``
+        (those with zero offset) are kept, which still bound the cell, only less tightly,
+        so ``E_q`` is then ``(m'_q, n_x+1)`` with a zero last column, possibly ``m'_q = 0``.
+        Used in (1.28)-(1.29) as ``Ē_q^T U_q Ē_q`` with ``U_q >= 0`` entry-wise.
+        """
+        c = self.cells[q]
+        Gu = c.G[:, self.n_x:-1]
+        if u is None and np.any(Gu):
+            raise ValueError(f'cell {c.name!r}: G depends on the input; pass u')
+        u = self._u(u)
+        E = np.hstack([c.G[:, :self.n_x], (c.G[:, -1] + Gu @ u)[:, None]])
+        if self.contains_origin(q, u):
+            E = E[np.abs(E[:, -1]) <= _TOL]
+            E[:, -1] = 0.0
+        return E
+
+    def continuity_matrices(self, u=None) -> list[np.ndarray]:
+        """Continuity matrices ``F̄_q = [F_q, f̂_q]`` of (1.25)-(1.26), one per cell.
+
+        Each ``F̄_q`` has shape ``(n_x + K, n_x + 1)`` (``K`` equal for all cells) and
+        ``F̄_q [x; 1] = F̄_r [x; 1]`` wherever cells ``q`` and ``r`` meet, so a piecewise
+        quadratic ``L(x) = [x;1]^T F̄_q^T T F̄_q [x;1]`` (1.27) is continuous. Construction:
+        the first ``n_x`` rows are ``[I, 0]`` (the state itself); then one row per distinct
+        face hyperplane ``h [x; 1] = 0`` that no cell straddles: the row is the affine
+        piece, on cell ``q``, of the continuous function ``max(0, h [x; 1]) - max(0, h_0)``
+        (``h_0`` its value at the origin), so ``f̂_q = 0`` for every cell holding the origin
+        (1.26). Hyperplanes that cut through some cell are left out (the function would not
+        be affine there), which only restricts the Lyapunov functions, never breaks
+        (1.25). Thesis (B.28)-(B.31) uses one hand-made row instead; any row of ours is a
+        valid row there too. Requires ``domain`` (to decide sides by LP).
+        """
+        self._need_domain('continuity_matrices')
+        u = self._u(u)
+        nx = self.n_x
+        hyper = []
+        for c in self.cells:
+            Gu = c.G[:, nx:-1]
+            for row, rowu in zip(c.G, Gu):
+                h = np.r_[row[:nx], row[-1] + rowu @ u]
+                nrm = np.linalg.norm(h[:-1])
+                if nrm < _TOL:
+                    continue
+                h = h / nrm
+                # orient: first non-zero normal entry positive, so h and -h coincide
+                if h[np.flatnonzero(np.abs(h[:-1]) > _TOL)[0]] < 0:
+                    h = -h
+                if not any(np.allclose(h, k, atol=1e-9) for k in hyper):
+                    hyper.append(h)
+        rows_per_cell: list[list[np.ndarray]] = [[] for _ in self.cells]
+        for h in hyper:
+            sides = []
+            for q in range(len(self.cells)):
+                lo, hi = self._range_on_cell(q, h, u)
+                if lo >= -1e-9:
+                    sides.append(1)
+                elif hi <= 1e-9:
+                    sides.append(0)
+                else:
+                    sides = None
+                    break
+            if sides is None:
+                continue
+            h0 = max(0.0, h[-1])
+            for q, s in enumerate(sides):
+                rows_per_cell[q].append(h - np.r_[np.zeros(nx), h0] if s
+                                        else np.r_[np.zeros(nx), -h0])
+        out = []
+        for q in range(len(self.cells)):
+            F = np.vstack([np.hstack([np.eye(nx), np.zeros((nx, 1))]), *rows_per_cell[q]]) \
+                if rows_per_cell[q] else np.hstack([np.eye(nx), np.zeros((nx, 1))])
+            out.append(F)
+        return out
+
+    def _range_on_cell(self, q: int, h: np.ndarray, u: np.ndarray) -> tuple[float, float]:
+        """min and max of ``h [x; 1]`` over cell ``q`` (at input ``u``) within the domain."""
+        nx = self.n_x
+        c = self.cells[q]
+        dom = self.domain[:nx]
+        E = np.hstack([c.G[:, :nx], (c.G[:, -1] + c.G[:, nx:-1] @ u)[:, None]])
+        kw = dict(A_ub=-E[:, :nx] if len(E) else None, b_ub=E[:, -1] if len(E) else None,
+                  bounds=[tuple(b) for b in dom], method='highs')
+        lo = linprog(h[:-1], **kw)
+        hi = linprog(-h[:-1], **kw)
+        if lo.status != 0 or hi.status != 0:
+            return 0.0, 0.0  # empty cell at this input: either side will do
+        return float(lo.fun + h[-1]), float(-hi.fun + h[-1])
+
+
+def slab_cells(breaks: Sequence[float], index: int, n_z: int) -> list[np.ndarray]:
+    """Cell matrices ``G`` of slabs ``breaks[i-1] <= z[index] <= breaks[i]``, as (B.21)-(B.26).
+
+    Parameters
+    ----------
+    breaks : increasing sequence of float, length N-1
+    index : int
+        Which entry of ``z = [x; u]`` the slabs cut.
+    n_z : int
+        ``n_x + n_u``; the matrices have ``n_z + 1`` columns.
+
+    Returns
+    -------
+    list of N arrays: the first is ``[-e_index, w_0]`` (one row), inner ones two rows
+    ``[e_index, -w_{i-1}]`` and ``[-e_index, w_i]``, the last ``[e_index, -w_{N-2}]``.
+    """
+    w = [float(b) for b in breaks]
+    if any(not np.isfinite(v) for v in w) or any(a >= b for a, b in zip(w, w[1:])):
+        raise ValueError(f'slab_cells: breaks {w} must be finite and strictly increasing')
+    if not 0 <= index < n_z:
+        raise ValueError(f'slab_cells: index {index} outside [x; u] of size {n_z}')
+    e = np.zeros(n_z + 1)
+    e[index] = 1.0
+
+    def lower(wv):   # z >= wv
+        r = e.copy()
+        r[-1] = -wv
+        return r
+
+    def upper(wv):   # z <= wv
+        r = -e.copy()
+        r[-1] = wv
+        return r
+
+    if not w:
+        return [np.zeros((0, n_z + 1))]
+    out = [upper(w[0])[None, :]]
+    for a, b in zip(w, w[1:]):
+        out.append(np.vstack([lower(a), upper(b)]))
+    out.append(lower(w[-1])[None, :])
+    return out
