@@ -1,0 +1,1 @@
+"""Gain design and stability analysis (issue 6)."""
