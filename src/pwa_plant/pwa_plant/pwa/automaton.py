@@ -119,7 +119,7 @@ class HybridAutomaton:
             raise ValueError(f'HybridAutomaton.simulate: unknown initial mode {mode0!r}')
         x = np.array(x0, dtype=float).reshape(-1)
         if not np.all(np.isfinite(x)):
-            raise ValueError(f'HybridAutomaton.simulate: x0 = {list(x)} is not finite')
+            raise ValueError(f'HybridAutomaton.simulate: x0 = {x.tolist()} is not finite')
         if not t_end > 0:
             raise ValueError(f'HybridAutomaton.simulate: t_end must be > 0, got {t_end}')
         q, t = mode0, 0.0

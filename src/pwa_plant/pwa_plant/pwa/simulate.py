@@ -82,6 +82,10 @@ def _tolerance(Gx, x, c0) -> np.ndarray:
     return 1e-9 * (np.abs(c0) + np.max(np.abs(x), initial=0.0)) + 1e-300
 
 
+def _fmt(v) -> str:
+    return '[' + ', '.join(f'{float(a):.12g}' for a in np.ravel(v)) + ']'
+
+
 _S = np.linspace(0.0, 1.0, 9)[1:-1, None]
 _H = np.hstack([2 * _S**3 - 3 * _S**2 + 1, _S**3 - 2 * _S**2 + _S, -2 * _S**3 + 3 * _S**2,
                 _S**3 - _S**2])
@@ -148,7 +152,7 @@ class PWAStepper:
         self.system = system
         self.x = system._x(x0).copy()
         if not np.all(np.isfinite(self.x)):
-            raise ValueError(f'PWAStepper: x0 = {list(self.x)} is not finite')
+            raise ValueError(f'PWAStepper: x0 = {_fmt(self.x)} is not finite')
         self.t = float(t0)
         self.q: int | None = None
         self.max_switches = int(max_switches)
@@ -166,6 +170,10 @@ class PWAStepper:
             M[:n, n:n + m] = c.B
             M[:n, -1] = c.f
             self._aug.append(M)
+        # largest oscillation frequency per cell: a step is split so that omega h <= 1, so
+        # the end-point derivative test for excursions stays meaningful
+        self._omega = [float(np.max(np.abs(np.linalg.eigvals(c.A).imag), initial=0.0))
+                       for c in system.cells]
         # face rates: d/dt (Gx x) = GA x + GB u + Gf inside the cell
         self._rates = [(Gx @ c.A, Gx @ c.B, Gx @ c.f)
                        for (Gx, _, _), c in zip(self._faces, system.cells)]
@@ -193,8 +201,8 @@ class PWAStepper:
         q, why = next_cell(self.system, self._faces, self.x, u, None)
         if q is None:
             if why == 'left_domain':
-                raise ValueError(f'PWAStepper: initial state x0 = {list(self.x)} (u = '
-                                 f'{list(u)}) lies in no cell')
+                raise ValueError(f'PWAStepper: initial state x0 = {_fmt(self.x)} (u = '
+                                 f'{_fmt(u)}) lies in no cell')
             # on a face where every field points out: start in any cell holding it
             q = self.system.containing(self.x, u, tol=1e-7)[0]
         return q
@@ -221,7 +229,13 @@ class PWAStepper:
             q = self.q
             Gx, Gu, g0 = self._faces[q]
             c0 = Gu @ u + g0
-            P, Gam, gam = self._blocks(q, remaining, cached)
+            h = remaining
+            om = self._omega[q]
+            if om * h > 1.0:
+                h, cached_h = 1.0 / om, True
+            else:
+                cached_h = cached
+            P, Gam, gam = self._blocks(q, h, cached_h)
             x1 = P @ self.x + Gam @ u + gam
             vals1 = Gx @ x1 + c0
             ok = bool((vals1 >= -1e-9 * (np.abs(c0) + np.abs(x1).max())).all())
@@ -233,23 +247,22 @@ class PWAStepper:
                 d1 = GA @ x1 + gbu
                 sus = (d0 < 0) & (d1 > 0)
                 if sus.any():
-                    sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * remaining,
-                                        d1 * remaining)
+                    sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
                     if np.any(sus):
-                        ok = not self._dips(q, u, remaining, sus)
-            if ok:
+                        ok = not self._dips(q, u, h, sus)
+            tau = None if ok else self._first_exit(q, u, h)
+            if tau is None:          # stays (or flagged, but no crossing on the sub-grid)
                 self.x = x1
-                self.t += remaining
-                return self.x
-            tau = self._first_exit(q, u, remaining)
-            if tau is None:          # flagged but no crossing found on the sub-grid
-                self.x = x1
-                self.t += remaining
-                return self.x
+                if h == remaining:
+                    self.t += h
+                    return self.x
+                self.t += h
+                remaining -= h
+                continue
             xs = self._flow(q, self.x, u, tau, cache=False) if tau > 0 else self.x
             t_s = self.t + tau
             nq, why = next_cell(sys_, self._faces, xs, u, exclude=q,
-                                slack_time=self._xtol(remaining))
+                                slack_time=self._xtol(h))
             if nq is None:
                 self._stop(why, t_s, xs, q)
                 return self.x
@@ -271,20 +284,14 @@ class PWAStepper:
         self.outcome = why
         if why == 'sliding':
             self.message = (f'the flow slides along a face of cell {names[q]!r} at t = {t:.6g} '
-                            f's, x = {list(np.round(x, 12))}: the neighbouring fields point '
+                            f's, x = {_fmt(x)}: the neighbouring fields point '
                             'back into the face')
         elif why == 'chattering':
             self.message = (f'more than {self.max_switches} switches within one step at t = '
-                            f'{t:.6g} s near x = {list(np.round(x, 12))} (cell {names[q]!r})')
+                            f'{t:.6g} s near x = {_fmt(x)} (cell {names[q]!r})')
         else:
             self.message = (f'the state left every cell at t = {t:.6g} s, x = '
-                            f'{list(np.round(x, 12))} (last cell {names[q]!r})')
-
-    def _min_face(self, q: int, u, tau: float) -> float:
-        Gx, Gu, g0 = self._faces[q]
-        x = self._flow(q, self.x, u, tau, cache=False) if tau > 0 else self.x
-        c0 = Gu @ u + g0
-        return float(np.min(Gx @ x + c0 + _tolerance(Gx, x, c0)))
+                            f'{_fmt(x)} (last cell {names[q]!r})')
 
     def _dips(self, q: int, u, h: float, rows) -> bool:
         taus = np.linspace(0.0, h, self.n_sub + 1)[1:-1]
@@ -300,18 +307,34 @@ class PWAStepper:
     def _xtol(self, h: float) -> float:
         return max(4 * np.finfo(float).eps * max(1.0, abs(self.t)), 1e-13 * h)
 
+    def _face_values(self, q: int, u, tau: float) -> tuple[np.ndarray, np.ndarray]:
+        """Face values along the in-cell solution at ``tau`` and their tolerances."""
+        Gx, Gu, g0 = self._faces[q]
+        x = self._flow(q, self.x, u, tau, cache=False) if tau > 0 else self.x
+        c0 = Gu @ u + g0
+        return Gx @ x + c0, _tolerance(Gx, x, c0)
+
     def _first_exit(self, q: int, u, h: float) -> float | None:
-        taus = np.linspace(0.0, h, self.n_sub + 1)
-        prev = 0.0
-        m_prev = self._min_face(q, u, 0.0)
-        if m_prev < 0:
+        """Earliest time in ``(0, h]`` at which the flow leaves cell ``q`` (None: stays)."""
+        vals, tol = self._face_values(q, u, 0.0)
+        if np.any(vals < -tol):
             return 0.0
-        for tau in taus[1:]:
-            m = self._min_face(q, u, tau)
-            if m < 0:
-                return brentq(lambda s: self._min_face(q, u, s), prev, tau,
-                              xtol=self._xtol(h), rtol=4 * np.finfo(float).eps)
-            prev, m_prev = tau, m
+        prev, v_prev = 0.0, vals
+        for tau in np.linspace(0.0, h, self.n_sub + 1)[1:]:
+            vals, tol = self._face_values(q, u, tau)
+            out = np.flatnonzero(vals < -tol)
+            if out.size:
+                # root of each violated face on [prev, tau]; the earliest one is the exit
+                roots = []
+                for i in out:
+                    if v_prev[i] <= 0.0:
+                        roots.append(prev)
+                        continue
+                    roots.append(brentq(lambda s, i=i: self._face_values(q, u, s)[0][i],
+                                        prev, tau, xtol=self._xtol(h),
+                                        rtol=4 * np.finfo(float).eps))
+                return min(roots)
+            prev, v_prev = tau, vals
         return None
 
 
@@ -422,7 +445,7 @@ def simulate_pwa_ivp(system: PWASystem, x0, u=None, dt: float = 5e-4,
         if q is None:
             q, why = next_cell(system, faces, x, uk, None)
             if q is None:
-                raise ValueError(f'simulate_pwa_ivp: initial state x0 = {list(x)} lies in '
+                raise ValueError(f'simulate_pwa_ivp: initial state x0 = {_fmt(x)} lies in '
                                  'no cell')
             Q[0] = q
         t, n_sw = t0, 0

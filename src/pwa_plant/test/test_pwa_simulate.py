@@ -1,0 +1,143 @@
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+from scipy.linalg import expm
+
+from pwa_plant.pwa import Cell, PWAStepper, PWASystem, simulate_pwa, simulate_pwa_ivp
+from pwa_plant.pwa.examples import A1_SWITCHED, msd_pwa, switched_system
+
+
+def line_system(cells_spec):
+    """1-D systems x_dot = c on slabs: [(name, lo, hi, c)], lo/hi None for unbounded."""
+    cells = []
+    for name, lo, hi, c in cells_spec:
+        rows = []
+        if lo is not None:
+            rows.append([1.0, -lo])
+        if hi is not None:
+            rows.append([-1.0, hi])
+        cells.append(Cell(name, np.array(rows), [[0.0]], None, [c]))
+    return PWASystem(cells, 1, 0)
+
+
+def test_single_cell_step_is_the_matrix_exponential():
+    s = switched_system(mode=1)
+    x0 = np.array([0.3, -0.2])       # quadrant IV: A1
+    r = simulate_pwa(s, x0, dt=1e-3, n_steps=20)
+    assert r.switches == [] and r.outcome == 'ok'
+    for k in (1, 7, 20):
+        assert_allclose(r.x[k], expm(A1_SWITCHED * k * 1e-3) @ x0, rtol=1e-12, atol=1e-14)
+
+
+def test_affine_term_and_input_are_exact():
+    # x_dot = -2 x + 3 u + 1 with u held: x(h) = e^{-2h} x0 + (1 - e^{-2h}) (3u + 1) / 2
+    s = PWASystem([Cell('all', np.zeros((0, 3)), [[-2.0]], [[3.0]], [1.0])], 1, 1)
+    r = simulate_pwa(s, [1.0], u=np.array([[0.5], [-1.0]]), dt=0.4, n_steps=2)
+    e = np.exp(-0.8)
+    x1 = e * 1.0 + (1 - e) * 2.5 / 2
+    x2 = e * x1 + (1 - e) * (-2.0) / 2
+    assert_allclose(r.x[:, 0], [1.0, x1, x2], rtol=1e-13)
+
+
+def test_switched_system_switch_times_and_growth_are_exact():
+    # on an axis every quarter turn: t_q = pi / (2 sqrt(1000)), radius x sqrt(10) e^{-t_q}
+    tq = np.pi / (2 * np.sqrt(1000.0))
+    r = simulate_pwa(switched_system(), [1.0, 0.0], dt=1e-3, t_end=0.3)
+    times = np.array([t for t, _, _ in r.switches])
+    assert_allclose(times, tq * np.arange(1, len(times) + 1), rtol=1e-9)
+    assert len(times) == int(0.3 / tq)
+    assert [(a, b) for _, a, b in r.switches[:4]] == [('Q4', 'Q3'), ('Q3', 'Q2'),
+                                                      ('Q2', 'Q1'), ('Q1', 'Q4')]
+    t_last = times[-1]
+    st = PWAStepper(switched_system(), [1.0, 0.0])
+    st.step(None, t_last * (1 + 1e-12))
+    growth = np.sqrt(10.0) * np.exp(-tq)
+    assert_allclose(np.linalg.norm(st.x), growth ** len(times), rtol=1e-7)
+
+
+@pytest.mark.parametrize('reverse', [False, True])
+def test_exact_stepping_matches_solve_ivp_reference(reverse):
+    s = switched_system(reverse)
+    a = simulate_pwa(s, [0.4, 0.1], dt=2e-3, t_end=0.4)
+    b = simulate_pwa_ivp(s, [0.4, 0.1], dt=2e-3, t_end=0.4)
+    assert a.outcome == b.outcome == 'ok'
+    scale = np.abs(a.x).max(axis=1, keepdims=True)
+    assert np.max(np.abs(a.x - b.x) / scale) < 1e-7
+    assert [n for _, *n in a.switches] == [n for _, *n in b.switches]
+    assert_allclose([t for t, *_ in a.switches], [t for t, *_ in b.switches], atol=1e-9)
+
+
+def test_msd_pwa_exact_matches_reference_under_zoh_input():
+    s = msd_pwa()
+    rng = np.random.default_rng(3)
+    t = 5e-3 * np.arange(400)
+    u = (25 * np.sin(2 * np.pi * 0.8 * t) + rng.uniform(-5, 5, 400))[:, None]
+    a = simulate_pwa(s, [0.0, 0.0], u, dt=5e-3, n_steps=400)
+    b = simulate_pwa_ivp(s, [0.0, 0.0], u, dt=5e-3, n_steps=400)
+    assert len(a.switches) >= 4
+    assert_allclose(a.x, b.x, atol=1e-8)
+    assert_allclose(a.cell, b.cell)
+
+
+def test_thin_cell_is_never_stepped_over():
+    # x_dot = 1, except 1e-4 wide cell T where x_dot = 0.01: it takes 0.01 s to cross
+    s = line_system([('L', None, 0.5, 1.0), ('T', 0.5, 0.5001, 0.01), ('R', 0.5001, None, 1.0)])
+    r = simulate_pwa(s, [0.0], dt=0.3, n_steps=3)
+    assert [(a, b) for _, a, b in r.switches] == [('L', 'T'), ('T', 'R')]
+    assert_allclose([t for t, *_ in r.switches], [0.5, 0.51], rtol=1e-12)
+    assert_allclose(r.x[-1, 0], 0.5001 + (0.9 - 0.51), rtol=1e-12)
+
+
+def test_excursion_out_and_back_within_one_step_is_caught():
+    # rotation x = (cos t, sin t) in cell A (x2 <= 0.95); cell B (x2 >= 0.95) freezes the
+    # state. With one 2 s step the end point sin(2) = 0.909 is back in A, but the path
+    # entered B at t = asin(0.95).
+    rot = Cell('A', [[0.0, -1.0, 0.95]], [[0.0, -1.0], [1.0, 0.0]], None, [0.0, 0.0])
+    freeze = Cell('B', [[0.0, 1.0, -0.95]], np.zeros((2, 2)), None, [0.0, 0.0])
+    s = PWASystem([rot, freeze], 2, 0)
+    st = PWAStepper(s, [1.0, 0.0])
+    st.step(None, 2.0)
+    assert [(a, b) for _, a, b in st.switches] == [('A', 'B')]
+    assert_allclose(st.switches[0][0], np.arcsin(0.95), rtol=1e-10)
+    assert_allclose(st.x, [np.cos(np.arcsin(0.95)), 0.95], rtol=1e-10)
+
+
+def test_sliding_ends_with_a_clear_outcome():
+    # x_dot = -1 right of 0, +1 left of 0: both point into the face x = 0
+    s = line_system([('R', 0.0, None, -1.0), ('L', None, 0.0, 1.0)])
+    r = simulate_pwa(s, [1.0], dt=0.3, n_steps=10)
+    assert r.outcome == 'sliding'
+    assert_allclose(r.t_stop, 1.0, rtol=1e-12)
+    assert abs(r.x_stop[0]) < 1e-12
+    assert "cell 'R'" in r.message
+    assert len(r.t) == 4        # the samples up to 0.9 s
+    ref = simulate_pwa_ivp(s, [1.0], dt=0.3, n_steps=10)
+    assert ref.outcome == 'sliding'
+    assert_allclose(ref.t_stop, 1.0, rtol=1e-9)
+    st = PWAStepper(s, [1.0])
+    st.step(None, 2.0)
+    with pytest.raises(RuntimeError, match="outcome 'sliding'"):
+        st.step(None, 0.1)
+
+
+def test_leaving_every_cell_and_bad_initial_state():
+    s = line_system([('only', None, 1.0, 1.0)])
+    r = simulate_pwa(s, [0.0], dt=0.25, n_steps=8)
+    assert r.outcome == 'left_domain'
+    assert_allclose(r.t_stop, 1.0, rtol=1e-12)
+    with pytest.raises(ValueError, match=r'initial state x0 = \[2\].*lies in no cell'):
+        simulate_pwa(s, [2.0], dt=0.1, n_steps=1)
+    with pytest.raises(ValueError, match='n_u = 1'):
+        simulate_pwa(msd_pwa(), [0.0, 0.0], dt=0.1, n_steps=1)
+    with pytest.raises(ValueError, match='exactly one of n_steps and t_end'):
+        simulate_pwa(s, [0.0], dt=0.1)
+
+
+def test_discretisation_is_cached_per_cell_and_step():
+    s = msd_pwa()
+    st = PWAStepper(s, [0.0, 0.0])
+    for k in range(2000):
+        st.step([10 * np.sin(2 * np.pi * k * 5e-4)], 5e-4)
+    cached = {key for key in st._cache if key[1] == 5e-4}
+    assert len(cached) <= 3                 # one per visited cell
+    assert len(st._cache) < 50              # partial steps after switches are not cached
