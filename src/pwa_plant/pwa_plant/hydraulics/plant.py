@@ -1,0 +1,419 @@
+"""The hydraulic rig as a sampled plant: full-order, reduced and PWA models, three environments.
+
+Models
+------
+``'full_order'`` (C.1)-(C.11), as used in Paper E (E.1)-(E.11): state
+``(nu, nu_dot, P_A, P_B, x, x_dot)``. The valve is the second-order system (C.3) whose
+``omega0`` follows a peak-hold envelope of the command amplitude (Table C.2); the opening is
+the dead-zone/saturation/creep map :class:`DeadZone`; orifice flows (C.5)-(C.6); continuity
+with position-dependent chamber volumes (C.9); piston with Stribeck friction (C.11) and the
+cylinder's own end stops at 0 and ``stroke``.
+
+``'reduced'`` (C.12)-(C.15): state ``(x, x_dot, P_L)``, no valve dynamics (``nu = u``),
+averaged area, nonlinear orifice and friction.
+
+``'pwa'`` (C.16)-(C.28): the reduced model with the dead-zone of Table C.4, the friction of
+Table C.5 and the flow gain ``C_q(P_L)`` of (C.20) as piecewise affine functions
+(:mod:`pwa_plant.hydraulics.pwa_model`). Within a cell it is affine.
+
+Conventions
+-----------
+(C.9) writes ``P_B_dot = E/V (Q_B + A_B x_dot ...)`` with ``Q_B`` the flow *into* B, while
+(C.6) gives ``z K sqrt(P_B - P_T)`` for ``z > 0``, the flow *out of* B to tank. We use
+(C.6) as the outflow, ``P_B_dot = E/V_B(x) (-Q_B + A_B x_dot + C_L (P_A - P_B))``.
+
+The orifice square root is regularised: ``sqrt(dp) -> dp / (dp^2 + dp_reg^2)^(1/4)``, odd,
+smooth and with finite slope ``dp_reg^(-1/2)`` at zero (so a reversed pressure drop gives a
+back-flow instead of a complex number). The flow changes by
+``1 - (1 + (dp_reg/dp)^2)^(-1/4)``: 0.25 % at 1 bar, 0.0025 % at 10 bar for dp_reg = 0.1 bar.
+
+Numerics
+--------
+Every model is integrated with fixed steps, ``substeps`` per call of :meth:`step`, by the
+second-order, L-stable Rosenbrock-W method ROS2 (Verwer et al., SIAM J. Sci. Comput. 20,
+1999), which stays second-order for any approximate Jacobian. Our Jacobian keeps the stiff
+couplings (orifice flows on their own pressure, oil spring, friction slope, contact spring,
+valve) so the linear system has an arrow structure and is solved in closed form in scalar
+Python. The PWA model is affine inside a cell, so one linearly-implicit trapezoidal stage per
+substep is exact trapezoid (A-stable, second order) and much cheaper.
+
+Environments
+------------
+``'free'`` (F_L = 0), ``'hard_stop'`` (spring ``c_stop`` beyond ``x_s``, pushing only,
+(D.14)), ``'antagonist'`` (E.4.2): the left cylinder rigidly coupled through the force
+gauge; its cap chamber fed from the PRV through the fully open BDCV, its rod chamber to
+tank; the PRV pressure is pulsed (``prv_period``, ``prv_width`` high at the end of each
+period) and follows its set value with a first-order lag; when the left cylinder is fully
+retracted (``x >= x_s``) its end cap acts as the hard stop.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from .kernels import make_friction, make_full_order, make_pwa, make_reduced
+from .params import HydraulicParams
+from .pwa_model import PWAFlow
+from .sensors import MEASUREMENT_FIELDS, SensorConfig
+
+__all__ = ['HydraulicPlant', 'MODELS', 'ENVIRONMENTS', 'STATE_NAMES', 'RangeViolation',
+           'DEFAULT_SUBSTEPS']
+
+MODELS = ('full_order', 'reduced', 'pwa')
+ENVIRONMENTS = ('free', 'hard_stop', 'antagonist')
+STATE_NAMES = {
+    'full_order': ('nu', 'nu_dot', 'p_a', 'p_b', 'x', 'x_dot'),
+    'reduced': ('x', 'x_dot', 'p_l'),
+    'pwa': ('x', 'x_dot', 'p_l'),
+}
+ANTAGONIST_STATES = ('p_c', 'p_d', 'p_prv')
+DEFAULT_SUBSTEPS = {'full_order': 2, 'reduced': 2, 'pwa': 1}
+
+_G = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2 gamma
+
+
+class RangeViolation(RuntimeWarning):
+    """A state left the physical range (reported, never clipped)."""
+
+
+def _sroot(dp: float, reg2: float) -> float:
+    """Regularised signed square root ``dp / (dp^2 + reg^2)^(1/4)``."""
+    return dp / math.sqrt(math.sqrt(dp * dp + reg2))
+
+
+def _sroot_slope(dp: float, reg2: float) -> float:
+    """``d/d(dp)`` of :func:`_sroot`: ``(dp^2/2 + reg^2) / (dp^2 + reg^2)^(5/4)``."""
+    q = dp * dp + reg2
+    return (0.5 * dp * dp + reg2) / (q * math.sqrt(math.sqrt(q)))
+
+
+class HydraulicPlant:
+    """The sampled rig: hold a valve command for ``dt``, integrate, measure.
+
+    Parameters
+    ----------
+    params : HydraulicParams
+        From :func:`load_params`.
+    model : {'full_order', 'reduced', 'pwa'}
+    environment : {'free', 'hard_stop', 'antagonist'}
+    sensors : SensorConfig or None
+        None: :meth:`measure` returns the true values (no noise, no quantisation).
+    seed : int
+        Seed of the sensor noise generator; :meth:`reset` re-seeds it, so a run repeats
+        exactly.
+    x0 : mapping or sequence, optional
+        Initial state, by name (see :attr:`state_names`) or as a full vector. Default: at
+        rest at ``x = 0`` with ``P_A A_A = P_B A_B`` and ``P_A + P_B = P_S`` (full order),
+        ``P_L = 0`` (reduced, PWA); antagonist chambers at the PRV low level and tank.
+    substeps : int, optional
+        Integration substeps per :meth:`step` (default :data:`DEFAULT_SUBSTEPS`).
+    on_violation : {'warn', 'raise', 'record'}
+        What to do when a state leaves the physical range (negative pressure beyond
+        ``p_min_report``, position beyond the stroke by more than ``x_tol_report``):
+        it is always recorded in :attr:`violations`; ``'warn'`` also emits one
+        :class:`RangeViolation` warning per quantity, ``'raise'`` raises ``RuntimeError``.
+    pwa_flow : PWAFlow, optional
+        The piecewise affine flow coefficients for ``model='pwa'`` (default: built for
+        ``params.P_S`` by :meth:`PWAFlow.for_supply`).
+    """
+
+    def __init__(self, params: HydraulicParams, model: str = 'full_order',
+                 environment: str = 'free', sensors: SensorConfig | None = None,
+                 seed: int = 0, x0: Mapping[str, float] | Sequence[float] | None = None,
+                 substeps: int | None = None, on_violation: str = 'warn',
+                 pwa_flow: PWAFlow | None = None):
+        if not isinstance(params, HydraulicParams):
+            raise ValueError(f'HydraulicPlant: params must be HydraulicParams, got '
+                             f'{type(params).__name__}')
+        if model not in MODELS:
+            raise ValueError(f'HydraulicPlant: model must be one of {MODELS}, got {model!r}')
+        if environment not in ENVIRONMENTS:
+            raise ValueError(f'HydraulicPlant: environment must be one of {ENVIRONMENTS}, '
+                             f'got {environment!r}')
+        if sensors is not None and not isinstance(sensors, SensorConfig):
+            raise ValueError('HydraulicPlant: sensors must be a SensorConfig or None')
+        if on_violation not in ('warn', 'raise', 'record'):
+            raise ValueError(f'HydraulicPlant: on_violation must be warn/raise/record, '
+                             f'got {on_violation!r}')
+        substeps = DEFAULT_SUBSTEPS[model] if substeps is None else substeps
+        if not isinstance(substeps, int) or substeps < 1:
+            raise ValueError(f'HydraulicPlant: substeps must be an int >= 1, got {substeps!r}')
+        self.params = params
+        self.model = model
+        self.environment = environment
+        self.sensors = sensors
+        self.seed = seed
+        self.substeps = substeps
+        self.on_violation = on_violation
+        if model == 'pwa':
+            self.pwa_flow = pwa_flow if pwa_flow is not None else PWAFlow.for_supply(params)
+        else:
+            self.pwa_flow = pwa_flow
+        self._antagonist = environment == 'antagonist'
+        self.state_names = STATE_NAMES[model] + (ANTAGONIST_STATES if self._antagonist else ())
+        self._x0_arg = x0
+        self._unpack_params()
+        self.reset(x0)
+
+    # ------------------------------------------------------------------ set-up
+    def _unpack_params(self) -> None:
+        p = self.params
+        env = self.environment
+        if self.model == 'full_order':
+            self._kernel = make_full_order(p, env)
+        elif self.model == 'reduced':
+            self._kernel = make_reduced(p, env)
+        else:
+            self._kernel = make_pwa(p, env, self.pwa_flow)
+        self._nl_friction = make_friction(p)[0]
+        lin = p.stribeck_linearised
+        self._fw_breaks = lin.breaks
+        self._fw_k = lin.slopes
+        self._fw_d = lin.offsets
+
+    def default_state(self) -> list[float]:
+        """The default initial state (see the class docstring)."""
+        p = self.params
+        if self.model == 'full_order':
+            p_a = p.P_S * p.A_B / (p.A_A + p.A_B)
+            s = [0.0, 0.0, p_a, p.P_S - p_a, 0.0, 0.0]
+        else:
+            s = [0.0, 0.0, 0.0]
+        if self._antagonist:
+            # left cap chamber at the PRV low level, rod chamber at tank
+            s += [p.prv_low, p.P_T, p.prv_low]
+        return s
+
+    def reset(self, x0: Mapping[str, float] | Sequence[float] | None = None) -> None:
+        """Back to ``t = 0``, state ``x0`` (or the one given at construction), rng re-seeded."""
+        if x0 is None:
+            x0 = self._x0_arg
+        s = self.default_state()
+        if x0 is not None:
+            if isinstance(x0, Mapping):
+                for key, value in x0.items():
+                    if key not in self.state_names:
+                        raise ValueError(f'HydraulicPlant: unknown state {key!r} in x0; '
+                                         f'states are {self.state_names}')
+                    s[self.state_names.index(key)] = float(value)
+            else:
+                v = [float(w) for w in x0]
+                if len(v) != len(s):
+                    raise ValueError(f'HydraulicPlant: x0 has {len(v)} entries, the '
+                                     f'{self.model} state has {len(s)} {self.state_names}')
+                s = v
+        for name, value in zip(self.state_names, s):
+            if not math.isfinite(value):
+                raise ValueError(f'HydraulicPlant: x0[{name!r}] is not finite ({value})')
+        self._s = s
+        self.t = 0.0
+        self._u = 0.0
+        self._env = 0.0          # valve opening envelope (Table C.2 omega0 follows it)
+        self._f_l = self._force_output(s)
+        self.rng = np.random.default_rng(self.seed)
+        self.violations: list[tuple[float, str, float]] = []   # (t, quantity, value) per excursion
+        self.violation_steps: dict[str, int] = {}                 # steps out of range per quantity
+        self._out_now: set[str] = set()
+        self._out_prev: set[str] = set()
+        self._warned: set[str] = set()
+        self.sensor_saturations = 0
+        self.n_steps = 0
+        self._check_range(s)
+
+    # ------------------------------------------------------------------ public API
+    @property
+    def state(self) -> np.ndarray:
+        """A copy of the internal state vector (order :attr:`state_names`)."""
+        return np.array(self._s, dtype=float)
+
+    def step(self, u: float, dt: float) -> None:
+        """Hold the valve command ``u`` (normalised, in [-1, 1]) for ``dt`` seconds."""
+        u = float(u)
+        if not (math.isfinite(u) and -1.0 - 1e-9 <= u <= 1.0 + 1e-9):
+            raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+        self._u = u
+        p = self.params
+        au = abs(u)
+        env = self._env * math.exp(-dt / p.valve_envelope_tau)
+        self._env = au if au > env else env
+        if self._antagonist:
+            self._advance_prv(dt)
+        n = self.substeps
+        h = dt / n
+        s = self._s
+        kernel = self._kernel
+        if self.model == 'full_order':
+            w0 = p.omega0(self._env)
+            for _ in range(n):
+                s = kernel(s, u, h, w0)
+        else:
+            for _ in range(n):
+                s = kernel(s, u, h)
+        self._s = s
+        self.t += dt
+        self.n_steps += 1
+        self._f_l = self._force_output(s)
+        self._check_range(s)
+
+    def true_output(self) -> np.ndarray:
+        """The measurement vector without noise or quantisation (MEASUREMENT_FIELDS order)."""
+        s = self._s
+        p = self.params
+        if self.model == 'full_order':
+            nu, _, p_a, p_b, x, v = s[:6]
+            spool = nu
+        else:
+            x, v, p_l = s[:3]
+            p_a = 0.5 * (p.P_S + p_l)
+            p_b = 0.5 * (p.P_S - p_l)
+            spool = self._u
+        return np.array([x, v, p_a, p_b, p_a - p_b, self._f_l, spool])
+
+    def measure(self) -> np.ndarray:
+        """The measurement vector through the sensor models (MEASUREMENT_FIELDS order)."""
+        y = self.true_output()
+        if self.sensors is None:
+            return y
+        y, sat = self.sensors.sample(y, self.rng)
+        self.sensor_saturations += sat
+        return y
+
+    @property
+    def fields(self) -> tuple[str, ...]:
+        return MEASUREMENT_FIELDS
+
+    # ------------------------------------------------------------------ environment
+    def _env_force(self, x: float) -> tuple[float, float]:
+        """Hard-stop spring force against extension and its stiffness."""
+        pen = x - self.params.x_s
+        if pen > 0.0 and self.environment != 'free':
+            c = self.params.c_stop
+            return c * pen, c
+        return 0.0, 0.0
+
+    def _end_force(self, x: float) -> tuple[float, float]:
+        """The cylinder's end stops: force on the piston (positive = extending) and stiffness."""
+        p = self.params
+        if x < 0.0:
+            return -p.c_end * x, p.c_end
+        if x > p.stroke:
+            return -p.c_end * (x - p.stroke), p.c_end
+        return 0.0, 0.0
+
+    def prv_setpoint(self, t: float) -> float:
+        """PRV set pressure at time ``t``: high during the last ``prv_width`` of each period."""
+        p = self.params
+        phase = (t % p.prv_period) / p.prv_period
+        return p.prv_high if phase >= 1.0 - p.prv_width else p.prv_low
+
+    def _advance_prv(self, dt: float) -> None:
+        p = self.params
+        i = len(self.state_names) - 1
+        target = self.prv_setpoint(self.t)
+        self._s[i] = target + (self._s[i] - target) * math.exp(-dt / p.prv_tau)
+
+    def _left_force(self, s: Sequence[float], x: float) -> float:
+        """Hydraulic force of the left cylinder against extension [N]."""
+        p = self.params
+        k = len(self.state_names) - 3
+        return s[k] * p.A_C - s[k + 1] * p.A_D
+
+    def _force_output(self, s: Sequence[float]) -> float:
+        """F_L as the force gauge reads it."""
+        if self.environment == 'free':
+            return 0.0
+        x, v = (s[4], s[5]) if self.model == 'full_order' else (s[0], s[1])
+        f_stop, _ = self._env_force(x)
+        if not self._antagonist:
+            return f_stop
+        p = self.params
+        # rigid coupling: the gauge carries the left cylinder's forces and its inertia
+        f_left = self._left_force(s, x) + f_stop + self._friction(v)
+        acc = self._accel(s)
+        return f_left + p.m_left * acc
+
+    def _friction(self, v: float) -> float:
+        if self.model == 'pwa':
+            i = _cell(self._fw_breaks, v)
+            return self._fw_k[i] * v + self._fw_d[i]
+        return self._nl_friction(v)
+
+    def _accel(self, s: Sequence[float]) -> float:
+        """Acceleration of the (coupled) rod for state ``s``."""
+        p = self.params
+        if self.model == 'full_order':
+            x, v = s[4], s[5]
+            f_hyd = s[2] * p.A_A - s[3] * p.A_B
+        else:
+            x, v = s[0], s[1]
+            f_hyd = s[2] * p.A_bar
+        f_fr = self._friction(v)
+        f_stop, _ = self._env_force(x)
+        f_end, _ = self._end_force(x)
+        mass = p.m
+        f = f_hyd - f_fr - f_stop + f_end
+        if self._antagonist:
+            mass += p.m_left
+            f -= self._left_force(s, x) + self._friction(v)
+        return f / mass
+
+    # ------------------------------------------------------------------ range checks
+    def _report(self, what: str, value: float) -> None:
+        """Count an out-of-range step; record (and warn/raise) when an excursion begins."""
+        self.violation_steps[what] = self.violation_steps.get(what, 0) + 1
+        self._out_now.add(what)
+        if what in self._out_prev:
+            return
+        self.violations.append((self.t, what, value))
+        if self.on_violation == 'raise':
+            raise RuntimeError(f'HydraulicPlant: {what} = {value:.6g} left the physical range '
+                               f'at t = {self.t:.6g} s')
+        if self.on_violation == 'warn' and what not in self._warned:
+            self._warned.add(what)
+            warnings.warn(f'HydraulicPlant: {what} = {value:.6g} left the physical range at '
+                          f't = {self.t:.6g} s (every excursion is listed in .violations)',
+                          RangeViolation, stacklevel=3)
+
+    def _check_range(self, s: Sequence[float]) -> None:
+        p = self.params
+        self._out_prev = self._out_now
+        self._out_now = set()
+        pmin = -p.p_min_report
+        for name, value in zip(self.state_names, s):
+            if math.isnan(value) or math.isinf(value):
+                raise FloatingPointError(f'HydraulicPlant: state {name} is {value} at '
+                                         f't = {self.t:.6g} s')
+        if self.model == 'full_order':
+            x = s[4]
+            if s[2] < pmin:
+                self._report('p_a', s[2])
+            if s[3] < pmin:
+                self._report('p_b', s[3])
+        else:
+            x = s[0]
+            # (C.13): P_A, P_B >= 0 means |P_L| <= P_S
+            if abs(s[2]) > p.P_S + 2.0 * p.p_min_report:
+                self._report('p_l', s[2])
+        if self._antagonist:
+            k = len(self.state_names) - 3
+            if s[k] < pmin:
+                self._report('p_c', s[k])
+            if s[k + 1] < pmin:
+                self._report('p_d', s[k + 1])
+        if x < -p.x_tol_report or x > p.stroke + p.x_tol_report:
+            self._report('x', x)
+
+def _cell(breaks: tuple[float, ...], v: float) -> int:
+    """Index of the cell holding ``v`` (linear scan: at most seven cells)."""
+    i = 0
+    for b in breaks:
+        if v < b:
+            return i
+        i += 1
+    return i

@@ -1,0 +1,114 @@
+"""The rig's sensors: 16-bit A/D over each sensor's range (C.5, Table F.3), settable noise.
+
+``SensorConfig()`` (the default) is quantised but noise-free; ``SensorConfig.rig()`` adds the
+force noise of D.3.4 (peaks of about +-1500 N: Gaussian, standard deviation 500 N, so that
++-3 sigma = +-1500 N); ``SensorConfig.ideal()`` passes the true values through (this is what
+``HydraulicPlant(sensors=None)`` uses). ``p_l`` is not a sensor of its own: it is the
+difference of the two measured chamber pressures, as on the rig.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ['MEASUREMENT_FIELDS', 'MEASUREMENT_UNITS', 'SensorConfig', 'DEFAULT_RANGES']
+
+MEASUREMENT_FIELDS = ('x', 'x_dot', 'p_a', 'p_b', 'p_l', 'f_l', 'spool')
+MEASUREMENT_UNITS = ('m', 'm/s', 'Pa', 'Pa', 'Pa', 'N', '1')
+
+# (low, high) of each channel; p_l is derived from p_a and p_b.
+DEFAULT_RANGES = (
+    (0.0, 0.25),        # x: linear potentiometer, 250 mm over 0-10 V (Table F.2/F.3)
+    (-1.0, 1.0),        # x_dot: no sensor on the rig; a virtual +-1 m/s channel (assumed)
+    (0.0, 250e5),       # p_a: Danfoss MBS 1250, 4-20 mA; 0-250 bar assumed (not printed)
+    (0.0, 250e5),       # p_b: as p_a
+    (-250e5, 250e5),    # p_l = p_a - p_b (derived, not quantised again)
+    (-20e3, 20e3),      # f_l: HBM S9M/20 kN (Table F.2)
+    (-1.0, 1.0),        # spool: servo-valve spool monitor, 4-20 mA = -100..100 % (Table F.3)
+)
+
+
+@dataclass(frozen=True)
+class SensorConfig:
+    """Sampling model of the measurement vector (MEASUREMENT_FIELDS order).
+
+    Attributes
+    ----------
+    ranges : tuple of (float, float)
+        Each channel's (low, high) in SI units; values beyond saturate (counted).
+    noise : tuple of float
+        Standard deviation of additive Gaussian noise per channel (SI units).
+    bits : int
+        A/D resolution (16, C.5); 0 disables quantisation.
+    """
+
+    ranges: tuple[tuple[float, float], ...] = DEFAULT_RANGES
+    noise: tuple[float, ...] = (0.0,) * 7
+    bits: int = 16
+
+    def __post_init__(self) -> None:
+        n = len(MEASUREMENT_FIELDS)
+        ranges = tuple((float(lo), float(hi)) for lo, hi in self.ranges)
+        noise = tuple(float(s) for s in self.noise)
+        object.__setattr__(self, 'ranges', ranges)
+        object.__setattr__(self, 'noise', noise)
+        if len(ranges) != n or len(noise) != n:
+            raise ValueError(f'SensorConfig: need {n} ranges and {n} noise levels '
+                             f'({", ".join(MEASUREMENT_FIELDS)})')
+        for name, (lo, hi), s in zip(MEASUREMENT_FIELDS, ranges, noise):
+            if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                raise ValueError(f'SensorConfig: range of {name} must have low < high, '
+                                 f'got ({lo}, {hi})')
+            if not (math.isfinite(s) and s >= 0):
+                raise ValueError(f'SensorConfig: noise of {name} must be >= 0, got {s}')
+        if not isinstance(self.bits, int) or not 0 <= self.bits <= 32:
+            raise ValueError(f'SensorConfig: bits must be an int in [0, 32], got {self.bits}')
+
+    @classmethod
+    def ideal(cls) -> SensorConfig:
+        """No noise, no quantisation (the ranges still apply)."""
+        return cls(bits=0, ranges=tuple((-1e30, 1e30) for _ in MEASUREMENT_FIELDS))
+
+    @classmethod
+    def rig(cls, force_noise: float = 500.0, **noise: float) -> SensorConfig:
+        """16-bit channels with the force noise of D.3.4 (std ``force_noise`` N).
+
+        Other channels' noise by keyword, e.g. ``p_a=2e4``.
+        """
+        levels = dict.fromkeys(MEASUREMENT_FIELDS, 0.0)
+        levels['f_l'] = force_noise
+        for key, value in noise.items():
+            if key not in levels:
+                raise ValueError(f'SensorConfig.rig: unknown channel {key!r}')
+            levels[key] = value
+        return cls(noise=tuple(levels[k] for k in MEASUREMENT_FIELDS))
+
+    @property
+    def quanta(self) -> tuple[float, ...]:
+        """The A/D step of each channel (0 if not quantised)."""
+        if self.bits == 0:
+            return (0.0,) * len(MEASUREMENT_FIELDS)
+        return tuple((hi - lo) / (2 ** self.bits) for lo, hi in self.ranges)
+
+    def sample(self, true: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, int]:
+        """Measured vector for the true one; returns ``(y, n_saturated)``.
+
+        Noise is drawn for every channel with non-zero noise (in channel order), so a seeded
+        generator repeats a run exactly. ``p_l`` is recomputed as ``p_a - p_b``.
+        """
+        y = np.array(true, dtype=float)
+        noise = self.noise
+        if any(noise):
+            y += rng.standard_normal(len(y)) * np.asarray(noise)
+        lo = np.array([r[0] for r in self.ranges])
+        hi = np.array([r[1] for r in self.ranges])
+        sat = int(np.count_nonzero((y < lo) | (y > hi)))
+        y = np.minimum(np.maximum(y, lo), hi)
+        if self.bits:
+            q = np.asarray(self.quanta)
+            y = lo + np.round((y - lo) / q) * q
+        y[4] = y[2] - y[3]
+        return y, sat

@@ -1,0 +1,192 @@
+"""The rig models: physics facts, hard stop, convergence, range reports, sensors."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pytest
+
+from pwa_plant.hydraulics import (
+    DT,
+    MEASUREMENT_FIELDS,
+    HydraulicPlant,
+    RangeViolation,
+    SensorConfig,
+    load_params,
+)
+from pwa_plant.hydraulics.plant import _sroot
+
+P = load_params('paper_e')
+IX = {f: i for i, f in enumerate(MEASUREMENT_FIELDS)}
+
+
+def run(plant, u, n):
+    out = np.empty((n, len(MEASUREMENT_FIELDS)))
+    for k in range(n):
+        plant.step(u(k * DT) if callable(u) else u, DT)
+        out[k] = plant.true_output()
+    return out
+
+
+def test_contract_names():
+    assert MEASUREMENT_FIELDS == ('x', 'x_dot', 'p_a', 'p_b', 'p_l', 'f_l', 'spool')
+    plant = HydraulicPlant(P, model='full_order', environment='hard_stop', sensors=None,
+                           seed=0, x0=None)
+    plant.step(0.0, DT)
+    assert plant.t == pytest.approx(DT)
+    assert plant.measure().shape == (7,) and plant.state.shape == (6,)
+    plant.reset()
+    assert plant.t == 0.0
+
+
+@pytest.mark.parametrize('model', ['full_order', 'reduced', 'pwa'])
+def test_hard_stop_holds_stall_force(model):
+    # u > 0 into the stop: the chamber A reaches P_S, B drains: F = P_S A_A (full order)
+    # or P_S A_bar (reduced, PWA: P_L -> P_S)
+    plant = HydraulicPlant(P, model=model, environment='hard_stop', x0={'x': 0.105})
+    y = run(plant, 0.4, 1200)
+    area = P.A_A if model == 'full_order' else P.A_bar
+    assert y[-1, IX['f_l']] == pytest.approx(P.P_S * area, rel=2e-3)
+    assert y[-1, IX['x']] == pytest.approx(P.x_s + P.P_S * area / P.c_stop, rel=1e-3)
+    assert not plant.violations
+
+
+@pytest.mark.parametrize('model', ['full_order', 'reduced', 'pwa'])
+def test_hard_stop_force_converges(model):
+    """Halving the integration step changes the contact force by < 0.5 % from 20 ms on."""
+    forces = {}
+    for n in (2, 4) if model != 'pwa' else (1, 2):
+        plant = HydraulicPlant(P, model=model, environment='hard_stop', x0={'x': 0.105},
+                               substeps=n)
+        forces[n] = run(plant, 0.2, 600)[:, IX['f_l']]
+    a, b = forces.values()
+    k0 = int(np.argmax(b > 0))
+    assert 0.08 < k0 * DT < 0.1           # ~0.05 m/s over 5 mm
+    idx = k0 + np.array([40, 100, 200, 400])
+    rel = np.abs(a[idx] - b[idx]) / b[idx]
+    assert rel.max() < 5e-3, rel
+
+
+def test_free_motion_velocity_matches_orifice_flow():
+    # steady extension at u = 0.5: z = 0.4; Q_A = z K sqrt(P_S - P_A) = A_A v and
+    # Q_B = z K sqrt(P_B) = A_B v, with P_A A_A - P_B A_B = f(v)
+    plant = HydraulicPlant(P, model='full_order', environment='free', x0={'x': 0.01})
+    y = run(plant, 0.5, 500)
+    v, p_a, p_b = y[-1, IX['x_dot']], y[-1, IX['p_a']], y[-1, IX['p_b']]
+    z = 0.4
+    assert z * P.K * math.sqrt(P.P_S - p_a) == pytest.approx(P.A_A * v, rel=2e-3)
+    assert z * P.K * math.sqrt(p_b) == pytest.approx(P.A_B * v, rel=2e-3)
+    # the force balance solved for v by hand: ~0.2 m/s
+    assert 0.15 < v < 0.3
+
+
+def test_reduced_model_velocity_from_load_flow():
+    plant = HydraulicPlant(P, model='reduced', environment='free')
+    y = run(plant, 0.5, 300)
+    v, p_l = y[-1, IX['x_dot']], y[-1, IX['p_l']]
+    assert 0.4 * P.K * math.sqrt(0.5 * (P.P_S - p_l)) == pytest.approx(P.A_bar * v, rel=2e-3)
+
+
+def test_creep_inside_dead_band():
+    # u = 0.05: z = k_creep * 0.05 = 0.002; the rod creeps, 200 times slower than at u = 0.5
+    plant = HydraulicPlant(P, model='reduced', environment='free', x0={'x': 0.05})
+    y = run(plant, 0.05, 2000)
+    v, p_l = y[-1, IX['x_dot']], y[-1, IX['p_l']]
+    assert v == pytest.approx(0.002 * P.K * math.sqrt(0.5 * (P.P_S - p_l)) / P.A_bar, rel=1e-3)
+    assert 5e-4 < v < 2e-3
+
+
+def test_regularisation_changes_flow_little():
+    reg2 = P.dp_reg ** 2
+    for dp, bound in ((1e5, 2.5e-3), (1e6, 2.5e-5)):
+        assert abs(_sroot(dp, reg2) / math.sqrt(dp) - 1) < bound
+    assert _sroot(-1e5, reg2) == -_sroot(1e5, reg2)
+    assert math.isfinite(_sroot(0.0, reg2))
+
+
+def test_position_outside_stroke_is_reported():
+    x0 = {'x': -3e-4}
+    plant = HydraulicPlant(P, model='reduced', environment='free', x0=x0,
+                           on_violation='record')
+    assert [v[1] for v in plant.violations] == ['x']      # the initial state is checked
+    for _ in range(200):
+        plant.step(0.0, DT)      # pushed back inside by the end stop
+    assert plant.state[0] > -P.x_tol_report
+    with pytest.raises(RuntimeError, match='x = '):
+        HydraulicPlant(P, model='reduced', x0=x0, on_violation='raise')
+    with pytest.warns(RangeViolation, match='x = '):
+        HydraulicPlant(P, model='reduced', x0=x0)
+
+
+def test_negative_pressure_is_reported():
+    # retract fast from a state with B nearly empty: P_B is pulled below zero
+    plant = HydraulicPlant(P, model='full_order', x0={'x': 0.15, 'x_dot': 2.0, 'p_b': 0.0,
+                                                       'p_a': 0.0}, on_violation='record')
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        for _ in range(20):
+            plant.step(0.0, DT)
+    names = {v[1] for v in plant.violations}
+    assert 'p_a' in names
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match='model'):
+        HydraulicPlant(P, model='fourth_order')
+    with pytest.raises(ValueError, match='environment'):
+        HydraulicPlant(P, environment='wall')
+    with pytest.raises(ValueError, match="unknown state 'y'"):
+        HydraulicPlant(P, x0={'y': 1.0})
+    plant = HydraulicPlant(P)
+    with pytest.raises(ValueError, match='u must be'):
+        plant.step(1.5, DT)
+    with pytest.raises(ValueError, match='u must be'):
+        plant.step(float('nan'), DT)
+    with pytest.raises(ValueError, match='dt must be'):
+        plant.step(0.1, 0.0)
+
+
+def test_seed_repeats_noise_exactly_and_default_is_quantised():
+    def trace(seed):
+        plant = HydraulicPlant(P, environment='hard_stop', sensors=SensorConfig.rig(),
+                               seed=seed, x0={'x': 0.105})
+        out = []
+        for _ in range(300):
+            plant.step(0.3, DT)
+            out.append(plant.measure())
+        return np.array(out)
+
+    a, b, c = trace(1), trace(1), trace(2)
+    np.testing.assert_array_equal(a, b)
+    assert np.abs(a - c)[:, IX['f_l']].max() > 100
+    noise = a[:, IX['f_l']] - trace_true()
+    assert 300 < noise.std() < 700 and np.abs(noise).max() < 2500
+    plant = HydraulicPlant(P, sensors=SensorConfig(), x0={'x': 0.1})
+    plant.step(0.0, DT)
+    q = 0.25 / 2 ** 16
+    assert plant.measure()[0] == pytest.approx(round(0.1 / q) * q, abs=1e-15)
+    assert abs(plant.measure()[0] - plant.true_output()[0]) <= q / 2
+
+
+def trace_true():
+    plant = HydraulicPlant(P, environment='hard_stop', x0={'x': 0.105})
+    out = []
+    for _ in range(300):
+        plant.step(0.3, DT)
+        out.append(plant.true_output()[IX['f_l']])
+    return np.array(out)
+
+
+def test_antagonist_prv_pulse_loads_the_rod():
+    # rod held by the valve near mid-stroke; the PRV goes high at 4 s of each 10 s period
+    plant = HydraulicPlant(P, model='reduced', environment='antagonist',
+                           x0={'x': 0.05})
+    assert plant.prv_setpoint(3.9) == P.prv_low and plant.prv_setpoint(4.1) == P.prv_high
+    assert plant.prv_setpoint(9.99) == P.prv_high and plant.prv_setpoint(10.01) == P.prv_low
+    plant.t = 3.8
+    y = run(plant, 0.0, 1000)            # 3.8 s -> 4.3 s
+    f_low, f_high = y[300, IX['f_l']], y[-1, IX['f_l']]
+    assert f_low == pytest.approx(P.prv_low * P.A_C, abs=300)
+    assert f_high > 3500                  # above the switching threshold of (E.24)
