@@ -174,6 +174,7 @@ class PWAStepper:
         # the end-point derivative test for excursions stays meaningful
         self._omega = [float(np.max(np.abs(np.linalg.eigvals(c.A).imag), initial=0.0))
                        for c in system.cells]
+        self._anorm = [float(np.linalg.norm(c.A, 1)) for c in system.cells]
         # face rates: d/dt (Gx x) = GA x + GB u + Gf inside the cell
         self._rates = [(Gx @ c.A, Gx @ c.B, Gx @ c.f)
                        for (Gx, _, _), c in zip(self._faces, system.cells)]
@@ -248,10 +249,9 @@ class PWAStepper:
                 sus = (d0 < 0) & (d1 > 0)
                 if sus.any():
                     sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
-                    if np.any(sus):
-                        ok = not self._dips(q, u, h, sus)
-            tau = None if ok else self._first_exit(q, u, h)
-            if tau is None:          # stays (or flagged, but no crossing on the sub-grid)
+                    ok = not np.any(sus)
+            hit = None if ok else self._first_exit(q, u, h)
+            if hit is None:          # stays (or flagged, but no crossing on the sub-grid)
                 self.x = x1
                 if h == remaining:
                     self.t += h
@@ -259,7 +259,7 @@ class PWAStepper:
                 self.t += h
                 remaining -= h
                 continue
-            xs = self._flow(q, self.x, u, tau, cache=False) if tau > 0 else self.x
+            tau, xs = hit
             t_s = self.t + tau
             nq, why = next_cell(sys_, self._faces, xs, u, exclude=q,
                                 slack_time=self._xtol(h))
@@ -293,48 +293,58 @@ class PWAStepper:
             self.message = (f'the state left every cell at t = {t:.6g} s, x = '
                             f'{_fmt(x)} (last cell {names[q]!r})')
 
-    def _dips(self, q: int, u, h: float, rows) -> bool:
-        taus = np.linspace(0.0, h, self.n_sub + 1)[1:-1]
-        Gx, Gu, g0 = self._faces[q]
-        c0 = Gu @ u + g0
-        for tau in taus:
-            x = self._flow(q, self.x, u, tau, cache=False)
-            v = Gx[rows] @ x + c0[rows]
-            if np.any(v < -_tolerance(Gx[rows], x, c0[rows])):
-                return True
-        return False
-
     def _xtol(self, h: float) -> float:
         return max(4 * np.finfo(float).eps * max(1.0, abs(self.t)), 1e-13 * h)
 
-    def _face_values(self, q: int, u, tau: float) -> tuple[np.ndarray, np.ndarray]:
-        """Face values along the in-cell solution at ``tau`` and their tolerances."""
-        Gx, Gu, g0 = self._faces[q]
-        x = self._flow(q, self.x, u, tau, cache=False) if tau > 0 else self.x
-        c0 = Gu @ u + g0
-        return Gx @ x + c0, _tolerance(Gx, x, c0)
+    def _first_exit(self, q: int, u, h: float) -> tuple[float, np.ndarray] | None:
+        """Earliest ``(tau, x(tau))``, ``tau`` in ``[0, h]``, at which the flow leaves cell
+        ``q``; ``None`` if it stays.
 
-    def _first_exit(self, q: int, u, h: float) -> float | None:
-        """Earliest time in ``(0, h]`` at which the flow leaves cell ``q`` (None: stays)."""
-        vals, tol = self._face_values(q, u, 0.0)
-        if np.any(vals < -tol):
-            return 0.0
-        prev, v_prev = 0.0, vals
-        for tau in np.linspace(0.0, h, self.n_sub + 1)[1:]:
-            vals, tol = self._face_values(q, u, tau)
-            out = np.flatnonzero(vals < -tol)
+        The exact in-cell solution is walked on a sub-grid (one cached exponential of the
+        sub-step, ``||A|| s <= 1/2``, at least ``n_sub`` points). In the first sub-interval
+        where a face goes negative the solution is its Taylor series about the left point,
+        ``x(s) = sum_j c_j s^j`` with ``c_0 = x``, ``c_1 = A x + B u + f``,
+        ``c_j = A c_{j-1} / j`` (to machine precision, as ``||A|| s <= 1/2``), and the crossing
+        of each face is the root of a polynomial, found by brentq.
+        """
+        cell = self.system.cells[q]
+        Gx, Gu, g0 = self._faces[q]
+        c0 = Gu @ u + g0
+        x = self.x
+        vals = Gx @ x + c0
+        if np.any(vals < -_tolerance(Gx, x, c0)):
+            return 0.0, x
+        n_sub = max(self.n_sub, int(np.ceil(2.0 * h * self._anorm[q])))
+        s = h / n_sub
+        P, Gam, gam = self._blocks(q, s, cache=False)
+        b = cell.B @ u + cell.f
+        t_prev = 0.0
+        for k in range(1, n_sub + 1):
+            xn = P @ x + Gam @ u + gam
+            vn = Gx @ xn + c0
+            out = np.flatnonzero(vn < -_tolerance(Gx, xn, c0))
             if out.size:
-                # root of each violated face on [prev, tau]; the earliest one is the exit
+                coef = [x, cell.A @ x + b]
+                j = 2
+                while j < 40:
+                    nxt = cell.A @ coef[-1] / j
+                    coef.append(nxt)
+                    if np.max(np.abs(nxt)) * s**j <= 1e-18 * (np.max(np.abs(x)) + 1e-300):
+                        break
+                    j += 1
+                C = np.array(coef[::-1])          # highest power first, for polyval
                 roots = []
                 for i in out:
-                    if v_prev[i] <= 0.0:
-                        roots.append(prev)
+                    if vals[i] <= 0.0:
+                        roots.append(0.0)
                         continue
-                    roots.append(brentq(lambda s, i=i: self._face_values(q, u, s)[0][i],
-                                        prev, tau, xtol=self._xtol(h),
-                                        rtol=4 * np.finfo(float).eps))
-                return min(roots)
-            prev, v_prev = tau, vals
+                    poly = C @ Gx[i]
+                    poly[-1] += c0[i]
+                    roots.append(brentq(lambda r, p=poly: np.polyval(p, r), 0.0, s,
+                                        xtol=self._xtol(h), rtol=4 * np.finfo(float).eps))
+                r = min(roots)
+                return t_prev + r, np.polyval(C, r) if r > 0 else x
+            x, vals, t_prev = xn, vn, k * s
         return None
 
 
