@@ -18,7 +18,9 @@ import math
 
 from .params import HydraulicParams
 
-__all__ = ['make_full_order', 'make_reduced', 'make_pwa', 'GAMMA']
+__all__ = ['make_full_order', 'make_full_order_fast', 'make_reduced', 'make_reduced_fast',
+           'make_pwa', 'make_pwa_fast', 'make_friction',
+           'GAMMA']
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2 (Verwer et al. 1999)
 
@@ -347,5 +349,285 @@ def make_pwa(p: HydraulicParams, environment: str, pwa_flow):
         f0, j = rhs(s, z, h, True)
         d = solve(j, f0, 0.5 * h)
         return [a + h * b for a, b in zip(s, d)]
+
+    return substep
+def make_full_order_fast(p: HydraulicParams, environment: str):
+    """Flat ROS2 substep of the full-order model, free or hard stop (no lists, no calls
+    but the friction): the hot loop of the closed-loop scenarios."""
+    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
+    dfs = fs - fc
+    inv_chi = 1.0 / chi
+    slope0 = gamma * fs + sigma
+    band = 1.5 * chi + 3.0 / gamma
+    A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
+    V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
+    VBL = V_B + A_B * L
+    zeta = p.valve_zeta
+    dz = p.deadzone
+    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
+    cbr, sbr = dz.creep_break, dz.saturation_break
+    reg2 = p.dp_reg ** 2
+    stop = environment != 'free'
+    x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
+    inv_m = 1.0 / p.m
+    g0 = GAMMA
+    sqrt = math.sqrt
+    tanh = math.tanh
+    exp = math.exp
+
+    def substep(s, u, h, w0):
+        nu, nud, p_a, p_b, x, v = s
+        g = g0 * h
+        tzw = 2.0 * zeta * w0
+        w2 = w0 * w0
+        e1 = 1.0 + g * tzw
+        det = e1 + g * g * w2
+        ah = 2.0 * h * (v if v >= 0.0 else -v)
+        # Jacobian pieces that do not change between the stages
+        k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
+        if x < ah or x > L - ah:
+            k_x += c_end
+        if -band < v < band:
+            fsl = slope0
+        else:
+            th = tanh(gamma * v)
+            a = v * inv_chi
+            if a < 0.0:
+                a = -a
+            ad = a ** delta
+            e = exp(-ad)
+            fsl = gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
+        j_vv = -fsl * inv_m
+        j_vx = -k_x * inv_m
+        j_va = A_A * inv_m
+        j_vb = -A_B * inv_m
+        k1 = None
+        for stage in (0, 1):
+            if stage:
+                nu_, nud_, p_a_, p_b_, x_, v_ = (nu + h * k1[0], nud + h * k1[1],
+                                                 p_a + h * k1[2], p_b + h * k1[3],
+                                                 x + h * k1[4], v + h * k1[5])
+            else:
+                nu_, nud_, p_a_, p_b_, x_, v_ = nu, nud, p_a, p_b, x, v
+            an = nu_ if nu_ >= 0.0 else -nu_
+            if an <= cbr:
+                z = kcr * nu_
+            elif an < sbr:
+                z = nu_ - beta if nu_ > 0.0 else nu_ + beta
+            else:
+                z = alpha if nu_ > 0.0 else -alpha
+            if z > 0.0:
+                da = P_S - p_a_
+                db = p_b_ - P_T
+            else:
+                da = p_a_ - P_T
+                db = P_S - p_b_
+            qa2 = da * da + reg2
+            qb2 = db * db + reg2
+            ra = sqrt(sqrt(qa2))
+            rb = sqrt(sqrt(qb2))
+            zk = z * K
+            c_a = E / (V_A + A_A * x_)
+            c_b = E / (VBL - A_B * x_)
+            leak = C_L * (p_a_ - p_b_)
+            r2 = c_a * (zk * da / ra - A_A * v_ - leak)
+            r3 = c_b * (-zk * db / rb + A_B * v_ + leak)
+            a = v_ * inv_chi
+            if a < 0.0:
+                a = -a
+            force = (p_a_ * A_A - p_b_ * A_B - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta)))
+                     - sigma * v_)
+            if stop and x_ > x_s:
+                force -= c_stop * (x_ - x_s)
+            if x_ < 0.0:
+                force -= c_end * x_
+            elif x_ > L:
+                force -= c_end * (x_ - L)
+            r0 = nud_
+            r1 = w2 * (u - nu_) - tzw * nud_
+            r4 = v_
+            r5 = force * inv_m
+            if stage == 0:
+                azk = zk if zk >= 0.0 else -zk
+                j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
+                j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
+                j_av = -c_a * A_A
+                j_bv = c_b * A_B
+                da_ = 1.0 - g * j_aa
+                db_ = 1.0 - g * j_bb
+                ia = g * j_va / da_
+                ib = g * j_vb / db_
+                lhs = 1.0 - g * j_vv - g * (ia * j_av + ib * j_bv) - g * g * j_vx
+            else:
+                r0 -= 2.0 * k1[0]
+                r1 -= 2.0 * k1[1]
+                r2 -= 2.0 * k1[2]
+                r3 -= 2.0 * k1[3]
+                r4 -= 2.0 * k1[4]
+                r5 -= 2.0 * k1[5]
+            dv = (r5 + ia * r2 + ib * r3 + g * j_vx * r4) / lhs
+            kk = ((e1 * r0 + g * r1) / det, (r1 - g * w2 * r0) / det,
+                  (r2 + g * j_av * dv) / da_, (r3 + g * j_bv * dv) / db_, r4 + g * dv, dv)
+            if stage == 0:
+                k1 = kk
+        k2 = kk
+        return [nu + h * (1.5 * k1[0] + 0.5 * k2[0]), nud + h * (1.5 * k1[1] + 0.5 * k2[1]),
+                p_a + h * (1.5 * k1[2] + 0.5 * k2[2]), p_b + h * (1.5 * k1[3] + 0.5 * k2[3]),
+                x + h * (1.5 * k1[4] + 0.5 * k2[4]), v + h * (1.5 * k1[5] + 0.5 * k2[5])]
+
+    return substep
+
+
+def _stops(p: HydraulicParams, environment: str):
+    return environment != 'free', p.x_s, p.c_stop, p.c_end, p.stroke
+
+
+def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow):
+    """Flat trapezoidal substep of the PWA model, free or hard stop, ``Q_L = C_q z``."""
+    if pwa_flow.include_cqp:
+        raise ValueError('make_pwa_fast: include_cqp needs make_pwa')
+    lin = p.stribeck_linearised
+    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
+    w0_, w1_, w2_, w3_, w4_, w5_ = wb
+    k_max = max(wk)
+    band = 2.0 * max(abs(wb[2]), abs(wb[3]))
+    cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
+    if len(cb) != 4:
+        raise ValueError('make_pwa_fast: needs five C_q cells')
+    b0, b1, b2, b3 = cb
+    A, E, V_t, C_L = p.A_bar, p.E, p.V_t, p.C_L
+    c4 = 4.0 * E / V_t
+    dz = p.deadzone
+    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
+    cbr, sbr = dz.creep_break, dz.saturation_break
+    stop, x_s, c_stop, c_end, L = _stops(p, environment)
+    inv_m = 1.0 / p.m
+    j_pv = -c4 * A
+    j_vp = A * inv_m
+
+    def substep(s, u, h):
+        x, v, p_l = s
+        au = u if u >= 0.0 else -u
+        if au <= cbr:
+            z = kcr * u
+        elif au < sbr:
+            z = u - beta if u > 0.0 else u + beta
+        else:
+            z = alpha if u > 0.0 else -alpha
+        if z > 0.0:
+            pt = p_l
+            az = z
+        else:
+            pt = -p_l
+            az = -z
+        i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
+        f_p = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+        j_pp = c4 * (az * ck[i] - C_L)
+        j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
+             4 if v < w4_ else 5 if v < w5_ else 6)
+        force = p_l * A - wk[j] * v - wd[j]
+        ah = 2.0 * h * (v if v >= 0.0 else -v)
+        k_x = 0.0
+        if stop:
+            if x > x_s:
+                force -= c_stop * (x - x_s)
+            if x - x_s + ah > 0.0:
+                k_x = c_stop
+        if x < 0.0:
+            force -= c_end * x
+        elif x > L:
+            force -= c_end * (x - L)
+        if x < ah or x > L - ah:
+            k_x += c_end
+        j_vv = -(k_max if -band < v < band else wk[j]) * inv_m
+        g = 0.5 * h
+        dp_ = 1.0 - g * j_pp
+        r1 = force * inv_m
+        dv = (r1 + g * (j_vp * f_p / dp_ - k_x * inv_m * v)) / (
+            1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ - k_x * inv_m))
+        return [x + h * (v + g * dv), v + h * dv, p_l + h * (f_p + g * j_pv * dv) / dp_]
+
+    return substep
+
+
+def make_reduced_fast(p: HydraulicParams, environment: str):
+    """Flat ROS2 substep of the reduced model, free or hard stop."""
+    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
+    dfs = fs - fc
+    inv_chi = 1.0 / chi
+    slope0 = gamma * fs + sigma
+    band = 1.5 * chi + 3.0 / gamma
+    A, E, V_t, C_L, K, P_S = p.A_bar, p.E, p.V_t, p.C_L, p.K, p.P_S
+    c4 = 4.0 * E / V_t
+    dz = p.deadzone
+    reg2 = p.dp_reg ** 2
+    stop, x_s, c_stop, c_end, L = _stops(p, environment)
+    inv_m = 1.0 / p.m
+    j_pv = -c4 * A
+    j_vp = A * inv_m
+    g0 = GAMMA
+    sqrt = math.sqrt
+    tanh = math.tanh
+    exp = math.exp
+
+    def substep(s, u, h):
+        x, v, p_l = s
+        z = dz(u)
+        zk = z * K
+        sg = 1.0 if z > 0.0 else -1.0
+        g = g0 * h
+        ah = 2.0 * h * (v if v >= 0.0 else -v)
+        k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
+        if x < ah or x > L - ah:
+            k_x += c_end
+        if -band < v < band:
+            fsl = slope0
+        else:
+            th = tanh(gamma * v)
+            a = v * inv_chi
+            if a < 0.0:
+                a = -a
+            ad = a ** delta
+            e = exp(-ad)
+            fsl = gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
+        j_vv = -fsl * inv_m
+        j_vx = -k_x * inv_m
+        k1 = None
+        for stage in (0, 1):
+            if stage:
+                x_, v_, p_ = x + h * k1[0], v + h * k1[1], p_l + h * k1[2]
+            else:
+                x_, v_, p_ = x, v, p_l
+            arg = 0.5 * (P_S - sg * p_)
+            q2 = arg * arg + reg2
+            r = sqrt(sqrt(q2))
+            r2 = c4 * (zk * arg / r - A * v_ - C_L * p_)
+            a = v_ * inv_chi
+            if a < 0.0:
+                a = -a
+            force = p_ * A - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) - sigma * v_
+            if stop and x_ > x_s:
+                force -= c_stop * (x_ - x_s)
+            if x_ < 0.0:
+                force -= c_end * x_
+            elif x_ > L:
+                force -= c_end * (x_ - L)
+            r0 = v_
+            r1 = force * inv_m
+            if stage == 0:
+                azk = zk if zk >= 0.0 else -zk
+                j_pp = -c4 * (0.5 * azk * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+                dp_ = 1.0 - g * j_pp
+                lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
+            else:
+                r0 -= 2.0 * k1[0]
+                r1 -= 2.0 * k1[1]
+                r2 -= 2.0 * k1[2]
+            dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0)) / lhs
+            kk = (r0 + g * dv, dv, (r2 + g * j_pv * dv) / dp_)
+            if stage == 0:
+                k1 = kk
+        return [x + h * (1.5 * k1[0] + 0.5 * kk[0]), v + h * (1.5 * k1[1] + 0.5 * kk[1]),
+                p_l + h * (1.5 * k1[2] + 0.5 * kk[2])]
 
     return substep

@@ -55,7 +55,15 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
-from .kernels import make_friction, make_full_order, make_pwa, make_reduced
+from .kernels import (
+    make_friction,
+    make_full_order,
+    make_full_order_fast,
+    make_pwa,
+    make_pwa_fast,
+    make_reduced,
+    make_reduced_fast,
+)
 from .params import HydraulicParams
 from .pwa_model import PWAFlow
 from .sensors import MEASUREMENT_FIELDS, SensorConfig
@@ -163,12 +171,19 @@ class HydraulicPlant:
     def _unpack_params(self) -> None:
         p = self.params
         env = self.environment
+        ant = self._antagonist
         if self.model == 'full_order':
-            self._kernel = make_full_order(p, env)
+            self._kernel = (make_full_order if ant else make_full_order_fast)(p, env)
         elif self.model == 'reduced':
-            self._kernel = make_reduced(p, env)
-        else:
+            self._kernel = (make_reduced if ant else make_reduced_fast)(p, env)
+        elif ant or self.pwa_flow.include_cqp:
             self._kernel = make_pwa(p, env, self.pwa_flow)
+        else:
+            self._kernel = make_pwa_fast(p, env, self.pwa_flow)
+        self._free = env == 'free'
+        self._ix = 4 if self.model == 'full_order' else 0
+        self._x_s = p.x_s
+        self._c_stop = p.c_stop
         self._nl_friction = make_friction(p)[0]
         lin = p.stribeck_linearised
         self._fw_breaks = lin.breaks
@@ -213,6 +228,9 @@ class HydraulicPlant:
         self.t = 0.0
         self._u = 0.0
         self._env = 0.0          # valve opening envelope (Table C.2 omega0 follows it)
+        self._decay_dt = -1.0
+        self._pl_max = self.params.P_S + 2.0 * self.params.p_min_report
+        self._decay = 1.0
         self._f_l = self._force_output(s)
         self.rng = np.random.default_rng(self.seed)
         self.violations: list[tuple[float, str, float]] = []   # (t, quantity, value) per excursion
@@ -233,32 +251,44 @@ class HydraulicPlant:
     def step(self, u: float, dt: float) -> None:
         """Hold the valve command ``u`` (normalised, in [-1, 1]) for ``dt`` seconds."""
         u = float(u)
-        if not (math.isfinite(u) and -1.0 - 1e-9 <= u <= 1.0 + 1e-9):
+        if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
             raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
-        if not (math.isfinite(dt) and dt > 0.0):
+        if not 0.0 < dt < 1e3:
             raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
         self._u = u
-        p = self.params
-        au = abs(u)
-        env = self._env * math.exp(-dt / p.valve_envelope_tau)
-        self._env = au if au > env else env
         if self._antagonist:
             self._advance_prv(dt)
         n = self.substeps
-        h = dt / n
+        h = dt / n if n > 1 else dt
         s = self._s
         kernel = self._kernel
         if self.model == 'full_order':
-            w0 = p.omega0(self._env)
+            au = u if u >= 0.0 else -u
+            if dt != self._decay_dt:
+                self._decay_dt = dt
+                self._decay = math.exp(-dt / self.params.valve_envelope_tau)
+            env = self._env * self._decay
+            if au > env:
+                env = au
+            self._env = env
+            w0 = self.params.omega0(env)
             for _ in range(n):
                 s = kernel(s, u, h, w0)
+        elif n == 1:
+            s = kernel(s, u, h)
         else:
             for _ in range(n):
                 s = kernel(s, u, h)
         self._s = s
         self.t += dt
         self.n_steps += 1
-        self._f_l = self._force_output(s)
+        if self._free:
+            self._f_l = 0.0
+        elif self._antagonist:
+            self._f_l = self._force_output(s)
+        else:
+            pen = s[self._ix] - self._x_s
+            self._f_l = self._c_stop * pen if pen > 0.0 else 0.0
         self._check_range(s)
 
     def true_output(self) -> np.ndarray:
@@ -381,33 +411,46 @@ class HydraulicPlant:
                           RangeViolation, stacklevel=3)
 
     def _check_range(self, s: Sequence[float]) -> None:
+        """Report states outside the physical range (fast path when all are inside)."""
         p = self.params
+        lo_p = -p.p_min_report
+        x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
+        if self.model == 'full_order':
+            x = s[4]
+            inside = s[2] >= lo_p and s[3] >= lo_p
+        else:
+            x = s[0]
+            inside = -self._pl_max <= s[2] <= self._pl_max
+        inside = inside and x_lo <= x <= x_hi
+        if self._antagonist:
+            k = len(self.state_names) - 3
+            inside = inside and s[k] >= lo_p and s[k + 1] >= lo_p
+        if inside and abs(s[1 if self.model != 'full_order' else 5]) < 1e3:
+            if self._out_now:
+                self._out_now = set()
+            return
         self._out_prev = self._out_now
         self._out_now = set()
-        pmin = -p.p_min_report
         for name, value in zip(self.state_names, s):
-            if math.isnan(value) or math.isinf(value):
+            if not math.isfinite(value):
                 raise FloatingPointError(f'HydraulicPlant: state {name} is {value} at '
                                          f't = {self.t:.6g} s')
         if self.model == 'full_order':
-            x = s[4]
-            if s[2] < pmin:
+            if s[2] < lo_p:
                 self._report('p_a', s[2])
-            if s[3] < pmin:
+            if s[3] < lo_p:
                 self._report('p_b', s[3])
-        else:
-            x = s[0]
+        elif not -self._pl_max <= s[2] <= self._pl_max:
             # (C.13): P_A, P_B >= 0 means |P_L| <= P_S
-            if abs(s[2]) > p.P_S + 2.0 * p.p_min_report:
-                self._report('p_l', s[2])
+            self._report('p_l', s[2])
         if self._antagonist:
-            k = len(self.state_names) - 3
-            if s[k] < pmin:
+            if s[k] < lo_p:
                 self._report('p_c', s[k])
-            if s[k + 1] < pmin:
+            if s[k + 1] < lo_p:
                 self._report('p_d', s[k + 1])
-        if x < -p.x_tol_report or x > p.stroke + p.x_tol_report:
+        if not x_lo <= x <= x_hi:
             self._report('x', x)
+
 
 def _cell(breaks: tuple[float, ...], v: float) -> int:
     """Index of the cell holding ``v`` (linear scan: at most seven cells)."""

@@ -1,0 +1,50 @@
+"""Speed of the rig models: control periods simulated per wall second, one process.
+
+The workload is what the closed-loop scenarios do per control period: ``plant.step(u, DT)``
+then ``plant.measure()``, here under an open-loop sinusoid (40 % at 2 Hz, C.7) in free
+motion and into the hard stop. The figure reported is the real-time factor
+``simulated seconds / wall seconds`` (best of ``repeats``, since the machine is shared).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+from .params import DT, HydraulicParams, load_params
+from .plant import MODELS, HydraulicPlant
+
+__all__ = ['real_time_factor', 'benchmark']
+
+
+def real_time_factor(params: HydraulicParams, model: str, environment: str = 'free',
+                     seconds: float = 1.0, repeats: int = 3, **plant_kw) -> float:
+    """Best real-time factor of ``repeats`` runs of ``seconds`` simulated time."""
+    n = int(round(seconds / DT))
+    best = 0.0
+    for _ in range(repeats):
+        plant = HydraulicPlant(params, model=model, environment=environment,
+                               x0={'x': 0.1}, **plant_kw)
+        step, measure = plant.step, plant.measure
+        t0 = time.perf_counter()
+        for k in range(n):
+            step(0.4 * math.sin(2.0 * math.pi * 2.0 * k * DT), DT)
+            measure()
+        wall = time.perf_counter() - t0
+        best = max(best, n * DT / wall)
+    return best
+
+
+def benchmark(seconds: float = 1.0, repeats: int = 3, params: HydraulicParams | None = None,
+              verbose: bool = False) -> dict[str, float]:
+    """``rtf_<model>`` (free motion) and ``rtf_<model>_hard_stop`` for every model."""
+    params = params or load_params('paper_e')
+    out: dict[str, float] = {}
+    for env in ('free', 'hard_stop'):
+        for model in MODELS:
+            key = f'rtf_{model}' + ('' if env == 'free' else '_hard_stop')
+            out[key] = real_time_factor(params, model, env, seconds, repeats)
+            if verbose:
+                print(f'{key:28s} {out[key]:8.1f} x real time', flush=True)
+    out['pwa_cheaper_than_full_order'] = out['rtf_pwa'] / out['rtf_full_order']
+    return out
