@@ -25,8 +25,13 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
     Paper E parameters and gains; antagonist environment (left cylinder, PRV pulsed 10 s /
     60 %, high from 4 s to 10 s, in the plant); ramp within 1.5 s, then a slow sinusoid;
     force steps 3375 -> 4500 -> 3150 N; the position reference is recomputed on the fly after
-    switching back. *Chosen*: ramp to 0.08 m, sinusoid amplitude 0.03 m and period 6 s, force
-    steps 2 s apart after the switch, end at 14 s (before the next PRV pulse).
+    switching back. *Chosen*: ramp to 0.05 m, sinusoid amplitude 0.02 m and period 6 s; force
+    steps at 0, 2.0 and 3.5 s after the switch; end at 14 s (before the next PRV pulse).
+    Experiment settings of the antagonist (not printed): PRV high level 27.5 bar, i.e. about
+    3.6 kN on A_C, above the 3.5 kN switching level and between the force references (so
+    the rod retracts at 3375/3150 N and extends at 4500 N, and stays inside the stroke, as
+    E.4.2 says the steps were chosen); BDCV opening K_bdcv = 1e-7 (40 % of the plant's
+    fully-open value), so the rod's relative motion during the force phase is a few cm/s.
 
 All use the force-sensor noise of D.3.4 (Gaussian, 500 N standard deviation: peaks of about
 +-1500 N) on 16-bit channels (``SensorConfig.rig``), and the 100 Hz LPF.
@@ -51,7 +56,8 @@ from .supervisor import Supervisor
 
 __all__ = ['SCENARIOS', 'ScenarioSpec', 'RelaySpec', 'RampSpec', 'RampSineSpec',
            'ForceHoldSpec', 'HoldCosineSpec', 'ForceStepsSpec', 'ScenarioResult',
-           'make_supervisor', 'make_controller', 'make_plant', 'run_scenario', 'get_spec']
+           'make_supervisor', 'make_controller', 'make_plant', 'run_scenario', 'get_spec',
+           'scenario_params', 'make_sensors']
 
 DT = 5e-4  # s; equals pwa_plant.hydraulics.DT (checked in the tests)
 
@@ -168,6 +174,9 @@ class ScenarioSpec:
         Key of ``pwa_controller.gains.GAIN_PRESETS``.
     feed_forward : bool or None
         ``None`` keeps the preset's FF; ``False`` removes it, ``True`` sets FF = K1 / K4.
+    param_overrides : tuple of (name, value)
+        Experiment settings that replace values of the parameter set (``load_params``
+        keywords), e.g. the PRV level of E.4.2.
     relay : RelaySpec
     position : RampSpec or RampSineSpec
     force : ForceHoldSpec, HoldCosineSpec or ForceStepsSpec
@@ -198,6 +207,7 @@ class ScenarioSpec:
     force: ForceHoldSpec | HoldCosineSpec | ForceStepsSpec
     t_end: float
     feed_forward: bool | None = None
+    param_overrides: tuple[tuple[str, float], ...] = ()
     force_noise: float = 500.0
     other_noise: tuple[tuple[str, float], ...] = ()
     sensors: bool = True
@@ -250,13 +260,14 @@ SCENARIOS: dict[str, ScenarioSpec] = {
         name='e41', source='Paper E, E.4.1, Figs. E.6-E.9',
         params='paper_e', environment='hard_stop', gains='paper_e', relay=_HYST,
         position=RampSpec(0.03, return_slope=-0.03, home=0.0),
-        force=HoldCosineSpec(3500.0, hold=2.0, fall=3.8), t_end=13.0,
+        force=HoldCosineSpec(3500.0, hold=2.0, fall=5.7), t_end=13.0,
         description='0.03 m/s to the hard stop, 3500 N, cosine down, switch back, ramp home'),
     'e42': ScenarioSpec(
         name='e42', source='Paper E, E.4.2, Figs. E.10-E.13',
         params='paper_e', environment='antagonist', gains='paper_e', relay=_HYST,
-        position=RampSineSpec(x1=0.08, t_ramp=1.5, amplitude=0.03, period=6.0),
-        force=ForceStepsSpec((0.0, 2.0, 4.0), (3375.0, 4500.0, 3150.0)), t_end=14.0,
+        position=RampSineSpec(x1=0.05, t_ramp=1.5, amplitude=0.02, period=6.0),
+        force=ForceStepsSpec((0.0, 2.0, 3.5), (3375.0, 4500.0, 3150.0)), t_end=14.0,
+        param_overrides=(('prv_high', 2.75e6), ('K_bdcv', 1.0e-7)),
         description='dynamic environment: antagonist cylinder, PRV pulse 4-10 s, force steps'),
 }
 
@@ -272,6 +283,13 @@ def get_spec(name_or_spec: str | ScenarioSpec) -> ScenarioSpec:
             from None
 
 
+def scenario_params(spec: ScenarioSpec | str):
+    """``load_params(spec.params, **spec.param_overrides)``."""
+    spec = get_spec(spec)
+    from pwa_plant.hydraulics import load_params
+    return load_params(spec.params, **dict(spec.param_overrides))
+
+
 def make_supervisor(spec: ScenarioSpec | str) -> Supervisor:
     """A fresh supervisor (relay + reference plans) for ``spec``."""
     spec = get_spec(spec)
@@ -282,8 +300,7 @@ def make_controller(spec: ScenarioSpec | str, params=None) -> HybridController:
     """A fresh controller: the spec's gains, the compensator of ``params.deadzone``, the LPF."""
     spec = get_spec(spec)
     if params is None:
-        from pwa_plant.hydraulics import load_params
-        params = load_params(spec.params)
+        params = scenario_params(spec)
     return HybridController(spec.gain_set(), DeadZoneCompensator(params.deadzone),
                             SecondOrderLowPass(spec.lpf_cutoff_hz, 1.0 / DT), u_max=spec.u_max)
 
@@ -301,9 +318,9 @@ def make_plant(spec: ScenarioSpec | str, model: str = 'full_order', seed: int | 
                params=None):
     """A fresh ``HydraulicPlant`` in the spec's environment, with its sensors."""
     spec = get_spec(spec)
-    from pwa_plant.hydraulics import HydraulicPlant, load_params
+    from pwa_plant.hydraulics import HydraulicPlant
     if params is None:
-        params = load_params(spec.params)
+        params = scenario_params(spec)
     return HydraulicPlant(params, model=model, environment=spec.environment,
                           sensors=make_sensors(spec),
                           seed=spec.seed if seed is None else int(seed))
@@ -343,8 +360,7 @@ def run_scenario(name: str | ScenarioSpec, model: str = 'full_order', seed: int 
     spec = get_spec(name)
     if changes:
         spec = spec.replace(**changes)
-    from pwa_plant.hydraulics import load_params
-    params = load_params(spec.params)
+    params = scenario_params(spec)
     seed = spec.seed if seed is None else int(seed)
     plant = make_plant(spec, model, seed, params=params)
     ctl = make_controller(spec, params)

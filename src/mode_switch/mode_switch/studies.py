@@ -237,8 +237,14 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     return out
 
 
+def _finite_or_none(d: dict) -> dict:
+    """Non-finite numbers (e.g. a switch that did not happen) become the string 'none'."""
+    return {k: ('none' if isinstance(v, float) and not np.isfinite(v) else v)
+            for k, v in d.items()}
+
+
 def _public(stats: dict) -> dict:
-    return {k: v for k, v in stats.items() if not k.startswith('_')}
+    return _finite_or_none({k: v for k, v in stats.items() if not k.startswith('_')})
 
 
 def _plot_errors(stats: dict, results, out_dir: Path, prefix: str, title: str) -> list[str]:
@@ -287,8 +293,9 @@ def _plot_errors(stats: dict, results, out_dir: Path, prefix: str, title: str) -
 
 
 def _repeated_study(scenario: str, entry: str, out_dir: Path, quick: bool, title: str,
-                    quick_t_end: float | None, **changes) -> tuple[dict, list[str], list]:
-    seeds = list(range(2)) if quick else list(range(20))
+                    quick_t_end: float | None, quick_seeds: int = 2,
+                    **changes) -> tuple[dict, list[str], list]:
+    seeds = list(range(quick_seeds)) if quick else list(range(20))
     t_end = quick_t_end if quick else None
     results = repeat_scenario(scenario, seeds, t_end=t_end, label=entry, **changes)
     stats = error_statistics(results)
@@ -301,9 +308,11 @@ def _repeated_study(scenario: str, entry: str, out_dir: Path, quick: bool, title
 
 def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
     ours, plots, _ = _repeated_study('e41', 'fig-e8-e9', out_dir, quick,
-                                     'E.4.1 hard stop, Table E.2 gains with FF', 6.0)
+                                     'E.4.1 hard stop, Table E.2 gains with FF', None)
     notes = ('E.4.1 on the full-order model, force noise std 500 N (D.3.4), one run per '
-             'seed (quick: 2 seeds and 6 s, i.e. only the ramp and the force hold). '
+             'seed (quick: 2 seeds). Only the force sensor is noisy (D.3.4 gives no other '
+             'noise level), so the position phase is the same in every run: pos_err_std_mm '
+             'is 0 by construction. '
              'Errors of the 100 Hz low-passed measured signals, mean/std over runs sample by '
              'sample; *_mean = time average of |mean|, *_std = time average of std. The '
              'thesis prints no numbers for Figs. E.8/E.9; it reports one switch each way, '
@@ -315,9 +324,9 @@ def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
 
 def run_fig_e10_e13(out_dir: Path, quick: bool) -> StudyResult:
     ours, plots, _ = _repeated_study('e42', 'fig-e10-e13', out_dir, quick,
-                                     'E.4.2 dynamic environment', 7.0)
+                                     'E.4.2 dynamic environment', 11.0, quick_seeds=1)
     notes = ('E.4.2 on the full-order model with the antagonist environment of pwa_plant '
-             '(PRV high 4-10 s); quick: 2 seeds, 7 s. The position reference after the '
+             '(PRV high 4-10 s); quick: 1 seed, 11 s. The position reference after the '
              'switch back is recomputed from the measured position (offset fading over 2 s). '
              'Ramp amplitude, sinusoid and force-step timing are chosen (not printed). The '
              'thesis reports a switch to force after 4 s and back after 10 s.')
@@ -325,31 +334,44 @@ def run_fig_e10_e13(out_dir: Path, quick: bool) -> StudyResult:
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 
 
+FF_VARIANTS = (
+    # key suffix, changes to the e41 spec, label
+    ('', dict(gains='paper_d'), 'Table D.1 gains, no FF (Paper D structure)'),
+    ('_e2_no_ff', dict(feed_forward=False), 'Table E.2 gains, FF removed'),
+    ('_with_ff', dict(), 'Table E.2 gains with FF (E.22)'),
+    ('_d1_with_ff', dict(gains='paper_d', feed_forward=True), 'Table D.1 gains plus FF'),
+)
+
+
 def run_ff_limit_cycle(out_dir: Path, quick: bool) -> StudyResult:
     seeds = [0] if quick else [0, 1, 2, 3, 4]
-    with_ff = repeat_scenario('e41', seeds[:1], t_end=None, label='ff-limit-cycle (FF)')
-    no_ff = repeat_scenario('e41', seeds, t_end=None, label='ff-limit-cycle (no FF)',
-                            feed_forward=False)
-    ind = [r.indicators for r in no_ff]
-    ours = {
-        'switches_to_force': int(max(i['switches_to_force'] for i in ind)),
-        'switches_to_position': int(max(i['switches_to_position'] for i in ind)),
-        'switches_to_force_with_ff': int(with_ff[0].indicators['switches_to_force']),
-        'switches_to_position_with_ff': int(with_ff[0].indicators['switches_to_position']),
-        'final_position_mm': float(np.mean([r.loop.true('x')[-1] for r in no_ff]) * 1e3),
-        'runs': len(no_ff),
-    }
-    r = no_ff[0].loop
-    after = r.t >= (ind[0]['t_switch_position_s'] if np.isfinite(ind[0]['t_switch_position_s'])
-                    else r.t[-1])
-    ours['u_saturated_fraction_after_switch_back'] = float(
-        np.mean(np.abs(r.u[after]) >= 0.999)) if after.any() else 0.0
+    ours: dict = {}
+    runs = {}
+    for suffix, changes, label in FF_VARIANTS:
+        res = repeat_scenario('e41', seeds, label=f'ff-limit-cycle {label}', **changes)
+        runs[suffix] = res
+        ind = [r.indicators for r in res]
+        ours[f'switches_to_force{suffix}'] = int(max(i['switches_to_force'] for i in ind))
+        ours[f'switches_to_position{suffix}'] = int(max(i['switches_to_position'] for i in ind))
+        ours[f'final_position_mm{suffix}'] = float(
+            np.mean([r.loop.true('x')[-1] for r in res]) * 1e3)
+        ours[f't_switch_position_s{suffix}'] = float(np.mean([i['t_switch_position_s']
+                                                              for i in ind]))
+    r = runs[''][0].loop
+    tp = runs[''][0].indicators['t_switch_position_s']
+    after = r.t >= tp
+    ours['u_saturated_fraction_after_switch_back'] = float(np.mean(np.abs(r.u[after]) >= 0.999))
+    i0 = int(np.argmax(after))
+    ours['u_c_at_switch_back'] = float(r.u_c[i0])
+    ours['minus_k1_x_at_switch_back'] = float(-73.3 * r.true('x')[i0])
+    ours['runs_per_variant'] = len(seeds)
     plt = _plt()
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
-    for res, lab in ((with_ff[0].loop, 'with FF (E.22)'), (r, 'without FF')):
-        axes[0].plot(res.t, res.true('x') * 1e3, lw=0.8, label=lab)
-        axes[1].plot(res.t, res.true('f_l'), lw=0.8, label=lab)
-        axes[2].step(res.t, res.mode, where='post', lw=0.8, label=lab)
+    for suffix, _, label in FF_VARIANTS[:3]:
+        res = runs[suffix][0].loop
+        axes[0].plot(res.t, res.true('x') * 1e3, lw=0.8, label=label)
+        axes[1].plot(res.t, res.true('f_l'), lw=0.8, label=label)
+        axes[2].step(res.t, res.mode, where='post', lw=0.8, label=label)
     axes[0].set_ylabel('x [mm]')
     axes[1].set_ylabel('F_L [N]')
     axes[2].set_ylabel('h')
@@ -359,12 +381,19 @@ def run_ff_limit_cycle(out_dir: Path, quick: bool) -> StudyResult:
     name = 'ff-limit-cycle_runs.png'
     fig.savefig(out_dir / name, dpi=110)
     plt.close(fig)
-    notes = ('E.4.1 with the Table E.2 gains but FF = 0 (the Paper D structure), vs with FF. '
-             'Chapter 3.1: without FF, at the force -> position switch the state feedback '
-             '-K1 x on the displaced rod, the reset integrator and the new gains drove the '
-             'rig into a limit cycle of switching between the modes.')
-    thesis = {'switches_to_force_with_ff': 1, 'switches_to_position_with_ff': 1}
-    return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=[name])
+    notes = ('E.4.1 (full-order model, force noise std 500 N) without the feed-forward term. '
+             'Main keys: the Paper D structure (Table D.1 gains, FF = 0) - the force phase '
+             'holds 3500 N, but at the switch back u_c = -K1 x - K3 P_L with the integrator '
+             'reset saturates the valve (u_c_at_switch_back, minus_k1_x_at_switch_back), the '
+             'rod shoots back, the integrator winds up and drives it into the stop again: '
+             'the limit cycle of switching between the modes described in Chapter 3.1. '
+             '*_e2_no_ff: the Table E.2 gains with FF removed already lose the contact '
+             '(-K4 F_L - K3 P_L without FF pulls the rod back), also a mode limit cycle. '
+             '*_with_ff and *_d1_with_ff: with FF = K1 / K4 both gain sets switch once each '
+             'way and return home. The thesis prints no switch counts.')
+    thesis = {'switches_to_force_with_ff': 1, 'switches_to_position_with_ff': 1,
+              'final_position_mm_with_ff': 0.0}
+    return StudyResult(ours=_finite_or_none(ours), thesis=thesis, notes=notes, plots=[name])
 
 
 # ----------------------------------------------------------------------- Table D.2
@@ -427,4 +456,5 @@ def run_table_d2(out_dir: Path, quick: bool) -> StudyResult:
              'a sample count (e.g. 1.25e9 / 178e3 = 7022 samples); the integral int e^2 dt of '
              '(D.17) is under ise_integral_*. The thesis indicators come from rig '
              'measurements, ours from the simulated rig.')
-    return StudyResult(ours=ours, thesis=dict(TABLE_D2), notes=notes, plots=plots)
+    return StudyResult(ours=_finite_or_none(ours), thesis=dict(TABLE_D2), notes=notes,
+                       plots=plots)
