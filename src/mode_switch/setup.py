@@ -27,6 +27,7 @@ setup(
     entry_points={
         'console_scripts': [
             # EXECUTABLES (mode_switch) -- keep one per line, sorted
+            'supervisor = mode_switch.node:main',
         ],
     },
 )

@@ -27,6 +27,7 @@ setup(
     entry_points={
         'console_scripts': [
             # EXECUTABLES (pwa_controller) -- keep one per line, sorted
+            'controller = pwa_controller.node:main',
             'design = pwa_controller.design.cli:main',
         ],
     },

@@ -27,6 +27,7 @@ setup(
     entry_points={
         'console_scripts': [
             # EXECUTABLES (pwa_plant) -- keep one per line, sorted
+            'hydraulic_plant = pwa_plant.node:main',
         ],
     },
 )

@@ -1,0 +1,255 @@
+"""What every lockstep node shares at run time (rclpy): creation, spinning, faults, exit.
+
+A node of the graph is a *participant*: an object with an rclpy ``node``, a list ``fast`` of
+``(subscription, callback)`` pairs on its lockstep topics, ``tick(now)`` for its wall-clock
+timeouts, and ``finished`` / ``exit_code``. :func:`spin` runs one or several participants
+(several = composed in one process) until all are finished or the process is signalled:
+
+``mode='fast'`` (default)
+    waits on a wait set that holds only the lockstep subscriptions and takes their messages
+    itself; the executor (parameter services, everything else) is serviced every
+    ``service_period`` seconds. This skips most of the executor's per-message cost.
+``mode='executor'``
+    plain ``SingleThreadedExecutor.spin_once`` (for comparison; see benchmarks/bench_graph.py).
+
+SIGINT and SIGTERM set a stop flag (rclpy's own handlers are not installed), so the loop
+returns within one wait period and the caller closes what it holds (the recorder its bag).
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+import time
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any
+
+from .topics_base import RUN_INFO_TOPIC, RUN_STATUS, RunState, lockstep_qos, to_msg
+
+__all__ = ['FaultLog', 'SpinStats', 'StopFlag', 'create_node', 'publish_run_info',
+           'publish_status', 'main_wrapper', 'spin']
+
+_WAIT_NS = 20_000_000   # 20 ms: bound of signal and timeout latency
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (installed by :meth:`install`)."""
+
+    def __init__(self) -> None:
+        self.set = False
+        self.signal: int | None = None
+
+    def install(self) -> StopFlag:
+        """Route SIGINT and SIGTERM to this flag."""
+        def _handler(signum, _frame):
+            self.set = True
+            self.signal = signum
+        signal.signal(signal.SIGINT, _handler)
+        signal.signal(signal.SIGTERM, _handler)
+        return self
+
+
+class FaultLog:
+    """Counts rejected messages per reason and logs them (first ones, then every 1000th)."""
+
+    def __init__(self, logger: Any) -> None:
+        self.logger = logger
+        self.count = 0
+        self.by_kind: dict[str, int] = {}
+
+    def __call__(self, kind: str, text: str) -> None:
+        self.count += 1
+        n = self.by_kind.get(kind, 0) + 1
+        self.by_kind[kind] = n
+        if n <= 5 or n % 1000 == 0:
+            self.logger.warning(f'rejected ({kind} #{n}): {text}')
+
+
+def create_node(name: str, context: Any = None, *, sim_time: bool = True,
+                parameter_services: bool = True, cli_args: Sequence[str] | None = None) -> Any:
+    """An rclpy node with ``use_sim_time`` set (overridable from the parameter file)."""
+    from rclpy.node import Node
+    from rclpy.parameter import Parameter
+
+    overrides = [Parameter('use_sim_time', value=bool(sim_time))] if sim_time else []
+    return Node(name, context=context, parameter_overrides=overrides,
+                start_parameter_services=parameter_services,
+                automatically_declare_parameters_from_overrides=False,
+                cli_args=list(cli_args) if cli_args is not None else None)
+
+
+def publish_run_info(node: Any, parameters: dict[str, Any]) -> Any:
+    """Publish the node's settings once on ``run_info`` (transient-local) and return the
+    publisher (keep it alive for late joiners)."""
+    from std_msgs.msg import String
+
+    pub = node.create_publisher(String, RUN_INFO_TOPIC, lockstep_qos(depth=20))
+    pub.publish(String(data=json.dumps({'node': node.get_name(), 'parameters': parameters},
+                                       sort_keys=True, default=str)))
+    return pub
+
+
+def publish_status(pub: Any, k: int, dt: float, state: RunState, steps: int,
+                   faults: int) -> None:
+    """Publish one ``run_status`` message (:data:`~pwa_plant.topics_base.RUN_STATUS`)."""
+    pub.publish(to_msg(RUN_STATUS, [float(k), k * dt, float(int(state)), float(steps),
+                                    float(faults)]))
+
+
+class SpinStats:
+    """Where a spin loop's wall-clock time went (seconds), for the benchmark."""
+
+    def __init__(self) -> None:
+        self.wait = 0.0        # blocked in the wait set (waiting for another node / DDS)
+        self.take = 0.0        # rcl take + conversion to a Python message
+        self.callbacks = 0.0   # node callbacks: checks, core step, publish
+        self.executor = 0.0    # executor passes (parameter services, clock, timers)
+        self.ticks = 0.0       # timeouts, watchdogs, flushes
+        self.wakeups = 0
+        self.messages = 0
+        self.total = 0.0
+
+    def as_dict(self) -> dict[str, float]:
+        """All figures, plus per-message microseconds."""
+        d = dict(vars(self))
+        n = max(self.messages, 1)
+        for k in ('wait', 'take', 'callbacks', 'executor', 'ticks'):
+            d[f'{k}_us_per_message'] = 1e6 * getattr(self, k) / n
+        return d
+
+
+def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None = None,
+         service_period: float = 0.05, context: Any = None,
+         stats: SpinStats | None = None) -> SpinStats:
+    """Run participants until every one is ``finished``, ``stop`` is set or ROS shuts down.
+
+    Parameters
+    ----------
+    participants : iterable
+        Objects with ``node``, ``fast`` [(subscription, callback)], ``tick(now)``,
+        ``finished``.
+    mode : {'fast', 'executor'}
+        See the module docstring.
+    stop : StopFlag, optional
+        Signal flag; the loop returns when it is set.
+    service_period : float
+        Seconds between executor passes in fast mode.
+    context : rclpy.Context, optional
+        The context the nodes live in (default: the global one).
+    stats : SpinStats, optional
+        Accumulates where the time goes (returned).
+    """
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
+
+    parts = list(participants)
+    if mode not in ('fast', 'executor'):
+        raise ValueError(f"spin: mode must be 'fast' or 'executor', got {mode!r}")
+    ctx = context if context is not None else parts[0].node.context
+    executor = SingleThreadedExecutor(context=ctx)
+    for p in parts:
+        executor.add_node(p.node)
+    subs = [(sub, cb) for p in parts for sub, cb in p.fast]
+    ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle) if subs else None
+    handles = [(sub.handle, sub.msg_type, sub.raw, cb) for sub, cb in subs]
+    last_service = 0.0
+    st = stats if stats is not None else SpinStats()
+    clock = time.perf_counter
+    t_start = clock()
+    try:
+        while ctx.ok() and not (stop is not None and stop.set):
+            t0 = clock()
+            now = time.monotonic()
+            for p in parts:
+                p.tick(now)
+            t1 = clock()
+            st.ticks += t1 - t0
+            if all(p.finished for p in parts):
+                break
+            if mode == 'executor' or ws is None:
+                executor.spin_once(timeout_sec=_WAIT_NS * 1e-9)
+                st.executor += clock() - t1
+                continue
+            if now - last_service >= service_period:
+                executor.spin_once(timeout_sec=0.0)
+                last_service = time.monotonic()
+                t2 = clock()
+                st.executor += t2 - t1
+                t1 = t2
+            ws.clear_entities()
+            for h, _t, _r, _cb in handles:
+                ws.add_subscription(h)
+            ws.wait(_WAIT_NS)
+            ready = ws.get_ready_entities('subscription')
+            t2 = clock()
+            st.wait += t2 - t1
+            if not ready:
+                continue
+            st.wakeups += 1
+            for h, msg_type, raw, cb in handles:
+                if h.pointer in ready:
+                    t3 = clock()
+                    got = h.take_message(msg_type, raw)
+                    t4 = clock()
+                    st.take += t4 - t3
+                    if got is not None:
+                        st.messages += 1
+                        cb(got[0])
+                        st.callbacks += clock() - t4
+        st.total = clock() - t_start
+        return st
+    finally:
+        for p in parts:
+            executor.remove_node(p.node)
+        executor.shutdown(timeout_sec=0.0)
+
+
+def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence[str] | None,
+                 spin_mode: Callable[[Sequence[Any]], str] | None = None) -> int:
+    """The ``main()`` of a lockstep executable: init, build participants, spin, clean up.
+
+    ``build(context, stop) -> participants``; ``spin_mode(participants) -> 'fast'|'executor'``.
+    Returns the process exit code: the largest ``exit_code`` of the participants, 130 after
+    SIGINT/SIGTERM with a participant unfinished, 2 for a bad parameter (message printed).
+    """
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    argv = list(sys.argv if args is None else args)
+    ctx = rclpy.Context()
+    rclpy.init(args=argv, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag().install()
+    parts: Sequence[Any] = ()
+    code = 0
+    try:
+        try:
+            parts = build(ctx, stop)
+        except ValueError as exc:
+            print(f'error: {exc}', file=sys.stderr)
+            return 2
+        mode = spin_mode(parts) if spin_mode is not None else 'fast'
+        st = spin(parts, mode=mode, stop=stop, context=ctx)
+        if parts:
+            d = st.as_dict()
+            parts[0].node.get_logger().info(
+                'spin ({}): {:.2f} s total, wait {:.2f} s, take {:.2f} s, callbacks {:.2f} s, '
+                'executor {:.2f} s, {} messages, {} wakeups'.format(
+                    mode, d['total'], d['wait'], d['take'], d['callbacks'], d['executor'],
+                    d['messages'], d['wakeups']))
+        for p in parts:
+            close = getattr(p, 'close', None)
+            if close is not None:
+                close()
+        codes = [int(getattr(p, 'exit_code', 0)) for p in parts]
+        code = max(codes) if codes else 0
+        if stop.set and not all(p.finished for p in parts):
+            code = max(code, 130)
+    finally:
+        for p in parts:
+            try:
+                p.node.destroy_node()
+            except Exception:  # noqa: BLE001 - best effort at exit
+                pass
+        rclpy.try_shutdown(context=ctx)
+    return code
