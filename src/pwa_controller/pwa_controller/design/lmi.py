@@ -1,0 +1,412 @@
+"""Piecewise-quadratic Lyapunov functions for PWA systems: the SDP (1.27)-(1.29).
+
+For a :class:`pwa_plant.pwa.PWASystem` (cells ``q`` with ``x_dot = A_q x + f_q``) find a
+symmetric ``T`` and symmetric, entry-wise non-negative ``U_q``, ``W_q`` with
+
+- ``q`` in ``I_0`` (cell holds the origin, ``f_q = 0``): ``P_q = F_q^T T F_q`` and
+  ``A_q^T P_q + P_q A_q + E_q^T U_q E_q < 0``, ``P_q - E_q^T W_q E_q > 0``  (1.28);
+- ``q`` in ``I_1``: ``P̄_q = F̄_q^T T F̄_q`` and the same with ``Ā_q``, ``Ē_q``  (1.29),
+
+where ``Ē_q`` (cell bounding, (1.23)-(1.24)) and ``F̄_q`` (continuity, (1.25)-(1.26)) come
+from ``PWASystem.cell_bounding`` / ``continuity_matrices``: the one implementation of those
+matrices in the project. ``L(x) = [x; 1]^T P̄_q [x; 1]`` is then a continuous piecewise
+quadratic Lyapunov function and the equilibrium at the origin is exponentially stable.
+
+Solver: cvxpy with Clarabel. Clarabel is a maintained interior-point solver for conic
+programmes (semidefinite cones included) published as a pure wheel (no system BLAS or
+licence), and it returns primal/dual infeasibility certificates; cvxpy keeps the LMIs
+readable. Because the constraints are homogeneous in ``(T, U, W)``, strict feasibility is
+posed with margin 1 on the state part (``<= -diag(I, 0)``, ``>= diag(I, 0)``) after
+scaling the states (diagonal balancing) and time (dividing by the largest eigenvalue
+modulus), so that one margin fits every cell.
+
+The solver's word is not taken: :func:`pwq_lyapunov` recomputes every LMI from the returned
+matrices and checks its eigenvalues and the signs of ``U_q, W_q``. A solver "optimal" whose
+check fails is reported as ``inconclusive``; a solver error or a malformed problem raises
+``ValueError`` with the reason, never a solver traceback.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg
+
+from . import models as dm
+
+__all__ = ['LMIResult', 'pwq_lyapunov', 'common_quadratic', 'stable_linear_system',
+           'diode_loop_pwa', 'project_cases', 'lmi_study']
+
+_SOLVER = 'CLARABEL'
+
+
+@dataclass(frozen=True)
+class LMIResult:
+    """Outcome of an SDP: ``status`` is ``'feasible'``, ``'infeasible'`` or ``'inconclusive'``.
+
+    ``margins[name]`` holds, per cell, ``(max eig of dec + I/2, min eig of pos - I/2)`` in
+    the scaled coordinates (``I`` on the state part), recomputed from the returned
+    matrices; ``feasible`` is True only when the first is <= 0 and the second >= 0 in every
+    cell (so ``L_dot <= -|z|^2/2``, ``L >= |z|^2/2``) and every multiplier is non-negative.
+    """
+
+    status: str
+    solver_status: str
+    feasible: bool
+    margins: dict[str, tuple[float, float]] = field(default_factory=dict)
+    T: np.ndarray | None = None
+    P: dict[str, np.ndarray] = field(default_factory=dict)   # in the original coordinates
+    detail: str = ''
+    expected: bool | None = None
+
+    @property
+    def expected_ok(self) -> bool:
+        """True when no expectation was set or the outcome matches it."""
+        return self.expected is None or self.expected == self.feasible
+
+    def summary(self) -> str:
+        """One line: status, solver status, worst margins, expectation."""
+        worst = ''
+        if self.margins:
+            dec = max(m[0] for m in self.margins.values())
+            pos = min(m[1] for m in self.margins.values())
+            worst = f'; worst eigenvalues: decrease {dec:.3g}, positivity {pos:.3g}'
+        exp = '' if self.expected is None else (
+            f'; expected {"feasible" if self.expected else "infeasible"}: '
+            f'{"ok" if self.expected_ok else "MISMATCH"}')
+        return f'{self.status} (solver: {self.solver_status}){worst}{exp}'
+
+
+def _scaling(system) -> tuple[np.ndarray, float]:
+    """Diagonal state scaling ``x = D z`` and time scale for the whole PWA system."""
+    n = system.n_x
+    M = np.zeros((n, n))
+    for q in range(len(system.cells)):
+        M += np.abs(system.cells[q].A)
+    M += 1e-300
+    _, (s, _) = scipy.linalg.matrix_balance(M, permute=False, separate=True)
+    D = np.diag(s)
+    Di = np.diag(1.0 / s)
+    w = max(max(float(np.max(np.abs(np.linalg.eigvals(Di @ c.A @ D))))
+                for c in system.cells), 1e-12)
+    return D, w
+
+
+def _margin(dim: int, n: int) -> np.ndarray:
+    """``I`` on the state part: ``diag(1, ..., 1, 0)`` in the extended coordinates.
+
+    In a cell of ``I_1`` the extended form vanishes at ``x_bar = (0, 1)`` when ``f_q = 0``
+    (a one-sided cell has ``e^T U e >= 0``), so a margin on the whole of ``R^(n+1)`` would
+    make even a linear system infeasible; ``L_dot <= -|x|^2``, ``L >= |x|^2`` is what
+    exponential stability needs.
+    """
+    m = np.zeros((dim, dim))
+    m[:n, :n] = np.eye(n)
+    return m
+
+
+def _sym_nonneg(cp, m: int, name: str, cons: list):
+    if m == 0:
+        return None
+    X = cp.Variable((m, m), symmetric=True, name=name)
+    cons.append(X >= 0)
+    return X
+
+
+def _domain_rows(system) -> np.ndarray:
+    """``[e_i, -lo_i]`` and ``[-e_i, hi_i]`` for every state bound of ``system.domain``."""
+    n = system.n_x
+    rows = []
+    for i, (lo, hi) in enumerate(np.asarray(system.domain, float)[:n]):
+        r = np.zeros(n + 1)
+        r[i], r[-1] = 1.0, -lo
+        rows.append(r)
+        r = np.zeros(n + 1)
+        r[i], r[-1] = -1.0, hi
+        rows.append(r)
+    return np.array(rows)
+
+
+def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: bool = False,
+                 eps_rel: float = 1e-7) -> LMIResult:
+    """Search a piecewise quadratic Lyapunov function (1.27)-(1.29) for ``system``.
+
+    Parameters
+    ----------
+    system : pwa_plant.pwa.PWASystem
+        Autonomous (or with a constant input ``u`` folded into the affine terms), the
+        equilibrium under study at the origin, with a ``domain`` (needed for the continuity
+        matrices). Cells holding the origin must have ``f_q = 0``.
+    u : array, optional
+        Constant input.
+    expected : bool, optional
+        The known answer, stored in the result (for the project's test cases).
+    bound_domain : bool
+        Add the faces of ``system.domain`` to the cell bounding of every ``I_1`` cell, so
+        the S-procedure sees bounded cells. Without it an unbounded one-sided cell has
+        ``E_q^T U_q E_q = u e e^T >= 0``, which relaxes nothing, and the affine cross terms
+        of a shifted PWA system make (1.29) infeasible even for globally stable loops (the
+        diode loop at 0.025 V is an example). The certificate then proves decrease on the
+        domain only: a local result over the operating range, which is what Ch. 4 asks for
+        (the region of attraction is the largest sublevel set of L inside the domain, not
+        computed here).
+    eps_rel : float
+        A certificate counts only if the margins are at least this fraction of the size of
+        the matrices involved (guards against numerically meaningless "solutions").
+
+    Raises
+    ------
+    ValueError
+        No cells, a cell of ``I_0`` with a non-zero affine term (the origin is not an
+        equilibrium), dimension mismatches, or a solver failure (named).
+    """
+    import cvxpy as cp
+
+    cells = getattr(system, 'cells', None)
+    if not cells:
+        raise ValueError('pwq_lyapunov: the system has no cells')
+    n = system.n_x
+    try:
+        Fbar = system.continuity_matrices(u)
+    except ValueError as exc:
+        raise ValueError(f'pwq_lyapunov: continuity matrices: {exc}') from None
+    D, w = _scaling(system)
+    Di = np.diag(1.0 / np.diag(D))
+    Dbar = scipy.linalg.block_diag(D, [[1.0]])
+    k_rows = Fbar[0].shape[0]
+    T = cp.Variable((k_rows, k_rows), symmetric=True, name='T')
+    cons: list = []
+    exprs = []
+    for q, c in enumerate(cells):
+        i0 = system.contains_origin(q, u)
+        Abar = system.extended_A(q, u)
+        Ebar = system.cell_bounding(q, u)
+        if bound_domain and not i0:
+            Ebar = np.vstack([Ebar, _domain_rows(system)])
+        F = Fbar[q]
+        if F.shape != (k_rows, n + 1):
+            raise ValueError(f'pwq_lyapunov: continuity matrix of cell {c.name!r} has shape '
+                             f'{F.shape}, expected {(k_rows, n + 1)}')
+        # scaled coordinates z = D^-1 x, tau = w t
+        Ab = (np.linalg.inv(Dbar) @ Abar @ Dbar) / w
+        Eb = Ebar @ Dbar
+        Fb = F @ Dbar
+        if i0:
+            if np.linalg.norm(Abar[:n, n]) > 1e-9 * max(1.0, np.linalg.norm(Abar[:n, :n])):
+                raise ValueError(f'pwq_lyapunov: cell {c.name!r} holds the origin but its '
+                                 f'affine term is {Abar[:n, n].tolist()}: the origin is not '
+                                 'an equilibrium (shift the coordinates first)')
+            if np.linalg.norm(Fb[:, n]) > 1e-9:
+                raise ValueError(f'pwq_lyapunov: continuity matrix of cell {c.name!r} (I_0) '
+                                 'has a non-zero last column, against (1.26)')
+            A_, E_, F_ = Ab[:n, :n], Eb[:, :n], Fb[:, :n]
+        else:
+            A_, E_, F_ = Ab, Eb, Fb
+        m = E_.shape[0]
+        P = F_.T @ T @ F_
+        U = _sym_nonneg(cp, m, f'U_{c.name}', cons)
+        W = _sym_nonneg(cp, m, f'W_{c.name}', cons)
+        dec = A_.T @ P + P @ A_
+        pos = P
+        if U is not None:
+            dec = dec + E_.T @ U @ E_
+            pos = pos - E_.T @ W @ E_
+        dim = A_.shape[0]
+        dec = 0.5 * (dec + dec.T)
+        pos = 0.5 * (pos + pos.T)
+        I_bar = _margin(dim, n)
+        cons.append(dec << -I_bar)
+        cons.append(pos >> I_bar)
+        exprs.append((c.name, i0, A_, E_, F_, U, W))
+    prob = cp.Problem(cp.Minimize(0), cons)
+    try:
+        prob.solve(solver=_SOLVER)
+    except cp.error.SolverError as exc:
+        raise ValueError(f'pwq_lyapunov: the solver {_SOLVER} failed ({exc}); the SDP is '
+                         'probably ill-posed (check the scaling of the model)') from None
+    except cp.error.DCPError as exc:  # pragma: no cover - construction bug
+        raise ValueError(f'pwq_lyapunov: the SDP is not well-formed: {exc}') from None
+    status = str(prob.status)
+    if status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE):
+        return LMIResult('infeasible', status, False, detail='the solver returned an '
+                         'infeasibility certificate', expected=expected)
+    if T.value is None:
+        return LMIResult('inconclusive', status, False, detail='no solution returned',
+                         expected=expected)
+    Tv = 0.5 * (T.value + T.value.T)
+    margins = {}
+    ok = True
+    Ps = {}
+    scale = max(1.0, float(np.max(np.abs(Tv))))
+    for name, i0, A_, E_, F_, U, W in exprs:
+        P = F_.T @ Tv @ F_
+        dec = A_.T @ P + P @ A_
+        pos = P.copy()
+        if U is not None:
+            Uv, Wv = U.value, W.value
+            if np.min(Uv) < -1e-9 * scale or np.min(Wv) < -1e-9 * scale:
+                ok = False
+            Uv = np.maximum(Uv, 0.0)   # the certificate uses the non-negative part
+            Wv = np.maximum(Wv, 0.0)
+            dec = dec + E_.T @ Uv @ E_
+            pos = pos - E_.T @ Wv @ E_
+        # certificate with half the imposed margin (the other half absorbs solver tolerance):
+        # x_bar^T dec x_bar <= -|x|^2 / 2 and x_bar^T pos x_bar >= |x|^2 / 2 for every x_bar
+        half = 0.5 * _margin(dec.shape[0], n)
+        ev_dec = float(np.max(np.linalg.eigvalsh(0.5 * (dec + dec.T) + half)))
+        ev_pos = float(np.min(np.linalg.eigvalsh(0.5 * (pos + pos.T) - half)))
+        margins[name] = (ev_dec, ev_pos)
+        size = max(1.0, float(np.max(np.abs(dec))), float(np.max(np.abs(pos))))
+        if not (ev_dec <= eps_rel * size and ev_pos >= -eps_rel * size):
+            ok = False
+        # back to the original coordinates: L = z^T P z, z = D^-1 x (time scale irrelevant)
+        Tr = (np.linalg.inv(Dbar) if not i0 else Di)
+        Ps[name] = Tr.T @ P @ Tr
+    if ok:
+        return LMIResult('feasible', status, True, margins, Tv, Ps,
+                         detail='certificate checked by eigenvalues', expected=expected)
+    return LMIResult('inconclusive', status, False, margins, Tv, Ps,
+                     detail='the solver reported a solution but the recomputed LMIs are not '
+                            'strictly satisfied', expected=expected)
+
+
+def common_quadratic(As: Sequence[np.ndarray], expected: bool | None = None) -> LMIResult:
+    """A common quadratic Lyapunov function ``P > 0``, ``A_i^T P + P A_i < 0`` for all ``i``."""
+    import cvxpy as cp
+
+    As = [np.asarray(A, float) for A in As]
+    if not As:
+        raise ValueError('common_quadratic: no matrices given')
+    n = As[0].shape[0]
+    for i, A in enumerate(As):
+        if A.shape != (n, n):
+            raise ValueError(f'common_quadratic: matrix {i} has shape {A.shape}, expected '
+                             f'{(n, n)}')
+    w = max(float(np.max(np.abs(np.linalg.eigvals(A)))) for A in As) or 1.0
+    P = cp.Variable((n, n), symmetric=True)
+    cons = [P >> np.eye(n)] + [(A.T / w) @ P + P @ (A / w) << -np.eye(n) for A in As]
+    prob = cp.Problem(cp.Minimize(0), cons)
+    try:
+        prob.solve(solver=_SOLVER)
+    except cp.error.SolverError as exc:
+        raise ValueError(f'common_quadratic: the solver {_SOLVER} failed ({exc})') from None
+    if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) or P.value is None:
+        return LMIResult('infeasible', str(prob.status), False, expected=expected)
+    Pv = 0.5 * (P.value + P.value.T)
+    margins = {f'A{i + 1}': (float(np.max(np.linalg.eigvalsh(A.T @ Pv + Pv @ A))),
+                             float(np.min(np.linalg.eigvalsh(Pv)))) for i, A in enumerate(As)}
+    ok = all(d < 0 and p > 0 for d, p in margins.values())
+    return LMIResult('feasible' if ok else 'inconclusive', str(prob.status), ok, margins, Pv,
+                     {'P': Pv}, expected=expected)
+
+
+# --- the project's PWA systems ----------------------------------------------------------------
+
+def stable_linear_system():
+    """A one-cell PWA system with a stable (Hurwitz) matrix: the trivially feasible case."""
+    from pwa_plant.pwa.system import Cell, PWASystem
+
+    A = np.array([[0.0, 1.0], [-4.0, -0.5]])   # poles -0.25 +- 1.98j
+    return PWASystem([Cell('all', np.zeros((0, 3)), A, None, np.zeros(2))], 2, 0,
+                     domain=[(-1.0, 1.0), (-1.0, 1.0)])
+
+
+# The operating range the diode-loop certificates cover (absolute coordinates): the Table B.6
+# cells were identified on 0-0.5 V (B.4); the simulated loop of B.6 stays within these
+# voltages and currents of a few mA; |x3| (V s) stays small. Project's choice, see lmi_study.
+DIODE_DOMAIN = ((-0.1, 0.7),     # x1 [V]
+                (-0.05, 0.05),   # x2 [A]
+                (-0.05, 0.05))   # x3 [V s]
+
+
+def diode_loop_pwa(r: float, loop: dm.DiodeLoopConstants = dm.DIODE_V3_TABLE_B5,
+                   characteristic=dm.TABLE_B6_CELLS, domain=DIODE_DOMAIN):
+    """The closed diode loop (B.13)-(B.18) at reference ``r`` as a PWA system about its
+    equilibrium, and the equilibrium.
+
+    The reference is folded into the affine terms, as PWLTool needs (B.8); the coordinates
+    are shifted to the equilibrium ``x*`` (x1* = r, x2* = h(r), x3* from the second row),
+    so the cell holding it has no affine term. Cells are the slabs of Table B.6 along x1.
+
+    Returns
+    -------
+    (PWASystem, x_star, cell_name)
+    """
+    from pwa_plant.pwa.system import Cell, PWASystem, slab_cells
+
+    r = float(r)
+    q_star = characteristic.cell(r)
+    i_star = float(characteristic(r))
+    x_star = np.array([r, i_star, -((1.0 + loop.k1) * r + (loop.R + loop.k2) * i_star)
+                       / loop.ki])
+    breaks = [b - r for b in characteristic.breaks]
+    Gs = slab_cells(breaks, 0, 3)
+    cells = []
+    for q, (k, d) in enumerate(zip(characteristic.slopes, characteristic.offsets)):
+        model = dm.diode_cell_model(k, d, loop)
+        f = model.A @ x_star + model.B[:, 0] * r + model.f
+        if q == q_star:
+            f = np.zeros(3)   # exact: x* is the equilibrium of this cell
+        cells.append(Cell(characteristic.names[q], Gs[q], model.A, None, f))
+    dom = np.asarray(domain, float)
+    if dom.shape != (3, 2) or np.any(dom[:, 0] >= dom[:, 1]):
+        raise ValueError(f'diode_loop_pwa: domain must be three (lo, hi) pairs, got {domain}')
+    if not np.all((dom[:, 0] < x_star) & (x_star < dom[:, 1])):
+        raise ValueError(f'diode_loop_pwa: the equilibrium {x_star.tolist()} lies outside the '
+                         f'domain {dom.tolist()}')
+    dom = dom - x_star[:, None]
+    return PWASystem(cells, 3, 0, domain=[tuple(d) for d in dom]), x_star, \
+        characteristic.names[q_star]
+
+
+def project_cases(which: str = 'all') -> dict[str, LMIResult]:
+    """The SDPs with known answers: ``linear``, ``switched`` (1.14), ``diode`` (B.13)-(B.18)."""
+    from pwa_plant.pwa.examples import A1_SWITCHED, A2_SWITCHED, switched_system
+
+    if which not in ('all', 'linear', 'switched', 'diode'):
+        raise ValueError(f"case must be all, linear, switched or diode, got {which!r}")
+    out: dict[str, LMIResult] = {}
+    if which in ('all', 'linear'):
+        out['stable linear system'] = pwq_lyapunov(stable_linear_system(), expected=True)
+    if which in ('all', 'switched'):
+        out['switched (1.14), common quadratic'] = common_quadratic(
+            [A1_SWITCHED, A2_SWITCHED], expected=False)
+        out['switched (1.14), piecewise quadratic'] = pwq_lyapunov(switched_system(),
+                                                                   expected=False)
+    if which in ('all', 'diode'):
+        for r, exp in ((0.025, True), (0.2, False), (0.5, True)):
+            sys_, _, cell = diode_loop_pwa(r)
+            out[f'diode loop r = {r} V (equilibrium in cell {cell})'] = pwq_lyapunov(
+                sys_, expected=exp, bound_domain=True)
+    return out
+
+
+def lmi_study(out_dir: Path, quick: bool):
+    """The ``lmi-pwa`` reproduce entry."""
+    from pwa_plant.reproduce_api import StudyResult
+
+    res = project_cases('all')
+    keys = {'feasible_linear': 'stable linear system',
+            'feasible_switched_1_14': 'switched (1.14), piecewise quadratic',
+            'feasible_common_quadratic_1_14': 'switched (1.14), common quadratic'}
+    ours = {k: int(res[v].feasible) for k, v in keys.items()}
+    for r, key in ((0.025, 'feasible_diode_0025'), (0.2, 'feasible_diode_0200'),
+                   (0.5, 'feasible_diode_0500')):
+        name = next(n for n in res if n.startswith(f'diode loop r = {r} V'))
+        ours[key] = int(res[name].feasible)
+    notes = '; '.join(f'{n}: {r.summary()}' for n, r in res.items())
+    thesis = {'feasible_switched_1_14': 0, 'feasible_common_quadratic_1_14': 0,
+              'feasible_diode_0025': 1, 'feasible_diode_0500': 1, 'feasible_diode_0200': 0}
+    return StudyResult(ours=ours, thesis=thesis, notes=(
+        'Piecewise-quadratic Lyapunov SDP (1.27)-(1.29), cvxpy + Clarabel, every certificate '
+        're-checked by eigenvalues. Expected answers: stable linear system feasible; (1.14) '
+        'is unstable under switching (Fig. 1.5c), so neither a common nor a piecewise '
+        'quadratic function can exist; diode loop (Table B.5 gains, Table B.6 cells with '
+        'd_II = 0.0048) stable at 0.025 V and 0.5 V (B.6.2), limit cycle at 0.2 V; the '
+        'diode SDPs bound the cells by the operating box DIODE_DOMAIN (x1 -0.1..0.7 V, '
+        '|x2| <= 50 mA, |x3| <= 0.05 V s), without it (unbounded cells I and IV) no '
+        'certificate exists for any reference, so the result is local to that box. '
+        + notes), plots=[])
