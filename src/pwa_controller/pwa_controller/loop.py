@@ -116,53 +116,43 @@ def run_loop(plant, controller, supervisor, t_end: float, dt: float = 5e-4,
         raise ValueError(f'run_loop: t_end = {t_end} leaves no step after t = {t0}')
     if fields is None:
         from pwa_plant.hydraulics import MEASUREMENT_FIELDS as fields  # noqa: N811
-    nf = len(fields)
-    ys = np.empty((n, nf))
-    yt = np.empty((n, nf)) if record_true else None
-    mode = np.empty(n)
-    ref = np.empty(n)
-    rp = np.empty(n)
-    rf = np.empty(n)
-    us = np.empty(n)
-    ucs = np.empty(n)
-    es = np.empty(n)
     ts = t0 + dt * np.arange(n)
     measure, pstep = plant.measure, plant.step
     true_output = plant.true_output if record_true else None
     sup_update, ctl_step = supervisor.update, controller.step
     has_uc = hasattr(controller, 'u_c')
     has_rp = hasattr(supervisor, 'ref_position')
+    # per-step records go into Python lists (appending is cheaper than numpy item stores)
+    ys: list = []
+    yt: list = []
+    rec: list = []
+    ys_append, yt_append, rec_append = ys.append, yt.append, rec.append
     nan = float('nan')
     tick = max(n // 10, 1)
     wall = time.perf_counter()
-    for k in range(n):
-        t = ts[k]
-        y = measure()
-        ys[k] = y
+    for k, t in enumerate(ts.tolist()):
+        yl = measure().tolist()
+        ys_append(yl)
         if true_output is not None:
-            yt[k] = true_output()
-        yl = y.tolist()
+            yt_append(true_output().tolist())
         h, r = sup_update(t, yl)
         u = ctl_step(yl, h, r, dt)
         pstep(u, dt)
-        mode[k] = h
-        ref[k] = r
-        us[k] = u
-        if has_uc:
-            ucs[k] = controller.u_c
-            es[k] = controller.e
-        else:
-            ucs[k] = es[k] = nan
-        if has_rp:
-            rp[k] = supervisor.ref_position
-            rf[k] = supervisor.ref_force
-        else:
-            rp[k] = rf[k] = nan
+        rec_append((h, r, u,
+                    controller.u_c if has_uc else nan, controller.e if has_uc else nan,
+                    supervisor.ref_position if has_rp else nan,
+                    supervisor.ref_force if has_rp else nan))
         if progress is not None and (k + 1) % tick == 0:
             progress((k + 1) / n)
     wall = time.perf_counter() - wall
-    return LoopResult(t=ts, y=ys, y_true=yt, mode=mode, ref=ref, ref_position=rp,
-                      ref_force=rf, u=us, u_c=ucs, e=es, fields=tuple(fields), seconds=wall)
+    cols = np.array(rec, dtype=float).T
+    y_arr = np.array(ys, dtype=float)
+    if y_arr.shape[1] != len(fields):
+        raise ValueError(f'run_loop: the plant measures {y_arr.shape[1]} values, fields names '
+                         f'{len(fields)}')
+    return LoopResult(t=ts, y=y_arr, y_true=np.array(yt, dtype=float) if record_true else None,
+                      mode=cols[0], ref=cols[1], ref_position=cols[5], ref_force=cols[6],
+                      u=cols[2], u_c=cols[3], e=cols[4], fields=tuple(fields), seconds=wall)
 
 
 def print_progress(label: str) -> Callable[[float], None]:
