@@ -6,8 +6,9 @@
 with the component sets of Tables A.1 and A.4 (``data/components.yaml``); V.3 is the default.
 
 Every set is stiff: the inductor's ``R/L`` is 1.5e6 1/s (V.3) to 3e8 1/s (reference), the
-reference and V.1 circuits switch in nanoseconds. Everything here integrates with an
-implicit solver (Radau with the analytic Jacobian).
+reference and V.1 circuits switch in nanoseconds. Everything here integrates with a stiff
+solver and the analytic Jacobian: LSODA by default (switches to BDF when stiff; an order of
+magnitude faster here than scipy's Radau, which ``method='Radau'`` still selects).
 """
 
 from __future__ import annotations
@@ -80,7 +81,8 @@ def equilibria(p: CircuitParams, h, u: float, v_range: Sequence[float] = (-0.1, 
 def simulate_open_loop(p: CircuitParams, h, u: Callable[[float], float], t_end: float,
                        x0: Sequence[float] = (0.0, 0.0), t_eval: np.ndarray | None = None,
                        breakpoints: Sequence[float] = (), rtol: float = 1e-8,
-                       atol: Sequence[float] = (1e-9, 1e-12), max_step: float = np.inf):
+                       atol: Sequence[float] = (1e-9, 1e-12), max_step: float = np.inf,
+                       method: str = 'LSODA'):
     """Integrate the circuit under the input ``u(t)`` from ``x0`` over ``[0, t_end]``.
 
     ``breakpoints`` are the times where ``u`` jumps (pulse edges): the integration restarts
@@ -97,24 +99,27 @@ def simulate_open_loop(p: CircuitParams, h, u: Callable[[float], float], t_end: 
     ts, xs = [], []
     x = np.asarray(x0, float)
     for a, b in zip(edges[:-1], edges[1:]):
-        te = None
-        if t_eval is not None:
-            te = t_eval[(t_eval >= a) & (t_eval < b)] if b < t_end else \
-                t_eval[(t_eval >= a) & (t_eval <= b)]
-        sol = solve_ivp(lambda t, y: rhs(t, y, u(t), p, h), (a, b), x, method='Radau',
-                        jac=lambda t, y: jacobian(t, y, 0.0, p, h), t_eval=te, rtol=rtol,
-                        atol=np.asarray(atol), max_step=max_step)
+        sol = solve_ivp(lambda t, y: rhs(t, y, float(u(t)), p, h), (a, b), x, method=method,
+                        jac=lambda t, y: jacobian(t, y, 0.0, p, h), rtol=rtol,
+                        atol=np.asarray(atol), max_step=max_step,
+                        dense_output=t_eval is not None)
         if not sol.success:
             raise RuntimeError(f'simulate_open_loop: solver failed at t = {a:g} s: '
                                f'{sol.message}')
-        ts.append(sol.t)
-        xs.append(sol.y.T)
+        if t_eval is None:
+            ts.append(sol.t if not ts else sol.t[1:])
+            xs.append(sol.y.T if not xs else sol.y.T[1:])
+        else:
+            last = b >= t_end
+            te = t_eval[(t_eval >= a) & ((t_eval <= b) if last else (t_eval < b))]
+            ts.append(te)
+            xs.append(sol.sol(te).T if te.size else np.zeros((0, 2)))
         x = sol.y[:, -1]
     return np.concatenate(ts), np.concatenate(xs)
 
 
 class CircuitPlant:
-    """The circuit as a sampled plant: hold the input ``u`` for ``dt``, integrate (Radau).
+    """The circuit as a sampled plant: hold the input ``u`` for ``dt``, integrate (LSODA).
 
     Parameters
     ----------
@@ -125,8 +130,10 @@ class CircuitPlant:
     """
 
     def __init__(self, params: CircuitParams, diode, x0: Sequence[float] = (0.0, 0.0),
-                 rtol: float = 1e-8, atol: Sequence[float] = (1e-9, 1e-12)):
+                 rtol: float = 1e-8, atol: Sequence[float] = (1e-9, 1e-12),
+                 method: str = 'LSODA'):
         self.params = params
+        self.method = method
         self.diode = diode
         self.rtol = rtol
         self.atol = np.asarray(atol, float)
@@ -146,7 +153,7 @@ class CircuitPlant:
             raise ValueError(f'CircuitPlant.step: dt = {dt!r} s must be positive')
         p, h = self.params, self.diode
         sol = solve_ivp(lambda t, y: rhs(t, y, u, p, h), (0.0, dt), self.state,
-                        method='Radau', jac=lambda t, y: jacobian(t, y, u, p, h),
+                        method=self.method, jac=lambda t, y: jacobian(t, y, u, p, h),
                         rtol=self.rtol, atol=self.atol)
         if not sol.success:
             raise RuntimeError(f'CircuitPlant.step: solver failed at t = {self.t:g} s: '

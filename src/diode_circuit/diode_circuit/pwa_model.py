@@ -1,0 +1,160 @@
+"""The PWA model of B.7: the circuit with the four-cell diode of Table B.6 as a
+``pwa_plant.pwa.PWASystem``, open loop and closed loop.
+
+Open loop (the plant for the sampled loop and the rig node), ``x = (x1, x2)``, ``u``::
+
+    x_dot = [[-k_n/C, 1/C], [-1/L, -R/L]] x + [0, 1/L] u + [-d_n/C, 0]
+
+Closed loop (B.13)-(B.18), ``x = (x1, x2, x3)``, with the constant reference moved into the
+affine term as PWLTool required (B.8): ``x_dot = A_n x + f_n`` with
+``f_n = (-d_n/C, 0, -r)`` (the ``b r`` of (B.16) folded in), no input. The cells are the
+slabs of (B.21)-(B.26) along ``x1`` (``pwa_plant.pwa.slab_cells``).
+
+:func:`equilibrium_analysis` is what is decidable without a Lyapunov search: the closed
+loop's equilibrium for ``r`` lies at ``x1 = r``, in exactly one cell, whose eigenvalues
+decide its local stability; all-cells-unstable (``k_i < 0``) leaves no stable equilibrium.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pwa_plant.pwa import PiecewiseAffine1D
+from pwa_plant.pwa.simulate import PWAStepper
+from pwa_plant.pwa.system import Cell, PWASystem, slab_cells
+
+from .circuit import CircuitParams
+from .closed_loop import TABLE_B5, LoopGains, check_reference
+from .diode import load_pwa_diode
+
+__all__ = ['CellEquilibrium', 'PWAPlant', 'closed_loop_matrices', 'diode_pwa_circuit',
+           'diode_pwa_system', 'equilibrium_analysis']
+
+# Boxes over [x; u] for the partition checks of pwa_plant (cells I and IV are unbounded).
+_OPEN_DOMAIN = ((-1.0, 2.0), (-0.1, 0.1), (-50.0, 50.0))      # V, A, V
+_CLOSED_DOMAIN = ((-1.0, 2.0), (-0.1, 0.1), (-0.01, 0.01))    # V, A, V s
+
+
+def _diode(diode: PiecewiseAffine1D | None) -> PiecewiseAffine1D:
+    d = load_pwa_diode() if diode is None else diode
+    if not isinstance(d, PiecewiseAffine1D):
+        raise ValueError(f'diode must be a PiecewiseAffine1D (Table B.6), got '
+                         f'{type(d).__name__}')
+    return d
+
+
+def diode_pwa_circuit(circuit: CircuitParams, diode: PiecewiseAffine1D | None = None
+                      ) -> PWASystem:
+    """Open-loop PWA circuit: states ``(x1, x2)``, input ``u`` [V], one cell per diode cell."""
+    d = _diode(diode)
+    p = circuit
+    Gs = slab_cells(d.breaks, 0, 3)
+    cells = [Cell(name, G, [[-k / p.C, 1.0 / p.C], [-1.0 / p.L, -p.R / p.L]],
+                  [0.0, 1.0 / p.L], [-dd / p.C, 0.0])
+             for name, G, k, dd in zip(d.names, Gs, d.slopes, d.offsets)]
+    return PWASystem(cells, 2, 1, domain=_OPEN_DOMAIN)
+
+
+def closed_loop_matrices(circuit: CircuitParams, k: float, d: float, reference: float,
+                         gains: LoopGains = TABLE_B5) -> tuple[np.ndarray, np.ndarray]:
+    """``A`` of (B.15) and ``f = (-d/C, 0, -r)`` of (B.16), (B.18) for one diode cell."""
+    p, g = circuit, gains
+    A = np.array([[-k / p.C, 1.0 / p.C, 0.0],
+                  [-(1.0 + g.k1) / p.L, -(p.R + g.k2) / p.L, -g.ki / p.L],
+                  [1.0, 0.0, 0.0]])
+    f = np.array([-d / p.C, 0.0, -reference])
+    return A, f
+
+
+def diode_pwa_system(circuit: CircuitParams, reference: float, gains: LoopGains = TABLE_B5,
+                     diode: PiecewiseAffine1D | None = None) -> PWASystem:
+    """Closed loop (B.13)-(B.18) with the constant reference in the affine term (B.8).
+
+    Parameters
+    ----------
+    circuit : CircuitParams
+        V.3 in the thesis (Table B.5).
+    reference : float
+        Constant reference ``r`` [V], within the diode range 0..0.5 V.
+    gains : LoopGains
+        ``k1, k2, ki`` of (B.9); Table B.5 by default.
+    diode : PiecewiseAffine1D, optional
+        The cells; Table B.6 with the cell II offset fixed by default.
+
+    Returns
+    -------
+    PWASystem
+        ``n_x = 3`` (x1 [V], x2 [A], x3 [V s]), ``n_u = 0``, cells I..IV as (B.21)-(B.26),
+        with a domain box for the partition and continuity checks.
+    """
+    r = check_reference(reference)
+    d = _diode(diode)
+    Gs = slab_cells(d.breaks, 0, 3)
+    cells = []
+    for name, G, k, dd in zip(d.names, Gs, d.slopes, d.offsets):
+        A, f = closed_loop_matrices(circuit, k, dd, r, gains)
+        cells.append(Cell(name, G, A, None, f))
+    return PWASystem(cells, 3, 0, domain=_CLOSED_DOMAIN)
+
+
+class PWAPlant:
+    """The open-loop PWA circuit as a sampled plant (``step(u, dt)``, ``state``), exact per
+    cell (``pwa_plant.pwa.simulate.PWAStepper``); drop-in for ``CircuitPlant``."""
+
+    def __init__(self, circuit: CircuitParams, diode: PiecewiseAffine1D | None = None,
+                 x0=(0.0, 0.0)):
+        self.system = diode_pwa_circuit(circuit, diode)
+        self.reset(x0)
+
+    def reset(self, x0=(0.0, 0.0)) -> None:
+        self._st = PWAStepper(self.system, np.asarray(x0, float))
+        self.t = 0.0
+
+    @property
+    def state(self) -> np.ndarray:
+        return self._st.x
+
+    def step(self, u: float, dt: float) -> np.ndarray:
+        if not np.isfinite(u):
+            raise ValueError(f'PWAPlant.step: input u = {u!r} V is not finite')
+        x = self._st.step(np.array([u]), dt)
+        if self._st.outcome != 'ok':
+            raise RuntimeError(f'PWAPlant.step: {self._st.message}')
+        self.t += dt
+        return x
+
+
+@dataclass(frozen=True)
+class CellEquilibrium:
+    """The closed loop's equilibrium for ``r`` and the cell that holds it."""
+
+    cell: str
+    x: tuple[float, float, float]   # (x1, x2, x3) [V, A, V s]
+    eigenvalues: tuple[complex, ...]
+    stable: bool                    # all eigenvalues in the open left half-plane
+    unstable_everywhere: bool       # no cell has a Hurwitz A (k_i < 0: B.8, Fig. B.20)
+
+
+def equilibrium_analysis(system: PWASystem) -> CellEquilibrium:
+    """Equilibrium of a closed-loop :func:`diode_pwa_system` and its local stability.
+
+    In each cell ``A x + f = 0`` is solved; the one solution lying in its own cell is the
+    equilibrium (``x1 = r``). Local asymptotic stability follows from that cell's
+    eigenvalues when the equilibrium is interior to the cell.
+    """
+    found = []
+    hurwitz = []
+    for q, c in enumerate(system.cells):
+        ev = np.linalg.eigvals(c.A)
+        hurwitz.append(bool(np.all(ev.real < 0)))
+        x = np.linalg.solve(c.A, -c.f)
+        if c.contains(x, np.zeros(0), tol=1e-12):
+            found.append((q, x, ev))
+    if not found:
+        raise ValueError('equilibrium_analysis: no cell holds its own equilibrium')
+    q, x, ev = found[0]
+    return CellEquilibrium(system.names[q], tuple(float(v) for v in x),
+                           tuple(complex(e) for e in ev), bool(np.all(ev.real < 0)),
+                           not any(hurwitz))
