@@ -141,3 +141,24 @@ def test_discretisation_is_cached_per_cell_and_step():
     cached = {key for key in st._cache if key[1] == 5e-4}
     assert len(cached) <= 3                 # one per visited cell
     assert len(st._cache) < 50              # partial steps after switches are not cached
+
+
+def test_bulk_path_equals_step_by_step():
+    s = msd_pwa()
+    rng = np.random.default_rng(7)
+    t = 5e-4 * np.arange(6000)
+    u = (20 * np.sin(2 * np.pi * 0.7 * t) + rng.normal(0, 3, t.size))[:, None]
+    a = simulate_pwa(s, [0.0, 0.0], u, dt=5e-4, n_steps=t.size, bulk=True)
+    b = simulate_pwa(s, [0.0, 0.0], u, dt=5e-4, n_steps=t.size, bulk=False)
+    assert len(a.switches) >= 6
+    assert_allclose(a.x, b.x, rtol=0, atol=1e-10)
+    assert np.array_equal(a.cell, b.cell)
+    assert_allclose([t for t, *_ in a.switches], [t for t, *_ in b.switches], atol=1e-12)
+
+
+def test_bulk_path_falls_back_for_a_jordan_block():
+    # double integrator: Phi = [[1, h], [0, 1]] is not diagonalisable
+    s = PWASystem([Cell('all', np.zeros((0, 4)), [[0.0, 1.0], [0.0, 0.0]], [0.0, 1.0],
+                        [0.0, 0.0])], 2, 1)
+    r = simulate_pwa(s, [1.0, 0.5], [2.0], dt=0.01, n_steps=100)
+    assert_allclose(r.x[-1], [1.0 + 0.5 * 1.0 + 2.0 / 2, 0.5 + 2.0], rtol=1e-12)

@@ -30,6 +30,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 from scipy.optimize import brentq
+from scipy.signal import lfilter
 
 from .system import PWASystem
 
@@ -80,6 +81,9 @@ def _tolerance(Gx, x, c0) -> np.ndarray:
     # relative to the size of the terms, so the checks are scale-free (states near 0 work)
     # (rows have unit normals, so the state's largest entry sets the scale of a face value)
     return 1e-9 * (np.abs(c0) + np.max(np.abs(x), initial=0.0)) + 1e-300
+
+
+_ONE = np.ones(1)
 
 
 def _fmt(v) -> str:
@@ -162,6 +166,8 @@ class PWAStepper:
         self.message = ''
         self._faces = _scaled_faces(system)
         self._cache: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._fused: dict[tuple[int, float], np.ndarray] = {}
+        self._modal_cache: dict[tuple[int, float], tuple | None] = {}
         self._aug = []
         n, m = system.n_x, system.n_u
         for c in system.cells:
@@ -194,6 +200,29 @@ class PWAStepper:
             self._cache[key] = blk
         return blk
 
+    def _fused_matrix(self, q: int, h: float, cache: bool = True) -> np.ndarray:
+        """One matrix giving, from ``[x; u; 1]``: the state after ``h``, the face values
+        there, the face rates at the start and at the end, and the input part of the faces."""
+        key = (q, h)
+        if cache and key in self._fused:
+            return self._fused[key]
+        n = self.system.n_x
+        P, Gam, gam = self._blocks(q, h, cache)
+        Gx, Gu, g0 = self._faces[q]
+        GA, GB, Gf = self._rates[q]
+        k = len(g0)
+        step = np.hstack([P, Gam, gam[:, None]])
+        face_c = np.hstack([np.zeros((k, n)), Gu, g0[:, None]])
+        rate0 = np.hstack([GA, GB, Gf[:, None]])
+        rate_c = np.hstack([np.zeros((k, n)), GB, Gf[:, None]])
+        W = np.vstack([step, Gx @ step + face_c, rate0, GA @ step + rate_c, face_c])
+        W = np.ascontiguousarray(W)
+        if cache:
+            if len(self._fused) > 4096:
+                self._fused.clear()
+            self._fused[key] = W
+        return W
+
     def _flow(self, q: int, x, u, h: float, cache: bool = True) -> np.ndarray:
         P, Gu, gf = self._blocks(q, h, cache)
         return P @ x + Gu @ u + gf
@@ -218,34 +247,41 @@ class PWAStepper:
         if self.outcome != 'ok':
             raise RuntimeError(f'PWAStepper: run ended at t = {self.t:.6g} s with outcome '
                                f'{self.outcome!r}: {self.message}')
-        sys_ = self.system
-        u = sys_._u(u)
+        u = self.system._u(u)
         dt = float(dt)
         if not dt > 0:
             raise ValueError(f'PWAStepper.step: dt must be > 0, got {dt}')
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f'PWAStepper.step: u = {_fmt(u)} is not finite')
         if self.q is None:
             self.q = self._initial_cell(u)
+        return self._advance(u, dt)
+
+    def _advance(self, u: np.ndarray, dt: float) -> np.ndarray:
+        """:meth:`step` without the input checks (``u`` a float array of n_u entries)."""
+        sys_ = self.system
         remaining, cached, n_sw = dt, True, 0
         while True:
             q = self.q
             Gx, Gu, g0 = self._faces[q]
-            c0 = Gu @ u + g0
             h = remaining
             om = self._omega[q]
             if om * h > 1.0:
                 h, cached_h = 1.0 / om, True
             else:
                 cached_h = cached
-            P, Gam, gam = self._blocks(q, h, cached_h)
-            x1 = P @ self.x + Gam @ u + gam
-            vals1 = Gx @ x1 + c0
+            W = self._fused_matrix(q, h, cached_h)
+            z = np.concatenate((self.x, u, _ONE))
+            r = W @ z
+            nx, m = self.system.n_x, len(g0)
+            x1 = r[:nx]
+            vals1 = r[nx:nx + m]
+            c0 = r[nx + 3 * m:]
             ok = bool((vals1 >= -1e-9 * (np.abs(c0) + np.abs(x1).max())).all())
-            if ok and len(c0):
+            if ok and m:
                 # excursion check: a face heading out at the start and back in at the end
-                GA, GB, Gf = self._rates[q]
-                gbu = GB @ u + Gf
-                d0 = GA @ self.x + gbu
-                d1 = GA @ x1 + gbu
+                d0 = r[nx + m:nx + 2 * m]
+                d1 = r[nx + 2 * m:nx + 3 * m]
                 sus = (d0 < 0) & (d1 > 0)
                 if sus.any():
                     sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
@@ -277,6 +313,75 @@ class PWAStepper:
             if remaining <= 1e-15 * max(1.0, abs(self.t)):
                 self.t = self.t + remaining
                 return self.x
+
+    # -------------------------------------------------------------- bulk stepping
+    def _modal(self, q: int, h: float):
+        """Cell ``q``'s step ``h`` in modal form: ``Phi = V diag(lam) V^-1`` and the input
+        map ``V^-1 [Gamma_u, gamma_f]``; ``None`` if ``Phi`` is not safely diagonalisable."""
+        key = (q, h)
+        if key in self._modal_cache:
+            return self._modal_cache[key]
+        P, Gam, gam = self._blocks(q, h)
+        out = None
+        try:
+            lam, V = np.linalg.eig(P)
+            if np.linalg.cond(V) < 1e6:
+                Vi = np.linalg.inv(V)
+                out = (lam, V, Vi, Vi @ np.hstack([Gam, gam[:, None]]))
+        except np.linalg.LinAlgError:
+            out = None
+        self._modal_cache[key] = out
+        return out
+
+    def _advance_block(self, U: np.ndarray, h: float) -> np.ndarray:
+        """Advance over the held inputs ``U`` (K, n_u), steps of ``h``, as long as the flow
+        stays in the current cell; return the states reached (k, n_x), ``k <= K``.
+
+        Inside one cell the sampled flow is the linear recurrence
+        ``x_{k+1} = Phi x_k + Gamma_u u_k + gamma_f``; in modal coordinates each component is
+        a first-order recurrence, solved in bulk by ``scipy.signal.lfilter``. The states are
+        then checked exactly as in :meth:`step` (faces at every sample, excursions between
+        samples); the block is cut before the first sample that fails, which the caller then
+        advances with the careful single-step path.
+        """
+        q = self.q
+        if self._omega[q] * h > 1.0:
+            return np.empty((0, self.system.n_x))
+        modal = self._modal(q, h)
+        if modal is None:
+            return np.empty((0, self.system.n_x))
+        lam, V, Vi, Win = modal
+        K = len(U)
+        Ua = np.hstack([U, np.ones((K, 1))])
+        w = Ua @ Win.T
+        y0 = Vi @ self.x
+        Y = np.empty((K, lam.size), dtype=complex)
+        for i, li in enumerate(lam):
+            Y[:, i] = lfilter([1.0], [1.0, -li], w[:, i], zi=[li * y0[i]])[0]
+        X = (Y @ V.T).real
+        Gx, Gu, g0 = self._faces[q]
+        if len(g0):
+            GA, GB, Gf = self._rates[q]
+            c0 = U @ Gu.T + g0
+            vals = X @ Gx.T + c0
+            tol = 1e-9 * (np.abs(c0) + np.abs(X).max(axis=1, keepdims=True))
+            bad = np.any(vals < -tol, axis=1)
+            Xp = np.vstack([self.x[None, :], X[:-1]])
+            rb = U @ GB.T + Gf
+            d0 = Xp @ GA.T + rb
+            d1 = X @ GA.T + rb
+            sus = (d0 < 0) & (d1 > 0)
+            if sus.any():
+                v0 = Xp @ Gx.T + c0
+                cubic = np.einsum('sj,jkm->skm', _H, np.stack([v0, d0 * h, vals, d1 * h]))
+                sus &= cubic.min(axis=0) < 0.1 * np.minimum(v0, vals)
+                bad |= np.any(sus, axis=1)
+            if bad.any():
+                X = X[:int(np.argmax(bad))]
+        if len(X):
+            self.x = X[-1].copy()
+            self.t += len(X) * h
+        return X
 
     def _stop(self, why: str, t: float, x: np.ndarray, q: int) -> None:
         names = self.system.names
@@ -365,6 +470,10 @@ def _inputs(system: PWASystem, u, n_steps: int, dt: float) -> Callable:
     if arr.ndim != 2 or arr.shape[1] != system.n_u or arr.shape[0] < n_steps:
         raise ValueError(f'simulate: u must be a constant of {system.n_u} entries, a callable '
                          f'u(t, x) or an array ({n_steps}, {system.n_u}); got shape {arr.shape}')
+    if not np.all(np.isfinite(arr[:n_steps])):
+        k = int(np.argwhere(~np.isfinite(arr[:n_steps]))[0, 0])
+        raise ValueError(f'simulate: u at step {k} is not finite ({_fmt(arr[k])})')
+    arr = np.ascontiguousarray(arr)
     return lambda k, t, x: arr[k]
 
 
@@ -381,7 +490,8 @@ def _n_steps(dt: float, n_steps: int | None, t_end: float | None) -> int:
 
 
 def simulate_pwa(system: PWASystem, x0, u=None, dt: float = 5e-4, n_steps: int | None = None,
-                 t_end: float | None = None, max_switches: int = 50) -> PWAResult:
+                 t_end: float | None = None, max_switches: int = 50,
+                 bulk: bool = True) -> PWAResult:
     """Simulate under a zero-order-hold input with exact per-cell steps.
 
     Parameters
@@ -395,6 +505,11 @@ def simulate_pwa(system: PWASystem, x0, u=None, dt: float = 5e-4, n_steps: int |
         Sample period (s).
     n_steps, t_end : int or float
         Horizon: exactly one of them.
+    bulk : bool
+        For an input known in advance (not a callable), advance runs of samples that stay in
+        one cell in bulk (:meth:`PWAStepper._advance_block`); same result as step by step
+        to rounding (~1e-12 relative), much cheaper. A callable (feedback) input is always
+        stepped one sample at a time.
 
     Returns
     -------
@@ -408,18 +523,51 @@ def simulate_pwa(system: PWASystem, x0, u=None, dt: float = 5e-4, n_steps: int |
     Q = np.empty(n + 1, dtype=int)
     X[0] = st.x
     k_done = 0
-    for k in range(n):
-        uk = system._u(uf(k, st.t, st.x))
-        U[k] = uk
-        if k == 0:
-            st.q = st._initial_cell(uk)
-            Q[0] = st.q
-        st.step(uk, dt)
-        if st.outcome != 'ok':
-            break
-        X[k + 1] = st.x
-        Q[k + 1] = st.q
-        k_done = k + 1
+    if bulk and not callable(u) and n > 1:
+        if u is None or np.ndim(u) <= 1 and np.size(u) == system.n_u:
+            Uall = np.tile(system._u(u), (n, 1))
+        else:
+            Uall = np.asarray(u, dtype=float).reshape(len(u), -1)[:n]
+        U[:] = Uall
+        st.q = st._initial_cell(Uall[0])
+        Q[0] = st.q
+        k, K = 0, 32
+        while k < n:
+            blk = st._advance_block(Uall[k:k + K], dt)
+            m = len(blk)
+            X[k + 1:k + 1 + m] = blk
+            Q[k + 1:k + 1 + m] = st.q
+            k += m
+            if k >= n:
+                break
+            if m == K:
+                K = min(2 * K, 8192)
+                continue
+            st._advance(Uall[k], dt)      # the step the block could not take
+            if st.outcome != 'ok':
+                break
+            X[k + 1], Q[k + 1] = st.x, st.q
+            k += 1
+            K = 32
+        k_done = k
+    else:
+        checked = not callable(u)
+        for k in range(n):
+            uk = uf(k, st.t, st.x)
+            if not checked or k == 0:
+                uk = system._u(uk)
+                if not np.all(np.isfinite(uk)):
+                    raise ValueError(f'simulate_pwa: u = {_fmt(uk)} at step {k} is not finite')
+            U[k] = uk
+            if k == 0:
+                st.q = st._initial_cell(uk)
+                Q[0] = st.q
+            st._advance(uk, dt)
+            if st.outcome != 'ok':
+                break
+            X[k + 1] = st.x
+            Q[k + 1] = st.q
+            k_done = k + 1
     t = dt * np.arange(k_done + 1)
     res = PWAResult(t, X[:k_done + 1], U[:k_done], Q[:k_done + 1], st.switches, st.outcome,
                     st.message)
