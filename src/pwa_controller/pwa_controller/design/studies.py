@@ -92,6 +92,8 @@ def run_fig_d3_d4(out_dir: Path, quick: bool) -> StudyResult:
 ENTRIES: list[Entry] = [
     Entry('fig-e3-e4', 'Figs. 4.1, E.3, E.4; E.3.5', run_fig_e3_e4,
           'closed-loop poles/zeros and bandwidths of both modes for the Table E.2 gains'),
+    Entry('fig-e5', 'Fig. E.5; (E.36); 4.2', run_fig_e5,
+          'multiple Lyapunov functions of both modes at periodic switching'),
     Entry('lmi-pwa', '(1.27)-(1.29); (1.14); B.7-B.8', run_lmi_pwa,
           'piecewise-quadratic Lyapunov SDPs: linear, switched (1.14), diode loop'),
 ]
