@@ -1,0 +1,410 @@
+"""The studies behind the reproduce entries of Papers A and B (and the diode benchmark).
+
+Each ``study_*`` function takes ``(out_dir, quick)`` and returns a
+``pwa_plant.reproduce_api.StudyResult``; :mod:`diode_circuit.reproduce_entries` only lists
+them. Plots are matplotlib (Agg) PNGs named after the entry.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pwa_plant.reproduce_api import StudyResult
+
+from .circuit import CircuitPlant, load_circuit
+from .closed_loop import (
+    REF_PERIOD,
+    TABLE_B5,
+    LoopGains,
+    classify,
+    run_closed_loop,
+    simulate_continuous_loop,
+)
+from .diode import load_datasheet, load_kappa, load_pwa_diode, peak_valley
+from .experiments import (
+    PULSE_PERIOD,
+    hysteresis_sweep,
+    min_amplitude,
+    min_width,
+    pulse_switching,
+    switching_table,
+)
+from .identification import datasheet_error, project_kappa
+
+__all__ = ['diode_benchmark', 'study_bench_diode', 'study_fig_a10', 'study_fig_b6',
+           'study_fig_b10_b12', 'study_fig_b17_b20', 'study_table_a5']
+
+UNSTABLE = LoopGains(ki=-30000.0)   # B.8, Fig. B.20
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _say(msg: str) -> None:
+    print(msg, flush=True)
+
+
+# --------------------------------------------------------------------------- Fig. B.6
+def study_fig_b6(out_dir: Path, quick: bool) -> StudyResult:
+    """Identification (A.4 / B.4): EM.1-EM.3 on the simulated rig, kappa by least squares."""
+    best, results = project_kappa(trials=2 if quick else None)
+    h_gen = load_pwa_diode()
+    pv = peak_valley(best.polynomial)
+    ds = load_datasheet()
+    plt = _plt()
+    plots = []
+    ex = best.example
+    fig, ax = plt.subplots(2, 2, figsize=(11, 7))
+    n = min(ex['t'].size, 2000)
+    ax[0, 0].plot(ex['t'][:n], ex['v'][:n], lw=0.8)
+    ax[0, 0].set(title=f'{best.run.name}: raw diode voltage', xlabel='t [s]', ylabel='V')
+    ax[1, 0].plot(ex['t'][:n], 1e3 * ex['i'][:n], lw=0.5)
+    ax[1, 0].set(title='raw current (1 ohm shunt, 16 bit)', xlabel='t [s]', ylabel='mA')
+    sel = ex['f'] <= 20 * best.run.frequency
+    ax[0, 1].semilogy(ex['f'][sel], ex['v_spec'][sel] + 1e-9, label='voltage [V]')
+    ax[0, 1].semilogy(ex['f'][sel], ex['i_spec'][sel] + 1e-12, label='current [A]')
+    ax[0, 1].set(title='FFT (Fig. B.5)', xlabel='f [Hz]')
+    ax[0, 1].legend()
+    v = np.linspace(0, 0.5, 501)
+    ax[1, 1].plot(best.v, 1e3 * best.i, '.', ms=2, label='binned, shifted')
+    ax[1, 1].plot(v, 1e3 * best.polynomial(v), label='fitted (2.7)')
+    ax[1, 1].plot(v, 1e3 * h_gen(v), '--', label='generating (Table B.6)')
+    ax[1, 1].plot([ds.peak_v, ds.valley_v, ds.forward_v],
+                  [1e3 * ds.peak_i, 1e3 * ds.valley_i, 1e3 * ds.forward_i], 'kx', ms=9,
+                  label='data sheet')
+    ax[1, 1].set(title='characteristic (Fig. B.6)', xlabel='u_D [V]', ylabel='i_D [mA]')
+    ax[1, 1].legend(fontsize=8)
+    fig.tight_layout()
+    name = 'fig-b6_identification.png'
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    plots.append(name)
+    ours = {
+        'kappa': [float(k) for k in best.polynomial.kappa],
+        'max_error_ma': 1e3 * best.max_error(h_gen),
+        'peak_v': pv.peak_v, 'peak_ma': 1e3 * pv.peak_i,
+        'valley_v': pv.valley_v, 'valley_ma': 1e3 * pv.valley_i,
+        'chosen_run': best.run.name,
+        'zero_shift_v': best.shift,
+    }
+    for k, r in results.items():
+        ours[f'datasheet_rms_ma_{k.replace(".", "")}'] = 1e3 * datasheet_error(r.polynomial)
+        ours[f'max_error_ma_{k.replace(".", "")}'] = 1e3 * r.max_error(h_gen)
+    thesis = {'peak_v': ds.peak_v, 'peak_ma': 1e3 * ds.peak_i, 'valley_v': ds.valley_v,
+              'valley_ma': 1e3 * ds.valley_i, 'chosen_run': 'EM.2'}
+    notes = ('Simulated rig (data/identification_runs.yaml): the diode is the Table B.6 '
+             'characteristic (d_II fixed), the thesis pipeline (FIR 512 / 3 f cut-off, 1 mV '
+             'bins, shift to start at 0 V, least squares) fits kappa. The thesis prints no '
+             'kappa; its "thesis" numbers here are the data-sheet points it compares with '
+             '(Table A.2). The run closest to the data sheet is kept, as the thesis did: here '
+             'EM.1 (the thesis chose EM.2; with an integrator of 100 1/s the 10 Hz sweep '
+             'lags to 85 % amplitude and never reaches 0.04 V, so the zero shift is wrong '
+             'by 37 mV). A quintic cannot follow the sharp PWA peak: peak 3.3 mA at 78 mV.'
+             + (' Quick: 2 trials per run.' if quick else ''))
+    return StudyResult(ours, thesis, notes, plots)
+
+
+# --------------------------------------------------------------------------- Fig. A.10
+def study_fig_a10(out_dir: Path, quick: bool) -> StudyResult:
+    """The 10 Hz, 5 V / 5 V sine sweep on V.3 with the identified diode (A.5)."""
+    p, h = load_circuit(), load_kappa()
+    s = hysteresis_sweep(p, h)
+    s_pwa = hysteresis_sweep(p, load_pwa_diode())
+    plt = _plt()
+    fig, ax = plt.subplots(1, 2, figsize=(11, 4))
+    last = s.t >= s.t[-1] / 2
+    ax[0].plot(s.u[last], s.x[last, 0], label='polynomial (identified)')
+    ax[0].plot(s_pwa.u[last], s_pwa.x[last, 0], '--', label='PWA (Table B.6)')
+    ax[0].axhline(0.1, color='k', lw=0.5)
+    ax[0].axhline(0.4, color='k', lw=0.5)
+    ax[0].set(xlabel='u [V]', ylabel='u_D [V]', title='input-output hysteresis (Fig. A.10)')
+    ax[0].legend()
+    ax[1].plot(s.t, s.x[:, 0], label='u_D')
+    ax[1].plot(s.t, s.u / 20, label='u / 20')
+    ax[1].set(xlabel='t [s]', ylabel='V')
+    ax[1].legend()
+    fig.tight_layout()
+    name = 'fig-a10_hysteresis.png'
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    ours = {'switch_up_v': s.switch_up_v, 'switch_down_v': s.switch_down_v,
+            'low_v': s.low_v, 'high_v': s.high_v,
+            'pwa_switch_up_v': s_pwa.switch_up_v, 'pwa_switch_down_v': s_pwa.switch_down_v}
+    thesis = {'low_v': 0.1, 'high_v': 0.4}
+    notes = ('Circuit V.3, identified polynomial, u = 5 - 5 cos(2 pi 10 t) V from rest; '
+             'second period. The thesis prints only the levels: low below 0.1 V, high above '
+             '0.4 V (upper and lower bounds, not values). With C = 47 uF the 10 Hz sweep is '
+             'fast for the slow high branch (RC = 70 ms in cell III): the jumps lie outside '
+             'the static thresholds (5.06 V up, 1.57 V down).')
+    return StudyResult(ours, thesis, notes, [name])
+
+
+# --------------------------------------------------------------------------- Table A.5
+def study_table_a5(out_dir: Path, quick: bool) -> StudyResult:
+    """Pulse trains of Table A.5: switching over pulse width and amplitude (A.6)."""
+    p, h = load_circuit(), load_kappa()
+    w_min = min_width(p, h, amplitude=5.0, offset=5.0)
+    a_min = min_amplitude(p, h, width=0.32, offset=5.0)
+    corners = {(w, a): pulse_switching(p, h, 5.0, a, w) for w in (0.32, 0.18)
+               for a in (5.0, 3.4)}
+    ours = {'min_width_pct_5v': 100 * w_min, 'min_amplitude_v_32pct': a_min,
+            'pulse_period_s': PULSE_PERIOD}
+    for (w, a), r in corners.items():
+        ours[f'switches_{int(100 * w)}pct_{str(a).replace(".", "v")}'] = \
+            'yes' if r.success else 'no'
+    plt = _plt()
+    plots = []
+    fig, axs = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
+    for ax, ((w, a), r) in zip(axs.ravel(), corners.items()):
+        ax.plot(r.t, r.u / 20, lw=0.8, label='u / 20')
+        ax.plot(r.t, r.x[:, 0], label='u_D')
+        ax.set(title=f'amplitude {a} V, offset 5 V, width {100 * w:.0f} %: '
+                     f'{"switches" if r.success else "fails"}', ylabel='V')
+    axs[1, 0].set_xlabel('t [s]')
+    axs[1, 1].set_xlabel('t [s]')
+    axs[0, 0].legend()
+    fig.tight_layout()
+    name = 'table-a5_pulses.png'
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    plots.append(name)
+    if not quick:
+        widths = np.round(np.arange(0.04, 0.501, 0.02), 3)
+        amps = np.round(np.arange(1.0, 5.001, 0.2), 3)
+        _say(f'table-a5: {widths.size} x {amps.size} pulse trains')
+        ok = switching_table(p, h, widths, amps)
+        ours['table_widths_pct'] = [float(100 * w) for w in widths]
+        ours['table_amplitudes_v'] = [float(a) for a in amps]
+        ours['table_switches'] = ok.astype(int).tolist()
+        fig, ax = plt.subplots(figsize=(7, 5))
+        ax.pcolormesh(amps, 100 * widths, ok.astype(float), shading='nearest', cmap='RdYlGn')
+        ax.set(xlabel='pulse amplitude [V]', ylabel='pulse width [% of period]',
+               title='switches both ways (green), offset 5 V, period '
+                     f'{PULSE_PERIOD * 1e3:.0f} ms')
+        name = 'table-a5_map.png'
+        fig.savefig(out_dir / name, dpi=110)
+        plt.close(fig)
+        plots.append(name)
+    thesis = {'min_width_pct_5v': 19.0, 'min_amplitude_v_32pct': 3.5}
+    notes = ('Circuit V.3, identified polynomial, bipolar pulses around 5 V offset; the pulse '
+             f'period is not printed (project: {PULSE_PERIOD} s). The minimum width scales '
+             'with that choice (the slow down-switch needs ~12 ms at 0 V input). Thesis: '
+             'switching fails below 19 % (1 % steps) and at 3.4 V amplitude (0.1 V steps, '
+             'so 3.5 V is the last that switched; its offset was 4.1-4.2 V). Here the '
+             'amplitude limit is set by the static switch-down voltage: 5 V - A must fall '
+             'below ~1.6 V.')
+    return StudyResult(ours, thesis, notes, plots)
+
+
+# --------------------------------------------------------------------------- Figs. B.10-B.12
+def study_fig_b10_b12(out_dir: Path, quick: bool) -> StudyResult:
+    """Closed loop of B.6, sampled at 2 kHz, polynomial model; pulses 0.025 / 0.2 / 0.5 V."""
+    p, h = load_circuit(), load_kappa()
+    t_end = 0.1 if quick else 2 * REF_PERIOD
+    runs = {}
+    for key, r, g in (('0025', 0.025, TABLE_B5), ('0200', 0.2, TABLE_B5),
+                      ('0500', 0.5, TABLE_B5), ('unstable', 0.2, UNSTABLE)):
+        _say(f'fig-b10-b12: r = {r} V, ki = {g.ki:g}')
+        runs[key] = run_closed_loop(p, h, r, g, t_end=t_end)
+    verdicts = {k: classify(v) for k, v in runs.items()}
+    pos = run_closed_loop(p, h, 0.2, t_end=min(t_end, 0.1), positive_only=True)
+    v_pos = classify(pos)
+    ours = {f'outcome_{k}': v.outcome for k, v in verdicts.items()}
+    ours.update({
+        'amplitude_0200_v': verdicts['0200'].amplitude,
+        'period_0200_s': verdicts['0200'].period,
+        'overshoot_0500_v': verdicts['0500'].overshoot,
+        'overshoot_0025_v': verdicts['0025'].overshoot,
+        'u_max_0200_v': float(np.nanmax(runs['0200'].u)),
+        'u_min_0200_v': float(np.nanmin(runs['0200'].u)),
+        'outcome_0200_positive_only': v_pos.outcome,
+        'amplitude_0200_positive_only_v': v_pos.amplitude,
+        'period_0200_positive_only_s': v_pos.period,
+        'diverged_after_s': float(runs['unstable'].t[-1]),
+    })
+    plt = _plt()
+    fig, axs = plt.subplots(2, 3, figsize=(14, 7))
+    for ax, key in zip(axs[0], ('0025', '0200', '0500')):
+        res = runs[key]
+        ax.plot(res.t, res.r, 'k--', lw=0.8, label='r')
+        ax.plot(res.t, res.x[:, 0], label='x1')
+        ax.set(title=f'r = {res.meta["amplitude"]} V: {verdicts[key].outcome}',
+               xlabel='t [s]', ylabel='x1 [V]')
+    axs[0, 0].legend()
+    res = runs['0200']
+    axs[1, 0].plot(res.x[:, 0], 1e3 * res.x[:, 1], lw=0.7)
+    axs[1, 0].set(title='phase portrait, r = 0.2 V (Fig. B.11)', xlabel='x1 [V]',
+                  ylabel='x2 [mA]')
+    axs[1, 1].plot(pos.t, pos.x[:, 0], label='x1, u >= 0 (B.6.3)')
+    axs[1, 1].plot(pos.t, pos.u / 50, lw=0.6, label='u / 50')
+    axs[1, 1].set(title='rig option: positive command only', xlabel='t [s]')
+    axs[1, 1].legend(fontsize=8)
+    un = runs['unstable']
+    axs[1, 2].plot(un.x[:, 0], 1e3 * un.x[:, 1])
+    axs[1, 2].set(title='k_i = -30000: diverges (Fig. B.20)', xlabel='x1 [V]',
+                  ylabel='x2 [mA]')
+    fig.tight_layout()
+    name = 'fig-b10-b12_closed_loop.png'
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    thesis = {'outcome_0025': 'converged', 'outcome_0200': 'limit_cycle',
+              'outcome_0500': 'converged', 'outcome_unstable': 'diverged',
+              'u_max_0200_v': 12.0, 'u_min_0200_v': -6.0}
+    notes = ('Circuit V.3, identified polynomial, Table B.5 gains, controller '
+             'pwa_controller.IntegralStateFeedback at 2 kHz, reference pulses of 50 % width '
+             f'and period {REF_PERIOD} s (not printed). The thesis prints no amplitude, '
+             'period or overshoot; it reports u between about 12 V and -6 V in the limit '
+             'cycle (read from its figure). Outcomes are classified on the last 40 % of the '
+             'first pulse.' + (' Quick: 0.1 s.' if quick else ''))
+    return StudyResult(ours, thesis, notes, [name])
+
+
+# --------------------------------------------------------------------------- Figs. B.17-B.20
+def study_fig_b17_b20(out_dir: Path, quick: bool) -> StudyResult:
+    """Continuous closed loop: polynomial model (the thesis' Simulink) against the PWA model
+    ``diode_pwa_system`` with the reference in the affine term (the thesis' PWLTool)."""
+    from pwa_plant.pwa.simulate import simulate_pwa
+
+    from .pwa_model import diode_pwa_system, equilibrium_analysis
+
+    p, h = load_circuit(), load_kappa()
+    t_end = 0.03 if quick else 0.1
+    ours, curves = {}, {}
+    for key, r, g in (('0025', 0.025, TABLE_B5), ('0200', 0.2, TABLE_B5),
+                      ('0500', 0.5, TABLE_B5), ('unstable', 0.2, UNSTABLE)):
+        _say(f'fig-b17-b20: r = {r} V, ki = {g.ki:g}, {t_end} s')
+        nl = simulate_continuous_loop(p, h, r, g, t_end=t_end)
+        system = diode_pwa_system(p, r, g)
+        t0 = time.perf_counter()
+        pw = simulate_pwa(system, np.zeros(3), dt=nl.meta['dt'],
+                          t_end=t_end if not nl.diverged else float(nl.t[-1]))
+        ours[f'pwa_seconds_{key}'] = time.perf_counter() - t0
+        eq = equilibrium_analysis(system)
+        ours[f'equilibrium_cell_{key}'] = eq.cell
+        ours[f'equilibrium_stable_{key}'] = 'yes' if eq.stable else 'no'
+        n = min(len(nl.t), len(pw.t))
+        if key != 'unstable':
+            ours[f'max_diff_{key}_v'] = float(np.max(np.abs(nl.x[:n, 0] - pw.x[:n, 0])))
+            if not quick:   # 0.03 s is too short to tell a slow convergence from a cycle
+                ours[f'outcome_nl_{key}'] = classify(nl).outcome
+                ours[f'outcome_pwa_{key}'] = classify(_as_loop(pw, nl)).outcome
+        else:
+            ours['unstable_everywhere'] = 'yes' if eq.unstable_everywhere else 'no'
+            ours['unstable_pwa_x1_end_v'] = float(pw.x[-1, 0])
+        curves[key] = (nl, pw)
+    plt = _plt()
+    fig, axs = plt.subplots(1, 4, figsize=(16, 4))
+    for ax, (key, (nl, pw)) in zip(axs, curves.items()):
+        ax.plot(nl.x[:, 0], 1e3 * nl.x[:, 1], label='polynomial (Simulink)')
+        ax.plot(pw.x[:, 0], 1e3 * pw.x[:, 1], '--', label='PWA (PWLTool)')
+        ax.set(title=f'r = {nl.meta["amplitude"]} V' + (', k_i = -30000'
+                                                         if key == 'unstable' else ''),
+               xlabel='x1 [V]', ylabel='x2 [mA]')
+    axs[0].legend(fontsize=8)
+    fig.tight_layout()
+    name = 'fig-b17-b20_pwa_vs_nonlinear.png'
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    notes = ('Continuous-time loop (B.10)-(B.12) from rest at constant r: the identified '
+             'polynomial (LSODA) against the four-cell PWA model (B.13)-(B.18) with r in the '
+             'affine term, simulated exactly per cell by pwa_plant.pwa.simulate_pwa. The '
+             'thesis reports only qualitative accordance (no numbers). Equilibrium analysis: '
+             'the equilibrium x1 = r lies in cell I / II / IV; its eigenvalues are stable / '
+             'an unstable focus (hence the limit cycle) / stable; with k_i = -30000 no cell '
+             'is Hurwitz. The Lyapunov analysis of pwa_controller.design was not applied '
+             '(not available when this was written).' + (' Quick: 0.03 s.' if quick else ''))
+    return StudyResult(ours, {}, notes, [name])
+
+
+def _as_loop(pw, like):
+    from .closed_loop import LoopResult
+
+    return LoopResult(pw.t, pw.x, np.zeros(len(pw.t)), np.full(len(pw.t), like.r[0]),
+                      pw.outcome != 'ok' or bool(np.any(np.abs(pw.x[:, 0]) > 2.0)),
+                      dict(like.meta))
+
+
+# --------------------------------------------------------------------------- benchmark
+def diode_benchmark(quick: bool = False, repeats: int | None = None,
+                    target: float = 1e-6, progress=None) -> dict:
+    """Cost per simulated second of the sampled closed-loop 0.2 V run: polynomial model
+    (``CircuitPlant``, LSODA) against the PWA model (``PWAPlant``, exact per cell), at equal
+    numerical accuracy.
+
+    Each model's accuracy is its largest ``|x1|`` error against its own tight solution
+    (LSODA at rtol 1e-12). The PWA stepper is exact up to its root finding; the polynomial
+    gets the loosest rtol on a ladder whose error is within ``max(pwa_error, target)``
+    (``target`` = 1 uV, 1/300 of the rig's 16-bit LSB). Timings are wall clock, best of
+    ``repeats``.
+    """
+    from .pwa_model import PWAPlant
+
+    say = progress or (lambda m: None)
+    p, h_poly, h_pwa = load_circuit(), load_kappa(), load_pwa_diode()
+    t_end = 0.03 if quick else 0.1
+    reps = repeats or (1 if quick else 3)
+
+    def run(plant):
+        t0 = time.perf_counter()
+        res = run_closed_loop(p, None, 0.2, t_end=t_end, plant=plant)
+        return time.perf_counter() - t0, res.x[:, 0]
+
+    def best(make):
+        out = None
+        tb = np.inf
+        for _ in range(reps):
+            t, x = run(make())
+            if t < tb:
+                tb, out = t, x
+        return tb, out
+
+    tight = {'rtol': 1e-12, 'atol': (1e-13, 1e-16)}
+    say('bench-diode: references (LSODA, rtol 1e-12)')
+    _, ref_pwa = run(CircuitPlant(p, h_pwa, **tight))
+    _, ref_poly = run(CircuitPlant(p, h_poly, **tight))
+    t_pwa, x_pwa = best(lambda: PWAPlant(p))
+    e_pwa = float(np.max(np.abs(x_pwa - ref_pwa)))
+    say(f'  PWA exact: error {e_pwa:.3g} V, {t_pwa / t_end:.3g} s per simulated s')
+    goal = max(e_pwa, target)
+    ladder = []
+    chosen = None
+    for k in range(3, 12):
+        rt = 10.0 ** -k
+        _, x = run(CircuitPlant(p, h_poly, rtol=rt, atol=(rt * 0.5, rt * 5e-3)))
+        e = float(np.max(np.abs(x - ref_poly)))
+        ladder.append([rt, e])
+        say(f'  polynomial rtol {rt:g}: error {e:.3g} V')
+        if e <= goal:
+            chosen = rt
+            break
+    if chosen is None:
+        raise RuntimeError(f'diode_benchmark: no rtol reached {goal:.3g} V')
+    t_poly, _ = best(lambda: CircuitPlant(p, h_poly, rtol=chosen,
+                                          atol=(chosen * 0.5, chosen * 5e-3)))
+    out = {'t_sim': t_end, 'pwa_cost': t_pwa / t_end, 'pwa_error_v': e_pwa,
+           'poly_cost': t_poly / t_end, 'poly_rtol': chosen, 'poly_error_v': ladder[-1][1],
+           'target_v': goal, 'speedup': t_poly / t_pwa, 'ladder': ladder,
+           'model_difference_v': float(np.max(np.abs(ref_poly - ref_pwa)))}
+    say(f'  polynomial at equal accuracy: rtol {chosen:g}, {out["poly_cost"]:.3g} s per '
+        f'simulated s; speedup (poly / PWA) {out["speedup"]:.3g}')
+    return out
+
+
+def study_bench_diode(out_dir: Path, quick: bool) -> StudyResult:
+    """bench-diode: the figures of :func:`diode_benchmark`."""
+    b = diode_benchmark(quick, progress=_say)
+    ours = {k: v for k, v in b.items() if k != 'ladder'}
+    ours['ladder'] = b['ladder']
+    notes = ('Sampled closed loop at 2 kHz, r = 0.2 V (limit cycle), Table B.5 gains; cost = '
+             'wall seconds per simulated second on this machine, best of 3 (quick: 1, 0.03 '
+             's). Equal accuracy = each model within max(PWA error, 1 uV) of its own tight '
+             'solution. model_difference_v is how far the two models (identified polynomial '
+             'and Table B.6) drift apart on this run: the limit cycles differ in shape.')
+    return StudyResult(ours, {}, notes, [])

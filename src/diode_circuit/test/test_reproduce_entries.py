@@ -1,0 +1,37 @@
+"""The reproduce entries of diode_circuit: names, keys of issue 8, a quick run."""
+
+from __future__ import annotations
+
+import pytest
+
+from diode_circuit.reproduce_entries import ENTRIES
+from pwa_plant.reproduce_api import check_flat
+
+KEYS = {
+    'fig-b6': ('kappa', 'max_error_ma', 'peak_v', 'peak_ma', 'valley_v', 'valley_ma'),
+    'fig-a10': ('switch_up_v', 'switch_down_v', 'low_v', 'high_v'),
+    'table-a5': ('min_width_pct_5v', 'min_amplitude_v_32pct'),
+}
+
+
+def test_entry_names():
+    assert [e.name for e in ENTRIES] == ['fig-b6', 'fig-a10', 'table-a5', 'fig-b10-b12',
+                                         'fig-b17-b20', 'bench-diode', 'bench-pwa']
+
+
+@pytest.mark.parametrize('name', sorted(KEYS))
+def test_quick_entries_give_the_issue_keys(name, tmp_path):
+    entry = next(e for e in ENTRIES if e.name == name)
+    res = entry.run(tmp_path, True)
+    check_flat(name, res.ours)
+    for key in KEYS[name]:
+        assert key in res.ours, key
+    for plot in res.plots:
+        assert (tmp_path / plot).stat().st_size > 10_000
+        assert plot.startswith(name)
+    if name == 'fig-a10':
+        assert res.ours['low_v'] < res.thesis['low_v']
+        assert res.ours['high_v'] > res.thesis['high_v']
+    if name == 'fig-b6':
+        assert len(res.ours['kappa']) == 5
+        assert res.ours['max_error_ma'] < 2.0
