@@ -118,10 +118,13 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
 
     Returns
     -------
-    dict with ``pwa_cost`` and ``nl_cost`` (wall seconds per simulated second),
-    ``pwa_cost_per_step``, ``nl_cost_per_step``, ``pwa_error``, ``nl_error``, ``nl_rtol``,
-    ``speedup`` (``nl_cost / pwa_cost``), ``rk4_cost``, ``rk4_error``, ``speedup_vs_rk4``,
-    ``ladder`` (``[rtol, error, cost]`` rows), ``n_steps``, ``t_sim``, ``pwa_switches``.
+    dict with ``pwa_cost`` and ``nl_cost`` (wall seconds per simulated second; the PWA
+    run uses the bulk in-cell path, as for any input known in advance), ``pwa_step_cost``
+    (the same one sample at a time, as under feedback), the ``*_per_step`` costs,
+    ``pwa_error``, ``nl_error``, ``nl_rtol``, ``speedup`` (``nl_cost / pwa_cost``),
+    ``speedup_stepwise`` (``nl_cost / pwa_step_cost``), ``rk4_cost``, ``rk4_error``,
+    ``speedup_vs_rk4``, ``speedup_stepwise_vs_rk4``, ``ladder`` (``[rtol, error(, cost)]``
+    rows), ``n_steps``, ``t_sim``, ``pwa_switches``.
     """
     u = np.asarray(u, dtype=float)
     if u.ndim == 1:
@@ -140,7 +143,11 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
     if pwa.outcome != 'ok':
         raise RuntimeError(f'compare_at_equal_error: PWA run ended early: {pwa.message}')
     e_pwa = trajectory_error(pwa.x, reference)
-    say(f'  PWA: error {e_pwa:.4g}, {pwa_t / t_sim * 1e3:.3g} ms per simulated s')
+    say(f'  PWA (bulk): error {e_pwa:.4g}, {pwa_t / t_sim * 1e3:.3g} ms per simulated s')
+    step_t, pwa_s = _timed(lambda: simulate_pwa(system, x0, u, dt=dt, n_steps=n, bulk=False),
+                           repeats)
+    say(f'  PWA (one step at a time): {step_t / t_sim * 1e3:.3g} ms per simulated s, '
+        f'max difference to bulk {np.max(np.abs(pwa_s.x - pwa.x)):.2g}')
     rtols = list(rtols) if rtols is not None else [10.0**-k for k in range(1, 12)]
     ladder = []
     chosen = None
@@ -163,11 +170,13 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
         'n_steps': n, 't_sim': t_sim, 'dt': dt,
         'pwa_cost': pwa_t / t_sim, 'pwa_cost_per_step': pwa_t / n,
         'pwa_error': e_pwa, 'pwa_switches': len(pwa.switches),
+        'pwa_step_cost': step_t / t_sim, 'pwa_step_cost_per_step': step_t / n,
         'nl_cost': nl_t / t_sim, 'nl_cost_per_step': nl_t / n,
         'nl_error': trajectory_error(x_nl, reference), 'nl_rtol': chosen,
         'speedup': nl_t / pwa_t,
         'rk4_cost': rk_t / t_sim, 'rk4_cost_per_step': rk_t / n,
         'rk4_error': trajectory_error(x_rk, reference), 'speedup_vs_rk4': rk_t / pwa_t,
+        'speedup_stepwise': nl_t / step_t, 'speedup_stepwise_vs_rk4': rk_t / step_t,
         'ladder': ladder,
     }
     say(f'  solve_ivp at equal error: rtol {chosen:g}, {out["nl_cost"] * 1e3:.3g} ms per '
@@ -184,9 +193,10 @@ def compare_free_run(system: PWASystem, rhs: Callable, x0, u_of_t: Callable, t_e
 
     The error of both is measured on a common grid of 1000 points against a tight
     ``solve_ivp`` of the nonlinear model. The PWA model samples the input at its own step
-    (ZOH); its error floors at the model error. Its step is the largest on ``pwa_dts``
-    whose error is within 10 % of the finest; the nonlinear model then gets the loosest
-    tolerance on ``rtols`` whose error is no larger.
+    (ZOH); its error floors at the model error. The nonlinear model gets the loosest
+    tolerance on ``rtols`` whose error is no larger. (The PWA step is the cheapest on
+    ``pwa_dts`` whose error is within 10 % of the best; the input is sampled in advance, so
+    the bulk in-cell path is used.)
 
     Returns
     -------
@@ -207,16 +217,18 @@ def compare_free_run(system: PWASystem, rhs: Callable, x0, u_of_t: Callable, t_e
 
     def pwa_run(h):
         n = int(round(t_end / h))
-        r = simulate_pwa(system, x0, lambda t, x: u_of_t(t), dt=h, n_steps=n)
+        uu = np.array([u_of_t(k * h) for k in range(n)], dtype=float).reshape(n, -1)
+        r = simulate_pwa(system, x0, uu, dt=h, n_steps=n)
         if r.outcome != 'ok':
             raise RuntimeError(f'compare_free_run: PWA run ended early: {r.message}')
         return np.array([np.interp(grid, r.t, r.x[:, i]) for i in range(system.n_x)]).T
 
-    pwa_dts = sorted(pwa_dts or [t_end / m for m in (20000, 5000, 2000, 1000, 500, 200, 100)],
-                     reverse=False)
+    pwa_dts = sorted(pwa_dts or [t_end / m for m in (20000, 5000, 2000, 1000, 500, 200, 100)])
     errs = {h: trajectory_error(pwa_run(h), ref) for h in pwa_dts}
-    floor = errs[pwa_dts[0]]
-    h_best = max(h for h in pwa_dts if errs[h] <= 1.1 * floor)
+    floor = min(errs.values())
+    costs = {h: _timed(lambda h=h: pwa_run(h), repeats)[0] for h in pwa_dts
+             if errs[h] <= 1.1 * floor}
+    h_best = min(costs, key=costs.get)
     pwa_t, xp = _timed(lambda: pwa_run(h_best), repeats)
     e_pwa = trajectory_error(xp, ref)
     say(f'  free run PWA: dt {h_best:g} s, error {e_pwa:.4g}, {pwa_t / t_end * 1e3:.3g} ms/s')
