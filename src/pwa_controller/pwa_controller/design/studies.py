@@ -94,6 +94,8 @@ ENTRIES: list[Entry] = [
           'closed-loop poles/zeros and bandwidths of both modes for the Table E.2 gains'),
     Entry('fig-e5', 'Fig. E.5; (E.36); 4.2', run_fig_e5,
           'multiple Lyapunov functions of both modes at periodic switching'),
+    Entry('fig-d3-d4', 'Figs. D.3, D.4; Table D.1; (D.15), (D.16)', run_fig_d3_d4,
+          'least-squares gain optimisation of both modes from the printed start points'),
     Entry('lmi-pwa', '(1.27)-(1.29); (1.14); B.7-B.8', run_lmi_pwa,
           'piecewise-quadratic Lyapunov SDPs: linear, switched (1.14), diode loop'),
 ]
