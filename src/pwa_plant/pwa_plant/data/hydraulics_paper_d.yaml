@@ -17,7 +17,8 @@ parameters:
   valve_openings: {value: [0.1, 0.25, 0.9], unit: "1", source: "Table C.2"}
   valve_omega0: {value: [816.8, 628.3, 220.0], unit: "rad/s", source: "Table C.2"}
   valve_zeta: {value: 0.7, unit: "1", source: "Table C.2"}
-  valve_envelope_tau: {value: 1.0, unit: "s", source: "chosen: omega0 follows a peak-hold envelope of |u| decaying with this time constant (C.1 says omega0 depends on the input amplitude |u|; the decay is not printed)"}
+  valve_envelope_hold: {value: 0.3, unit: "s", source: "chosen: omega0 follows a peak-hold envelope of |u| (C.1: omega0 depends on the input amplitude |u|); the peak is held this long, the half period of the slowest FRF frequency (2 Hz, C.6.1); not printed"}
+  valve_envelope_tau: {value: 0.2, unit: "s", source: "chosen: after the hold the envelope decays towards |u| with this time constant; not printed"}
   deadzone_beta: {value: 0.1, unit: "1", source: "Table C.4, (C.2): 10 % overlap"}
   deadzone_alpha: {value: 1.0, unit: "1", source: "Table C.4, (C.2)"}
   deadzone_k_creep: {value: 0.04, unit: "1", source: "Table C.4 cell III (creep, C.6.2); breaks at the meeting points +-0.1042, +-1.1 (fix of the Table C.4 jump, see DeadZone)"}

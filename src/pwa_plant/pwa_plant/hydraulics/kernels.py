@@ -60,7 +60,7 @@ def make_friction(p: HydraulicParams):
     return friction, jslope
 
 
-def make_full_order(p: HydraulicParams, environment: str):
+def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """ROS2 substep of the full-order model (C.1)-(C.11) in ``environment``."""
     friction, jslope = make_friction(p)
     A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
@@ -110,7 +110,7 @@ def make_full_order(p: HydraulicParams, environment: str):
         leak = C_L * (p_a - p_b)
         f_p_a = c_a * (zk * da / ra - A_A * v - leak)
         f_p_b = c_b * (-zk * db / rb + A_B * v + leak)
-        force = p_a * A_A - p_b * A_B - friction(v)
+        force = p_a * A_A - p_b * A_B - friction(v) - f_load
         k_x = 0.0
         pen = x - x_s
         if stop:
@@ -199,7 +199,8 @@ def make_full_order(p: HydraulicParams, environment: str):
     return substep
 
 
-def _reduced_core(p: HydraulicParams, environment: str, flow, dflow, fric, fslope):
+def _reduced_core(p: HydraulicParams, environment: str, flow, dflow, fric, fslope,
+                  f_load: float = 0.0):
     """The shared reduced/PWA mechanics; ``flow(z, p_l, jac)`` gives ``(Q_L, dQ_L/dP_L)``."""
     A, E, V_t, C_L, P_T, L = p.A_bar, p.E, p.V_t, p.C_L, p.P_T, p.stroke
     dz = p.deadzone
@@ -219,7 +220,7 @@ def _reduced_core(p: HydraulicParams, environment: str, flow, dflow, fric, fslop
         p_l = s[2]
         q = flow(z, p_l)
         f_p = c4 * (q - A * v - C_L * p_l)
-        force = p_l * A - fric(v)
+        force = p_l * A - fric(v) - f_load
         k_x = 0.0
         pen = x - x_s
         if stop:
@@ -283,7 +284,7 @@ def _reduced_core(p: HydraulicParams, environment: str, flow, dflow, fric, fslop
     return rhs, solve, dz
 
 
-def make_reduced(p: HydraulicParams, environment: str):
+def make_reduced(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """ROS2 substep of the reduced model (C.12)-(C.15)."""
     K, P_S = p.K, p.P_S
     reg2 = p.dp_reg ** 2
@@ -300,7 +301,7 @@ def make_reduced(p: HydraulicParams, environment: str):
         return -0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * sqrt(sqrt(q2)))
 
     fric, fslope = make_friction(p)
-    rhs, solve, dz = _reduced_core(p, environment, flow, dflow, fric, fslope)
+    rhs, solve, dz = _reduced_core(p, environment, flow, dflow, fric, fslope, f_load)
     g0 = GAMMA
 
     def substep(s, u, h):
@@ -316,7 +317,7 @@ def make_reduced(p: HydraulicParams, environment: str):
     return substep
 
 
-def make_pwa(p: HydraulicParams, environment: str, pwa_flow):
+def make_pwa(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
     """Linearly-implicit trapezoidal substep of the PWA model (C.16)-(C.28)."""
     lin = p.stribeck_linearised
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
@@ -342,7 +343,8 @@ def make_pwa(p: HydraulicParams, environment: str, pwa_flow):
             i += 1
         return wk[i]
 
-    rhs, solve, dz = _reduced_core(p, environment, pwa_flow.flow, pwa_flow.dq_dp, fric, fslope)
+    rhs, solve, dz = _reduced_core(p, environment, pwa_flow.flow, pwa_flow.dq_dp, fric, fslope,
+                                   f_load)
 
     def substep(s, u, h):
         z = dz(u)
@@ -351,7 +353,7 @@ def make_pwa(p: HydraulicParams, environment: str, pwa_flow):
         return [a + h * b for a, b in zip(s, d)]
 
     return substep
-def make_full_order_fast(p: HydraulicParams, environment: str):
+def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """Flat ROS2 substep of the full-order model, free or hard stop (no lists, no calls
     but the friction): the hot loop of the closed-loop scenarios."""
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
@@ -436,7 +438,7 @@ def make_full_order_fast(p: HydraulicParams, environment: str):
             if a < 0.0:
                 a = -a
             force = (p_a_ * A_A - p_b_ * A_B - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta)))
-                     - sigma * v_)
+                     - sigma * v_ - f_load)
             if stop and x_ > x_s:
                 force -= c_stop * (x_ - x_s)
             if x_ < 0.0:
@@ -482,7 +484,7 @@ def _stops(p: HydraulicParams, environment: str):
     return environment != 'free', p.x_s, p.c_stop, p.c_end, p.stroke
 
 
-def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow):
+def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
     """Flat trapezoidal substep of the PWA model, free or hard stop, ``Q_L = C_q z``."""
     if pwa_flow.include_cqp:
         raise ValueError('make_pwa_fast: include_cqp needs make_pwa')
@@ -525,7 +527,7 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow):
         j_pp = c4 * (az * ck[i] - C_L)
         j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
              4 if v < w4_ else 5 if v < w5_ else 6)
-        force = p_l * A - wk[j] * v - wd[j]
+        force = p_l * A - wk[j] * v - wd[j] - f_load
         ah = 2.0 * h * (v if v >= 0.0 else -v)
         k_x = 0.0
         if stop:
@@ -550,7 +552,7 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow):
     return substep
 
 
-def make_reduced_fast(p: HydraulicParams, environment: str):
+def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """Flat ROS2 substep of the reduced model, free or hard stop."""
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
@@ -605,7 +607,8 @@ def make_reduced_fast(p: HydraulicParams, environment: str):
             a = v_ * inv_chi
             if a < 0.0:
                 a = -a
-            force = p_ * A - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) - sigma * v_
+            force = (p_ * A - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) - sigma * v_
+                     - f_load)
             if stop and x_ > x_s:
                 force -= c_stop * (x_ - x_s)
             if x_ < 0.0:

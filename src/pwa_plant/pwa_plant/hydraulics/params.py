@@ -138,7 +138,8 @@ class HydraulicParams:
     valve_openings: tuple[float, ...]    # 1, |u| at which omega0 was identified
     valve_omega0: tuple[float, ...]      # rad/s
     valve_zeta: float                    # 1
-    valve_envelope_tau: float            # s, decay of the opening envelope omega0 follows
+    valve_envelope_hold: float           # s, how long the opening envelope holds a peak
+    valve_envelope_tau: float            # s, its decay afterwards
     deadzone: DeadZone
     # friction (C.11) and its linearisation (Table C.5, fixed)
     stribeck: StribeckParams
@@ -176,7 +177,8 @@ class HydraulicParams:
 
     def __post_init__(self) -> None:
         _positive(self, 'm', 'A_A', 'A_B', 'A_bar', 'K', 'E', 'V_A', 'V_B', 'P_S', 'stroke',
-                  'valve_zeta', 'valve_envelope_tau', 'dp_reg', 'x_s', 'c_stop', 'c_end',
+                  'valve_zeta', 'valve_envelope_hold', 'valve_envelope_tau', 'dp_reg', 'x_s',
+                  'c_stop', 'c_end',
                   'm_left', 'A_C', 'A_D', 'V_C', 'V_D', 'K_bdcv', 'prv_high', 'prv_period',
                   'prv_tau', 'omega_position', 'omega_force', 'p_min_report', 'x_tol_report')
         _nonneg(self, 'C_L', 'P_T', 'prv_low', 'k_s_position', 'd_s_position', 'k_s_force',

@@ -4,7 +4,9 @@ Models
 ------
 ``'full_order'`` (C.1)-(C.11), as used in Paper E (E.1)-(E.11): state
 ``(nu, nu_dot, P_A, P_B, x, x_dot)``. The valve is the second-order system (C.3) whose
-``omega0`` follows a peak-hold envelope of the command amplitude (Table C.2); the opening is
+``omega0`` follows the command amplitude (Table C.2, linear in between): a peak-hold envelope
+of ``|u|`` (held ``valve_envelope_hold``, then decaying with ``valve_envelope_tau``), so that
+a sinusoid sees one ``omega0`` as in the FRF measurements of C.6.1; the opening is
 the dead-zone/saturation/creep map :class:`DeadZone`; orifice flows (C.5)-(C.6); continuity
 with position-dependent chamber volumes (C.9); piston with Stribeck friction (C.11) and the
 cylinder's own end stops at 0 and ``stroke``.
@@ -119,6 +121,11 @@ class HydraulicPlant:
         ``P_L = 0`` (reduced, PWA); antagonist chambers at the PRV low level and tank.
     substeps : int, optional
         Integration substeps per :meth:`step` (default :data:`DEFAULT_SUBSTEPS`).
+    load_force : float
+        A constant external force [N] against extension, added to the environment's (the
+        counter-force of the Stribeck sweep, C.6.3); the force gauge reads it.
+    prv_setpoint : callable, optional
+        ``t -> Pa`` replacing the pulsed PRV set value of the antagonist.
     on_violation : {'warn', 'raise', 'record'}
         What to do when a state leaves the physical range (negative pressure beyond
         ``p_min_report``, position beyond the stroke by more than ``x_tol_report``):
@@ -133,7 +140,8 @@ class HydraulicPlant:
                  environment: str = 'free', sensors: SensorConfig | None = None,
                  seed: int = 0, x0: Mapping[str, float] | Sequence[float] | None = None,
                  substeps: int | None = None, on_violation: str = 'warn',
-                 pwa_flow: PWAFlow | None = None):
+                 pwa_flow: PWAFlow | None = None, load_force: float = 0.0,
+                 prv_setpoint=None):
         if not isinstance(params, HydraulicParams):
             raise ValueError(f'HydraulicPlant: params must be HydraulicParams, got '
                              f'{type(params).__name__}')
@@ -157,6 +165,13 @@ class HydraulicPlant:
         self.seed = seed
         self.substeps = substeps
         self.on_violation = on_violation
+        load_force = float(load_force)
+        if not math.isfinite(load_force):
+            raise ValueError(f'HydraulicPlant: load_force must be finite, got {load_force}')
+        self.load_force = load_force
+        if prv_setpoint is not None and not callable(prv_setpoint):
+            raise ValueError('HydraulicPlant: prv_setpoint must be a callable t -> Pa or None')
+        self._prv_override = prv_setpoint
         if model == 'pwa':
             self.pwa_flow = pwa_flow if pwa_flow is not None else PWAFlow.for_supply(params)
         else:
@@ -172,14 +187,15 @@ class HydraulicPlant:
         p = self.params
         env = self.environment
         ant = self._antagonist
+        fl = self.load_force
         if self.model == 'full_order':
-            self._kernel = (make_full_order if ant else make_full_order_fast)(p, env)
+            self._kernel = (make_full_order if ant else make_full_order_fast)(p, env, fl)
         elif self.model == 'reduced':
-            self._kernel = (make_reduced if ant else make_reduced_fast)(p, env)
+            self._kernel = (make_reduced if ant else make_reduced_fast)(p, env, fl)
         elif ant or self.pwa_flow.include_cqp:
-            self._kernel = make_pwa(p, env, self.pwa_flow)
+            self._kernel = make_pwa(p, env, self.pwa_flow, fl)
         else:
-            self._kernel = make_pwa_fast(p, env, self.pwa_flow)
+            self._kernel = make_pwa_fast(p, env, self.pwa_flow, fl)
         self._free = env == 'free'
         self._ix = 4 if self.model == 'full_order' else 0
         self._x_s = p.x_s
@@ -229,6 +245,8 @@ class HydraulicPlant:
         self._u = 0.0
         self._env = 0.0          # valve opening envelope (Table C.2 omega0 follows it)
         self._decay_dt = -1.0
+        self._t_peak = 0.0
+        self._hold = self.params.valve_envelope_hold
         self._pl_max = self.params.P_S + 2.0 * self.params.p_min_report
         self._decay = 1.0
         self._f_l = self._force_output(s)
@@ -263,13 +281,17 @@ class HydraulicPlant:
         s = self._s
         kernel = self._kernel
         if self.model == 'full_order':
+            # peak-hold envelope of |u|: held for valve_envelope_hold, then decays to |u|
             au = u if u >= 0.0 else -u
-            if dt != self._decay_dt:
-                self._decay_dt = dt
-                self._decay = math.exp(-dt / self.params.valve_envelope_tau)
-            env = self._env * self._decay
-            if au > env:
+            env = self._env
+            if au >= env:
                 env = au
+                self._t_peak = self.t
+            elif self.t - self._t_peak > self._hold:
+                if dt != self._decay_dt:
+                    self._decay_dt = dt
+                    self._decay = math.exp(-dt / self.params.valve_envelope_tau)
+                env = au + (env - au) * self._decay
             self._env = env
             w0 = self.params.omega0(env)
             for _ in range(n):
@@ -283,12 +305,12 @@ class HydraulicPlant:
         self.t += dt
         self.n_steps += 1
         if self._free:
-            self._f_l = 0.0
+            self._f_l = self.load_force
         elif self._antagonist:
             self._f_l = self._force_output(s)
         else:
             pen = s[self._ix] - self._x_s
-            self._f_l = self._c_stop * pen if pen > 0.0 else 0.0
+            self._f_l = (self._c_stop * pen if pen > 0.0 else 0.0) + self.load_force
         self._check_range(s)
 
     def true_output(self) -> np.ndarray:
@@ -345,7 +367,8 @@ class HydraulicPlant:
     def _advance_prv(self, dt: float) -> None:
         p = self.params
         i = len(self.state_names) - 1
-        target = self.prv_setpoint(self.t)
+        target = (self._prv_override(self.t) if self._prv_override is not None
+                  else self.prv_setpoint(self.t))
         self._s[i] = target + (self._s[i] - target) * math.exp(-dt / p.prv_tau)
 
     def _left_force(self, s: Sequence[float], x: float) -> float:
@@ -357,14 +380,14 @@ class HydraulicPlant:
     def _force_output(self, s: Sequence[float]) -> float:
         """F_L as the force gauge reads it."""
         if self.environment == 'free':
-            return 0.0
+            return self.load_force
         x, v = (s[4], s[5]) if self.model == 'full_order' else (s[0], s[1])
         f_stop, _ = self._env_force(x)
         if not self._antagonist:
-            return f_stop
+            return f_stop + self.load_force
         p = self.params
         # rigid coupling: the gauge carries the left cylinder's forces and its inertia
-        f_left = self._left_force(s, x) + f_stop + self._friction(v)
+        f_left = self._left_force(s, x) + f_stop + self._friction(v) + self.load_force
         acc = self._accel(s)
         return f_left + p.m_left * acc
 
@@ -387,7 +410,7 @@ class HydraulicPlant:
         f_stop, _ = self._env_force(x)
         f_end, _ = self._end_force(x)
         mass = p.m
-        f = f_hyd - f_fr - f_stop + f_end
+        f = f_hyd - f_fr - f_stop + f_end - self.load_force
         if self._antagonist:
             mass += p.m_left
             f -= self._left_force(s, x) + self._friction(v)

@@ -6,11 +6,17 @@ pressure ``P = sign(z) P_L`` in ``[0, P_S]``; beyond the ends the outer lines co
 
 Breakpoints. Reading the printed Table C.6/C.7 cells (first run, whose ``d_o`` of cell I puts
 its mean supply at 96.6 bar) as a chain of secants, neighbouring lines cross at
-``P/P_S ~ 0.51, 0.80, 0.95, 0.97``: cells that narrow geometrically towards the supply
-pressure, where the square root bends hardest. We use ``P/P_S = 0.5, 0.8, 0.95, 0.98`` and
+``P/P_S ~ 0.50, 0.80, 0.95, 0.97``: cells that narrow geometrically towards the supply
+pressure, where the square root bends hardest. We use ``P/P_S = 0.5, 0.8, 0.95, 0.97`` and
 end the last ``C_q`` cell exactly at ``P_S`` (so the stall pressure, ``C_q = 0`` at
 ``P = P_S``, is that of the reduced model: what a hard-stop contact settles to); the last
 ``C_qp`` cell ends at ``0.995 P_S`` since ``C_qp`` is unbounded at ``P_S``.
+
+Table C.8 (``k_n``). As printed, neighbouring ``C_qp`` lines of the first run cross at 5.3,
+7.9, 9.3 and 9.4 bar, a tenth of the ``C_q`` crossings (48, 77, 92, 93.5 bar); read with
+``E-16`` instead of ``E-15`` they cross where the ``C_q`` cells do, and cells I-III agree
+with the secants regenerated here to ~15 %. We take that as a misprinted exponent
+(``table_c6_c9`` in :mod:`studies` sets both side by side).
 
 How the flow is formed. ``C_q(P_L)`` is already the exact flow gain at every load pressure
 up to the secant error, so adding ``C_qp P_L`` as (C.17) prints would count the pressure
@@ -30,7 +36,7 @@ from pwa_plant.pwa import PiecewiseAffine1D
 
 __all__ = ['PWAFlow', 'BREAK_FRACTIONS', 'cq_exact', 'cqp_exact', 'flow_cells']
 
-BREAK_FRACTIONS = (0.5, 0.8, 0.95, 0.98)   # of P_S, see the module docstring
+BREAK_FRACTIONS = (0.5, 0.8, 0.95, 0.97)   # of P_S, see the module docstring
 CELL_NAMES = ('I', 'II', 'III', 'IV', 'V')
 
 

@@ -1,9 +1,283 @@
-"""Reproduce entries of the hydraulic models (issue 4): Paper C figures and tables."""
+"""Reproduce entries of the hydraulic models (issue 4): Paper C figures and tables.
+
+Thin wrappers: the studies live in :mod:`validation`, :mod:`identification`,
+:mod:`pwa_model` and :mod:`bench`.
+"""
 
 from __future__ import annotations
 
-from pwa_plant.reproduce_api import Entry
+from pathlib import Path
+
+import numpy as np
+
+from pwa_plant.reproduce_api import Entry, StudyResult
+
+from .params import load_params
 
 __all__ = ['ENTRIES']
 
 ENTRIES: list[Entry] = []
+
+# Tables C.6-C.9 as printed: cells I-V (rows) x the four runs (columns)
+THESIS_K_O = [[-0.034e-9, -0.038e-9, -0.035e-9, -0.037e-9],
+              [-0.053e-9, -0.058e-9, -0.053e-9, -0.056e-9],
+              [-0.092e-9, -0.100e-9, -0.092e-9, -0.097e-9],
+              [-0.412e-9, -0.447e-9, -0.411e-9, -0.435e-9],
+              [-0.920e-9, -0.998e-9, -0.919e-9, -0.972e-9]]
+THESIS_D_O = [[0.554e-3, 0.510e-3, 0.554e-3, 0.525e-3],
+              [0.647e-3, 0.597e-3, 0.648e-3, 0.613e-3],
+              [0.949e-3, 0.874e-3, 0.950e-3, 0.899e-3],
+              [0.388e-3, 3.573e-3, 3.882e-3, 3.671e-3],
+              [8.632e-3, 7.957e-3, 8.646e-3, 8.177e-3]]
+THESIS_K_N = [[0.027e-15, 0.034e-15, 0.026e-15, 0.031e-15],
+              [0.095e-15, 0.121e-15, 0.094e-15, 0.111e-15],
+              [0.491e-15, 0.627e-15, 0.489e-15, 0.578e-15],
+              [43.93e-15, 56.09e-15, 43.71e-15, 51.68e-15],
+              [491.1e-15, 627.1e-15, 488.8e-15, 577.8e-15]]
+THESIS_D_N = [[0.027e-9, 0.030e-9, 0.027e-9, 0.029e-9],
+              [-0.009e-9, -0.009e-9, -0.009e-9, -0.009e-9],
+              [-0.322e-9, -0.349e-9, -0.321e-9, -0.340e-9],
+              [-40.54e-9, -43.98e-9, -40.48e-9, -42.80e-9],
+              [-458.8e-9, -497.7e-9, -458.1e-9, -484.3e-9]]
+
+
+def _plt():
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    return plt
+
+
+def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
+    from .validation import AMPLITUDES, FREQUENCIES, drift_table
+    plt = _plt()
+    p = load_params('paper_c')
+    amps = (0.2, 0.6) if quick else AMPLITUDES
+    freqs = (1.0, 3.0) if quick else FREQUENCIES
+    runs = drift_table(p, amps, freqs, progress=not quick)
+    ours: dict = {}
+    plots = []
+    for a in amps:
+        for f in freqs:
+            tag = f'{round(a * 100)}_{round(f)}'
+            for model in ('full_order', 'reduced', 'pwa'):
+                ours[f'drift_{model}_{tag}'] = runs[model, a, f].drift * 1e3
+            fo, rd, pw = (runs[m, a, f] for m in ('full_order', 'reduced', 'pwa'))
+            ours[f'rms_full_order_vs_reduced_mm_{tag}'] = float(
+                np.sqrt(np.mean((fo.x - rd.x) ** 2)) * 1e3)
+            ours[f'rms_pwa_vs_reduced_mm_{tag}'] = float(
+                np.sqrt(np.mean((pw.x - rd.x) ** 2)) * 1e3)
+            fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
+            for run, style in ((fo, '-'), (rd, '--'), (pw, ':')):
+                ax1.plot(run.t, run.x * 1e3, style, label=run.model)
+            ax1.set_ylabel('x [mm]')
+            ax1.legend()
+            ax1.set_title(f'C.7 open loop: {a:.0%} at {f:g} Hz (cf. Figs. C.10-C.13)')
+            ax2.plot(fo.t, (fo.x - rd.x) * 1e3, label='full order - reduced')
+            ax2.plot(pw.t, (pw.x - rd.x) * 1e3, label='PWA - reduced')
+            ax2.set_ylabel('error [mm]')
+            ax2.set_xlabel('t [s]')
+            ax2.legend()
+            name = f'fig-c10_{tag}.png'
+            fig.tight_layout()
+            fig.savefig(out_dir / name, dpi=90)
+            plt.close(fig)
+            plots.append(name)
+    full = [v for k, v in ours.items() if k.startswith('drift_full_order')]
+    red = [v for k, v in ours.items() if k.startswith('drift_reduced')]
+    pwa = [v for k, v in ours.items() if k.startswith('drift_pwa')]
+    ours['full_order_drifts_positive'] = 'yes' if min(full) > 0 else 'no'
+    ours['max_abs_drift_reduced'] = float(max(abs(v) for v in red))
+    ours['max_abs_drift_pwa_minus_reduced'] = float(
+        max(abs(a - b) for a, b in zip(pwa, red)))
+    return StudyResult(
+        ours=ours,
+        thesis={'full_order_drifts_positive': 'yes'},
+        notes=('Drifts in mm/s: mean rod velocity over the last five of six periods, free '
+               'motion from x0 = 5 mm, paper_c parameters at P_S = 100 bar (the thesis fed '
+               'the measured, sagging supply; it prints no drift numbers, only Figs. '
+               'C.10-C.13). Finding reproduced: the full-order model drifts positive '
+               '(extension faster than retraction by ~r^(-1/2) = 1.31 for the area ratio r '
+               '= A_B/A_A), the reduced model does not; the PWA model follows the reduced '
+               'one closely, but its drift is ~0 here (our C_q cells are symmetric in '
+               'sign(z) P_L and Table C.5 nearly so), not the slight drift the thesis saw.'),
+        plots=plots)
+
+
+def _table_c2(out_dir: Path, quick: bool) -> StudyResult:
+    from .identification import identify_valve
+    plt = _plt()
+    p = load_params('paper_c')
+    res = identify_valve(p, step=10.0 if quick else 2.0, progress=not quick)
+    ours, thesis = {}, {}
+    fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for a, (w0, zeta, freqs, frf) in res.items():
+        key = f'{round(a * 100)}'
+        ours[f'omega0_{key}'] = w0
+        ours[f'zeta_{key}'] = zeta
+        thesis[f'omega0_{key}'] = p.omega0(a)
+        thesis[f'zeta_{key}'] = p.valve_zeta
+        w = 2 * np.pi * freqs
+        g = w0 ** 2 / (w0 ** 2 - w ** 2 + 2j * zeta * w0 * w)
+        line, = ax1.plot(freqs, 20 * np.log10(np.abs(frf)), 'o', ms=3, label=f'{a:.0%} sim')
+        ax1.plot(freqs, 20 * np.log10(np.abs(g)), '-', color=line.get_color())
+        ax2.plot(freqs, np.degrees(np.angle(frf)), 'o', ms=3, color=line.get_color())
+        ax2.plot(freqs, np.degrees(np.angle(g)), '-', color=line.get_color())
+    ax1.set_ylabel('|nu/u| [dB]')
+    ax1.legend()
+    ax1.set_title('C.6.1 valve FRF on the simulated rig and (C.1) fits (cf. Fig. C.5)')
+    ax2.set_ylabel('phase [deg]')
+    ax2.set_xlabel('f [Hz]')
+    fig.tight_layout()
+    fig.savefig(out_dir / 'table-c2_frf.png', dpi=90)
+    plt.close(fig)
+    return StudyResult(ours=ours, thesis=thesis, plots=['table-c2_frf.png'], notes=(
+        'Sinusoids at 10/25/90 % opening, 2-100 Hz (2-50 Hz at 90 %) in 2 Hz steps (10 Hz '
+        'in quick mode), spool sensor (16 bit) fitted over four periods after two, (C.1) '
+        'fitted by least squares. The model puts Table C.2 in, so this checks that the '
+        'identification recovers it (omega0 follows a held peak envelope of |u|).'))
+
+
+def _fig_c6(out_dir: Path, quick: bool) -> StudyResult:
+    from .identification import deadzone_sweep
+    plt = _plt()
+    p = load_params('paper_c')
+    u = np.arange(0.01, 0.2001, 0.01 if quick else 0.005)
+    sweep = deadzone_sweep(p, u, duration=0.3 if quick else 0.6)
+    pos, neg = sweep.deadband()
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(sweep.u_pos * 100, sweep.v_pos * 1e3, 'o', ms=3, label='u > 0 (from retracted)')
+    ax.plot(sweep.u_neg * 100, sweep.v_neg * 1e3, 's', ms=3, label='u < 0 (from extended)')
+    ax.axvline(pos * 100, ls=':')
+    ax.axvline(neg * 100, ls=':')
+    ax.set_xlabel('u [%]')
+    ax.set_ylabel('rod velocity [mm/s]')
+    ax.set_title('C.6.2 dead-zone sweep on the simulated rig (cf. Fig. C.6)')
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / 'fig-c6_deadzone.png', dpi=90)
+    plt.close(fig)
+    creep = float(np.mean(sweep.v_pos[sweep.u_pos <= 0.09] / sweep.u_pos[sweep.u_pos <= 0.09]))
+    return StudyResult(
+        ours={'deadband_pos': pos, 'deadband_neg': neg, 'creep_velocity_per_opening': creep},
+        thesis={'deadband_pos': 0.1, 'deadband_neg': -0.1},
+        plots=['fig-c6_deadzone.png'],
+        notes=('Constant commands 1-20 % in 0.5 % steps (1 % quick), velocity = slope of '
+               'the position line after 0.1 s. Dead band = zero-velocity intercept of the '
+               'line through the points with |u| >= 13 %, signed (negative for u < 0). The '
+               'thesis reads "a dead-band of around 10 %" with creep inside (C.6.2).'))
+
+
+def _fig_c8(out_dir: Path, quick: bool) -> StudyResult:
+    from .friction import stribeck
+    from .identification import stribeck_sweep
+    plt = _plt()
+    p = load_params('paper_c')
+    u = np.arange(0.05, 0.5001, 0.05 if quick else 0.01)
+    sweep = stribeck_sweep(p, u, max_time=1.5 if quick else 3.0)
+    q = sweep.fit.params
+    vv = np.linspace(-0.25, 0.25, 801)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.plot(sweep.v, sweep.f, 'o', ms=3, label='simulated sweep')
+    ax.plot(vv, stribeck(vv, q), '-', label='(C.11) fitted to the sweep')
+    ax.plot(vv, p.stribeck_linearised(vv), '--', label='Table C.5 (cell IV fixed)')
+    ax.set_xlabel('x_dot [m/s]')
+    ax.set_ylabel('friction [N]')
+    ax.set_title('C.6.3 Stribeck sweep on the simulated rig (cf. Fig. C.8)')
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(out_dir / 'fig-c8_stribeck.png', dpi=90)
+    plt.close(fig)
+    inp = p.stribeck
+    sel = np.abs(vv) >= 0.002
+    err = float(np.max(np.abs(stribeck(vv[sel], q) - stribeck(vv[sel], inp))))
+    return StudyResult(
+        ours={'f_c': q.f_c, 'f_s': q.f_s, 'sigma': q.sigma, 'chi': q.chi, 'delta': q.delta,
+              'gamma': q.gamma, 'fit_rms_N': sweep.fit.rms,
+              'max_curve_error_vs_model_N': err,
+              'model_f_c': inp.f_c, 'model_f_s': inp.f_s, 'model_sigma': inp.sigma,
+              'model_chi': inp.chi, 'model_delta': inp.delta, 'model_gamma': inp.gamma},
+        thesis={},
+        plots=['fig-c8_stribeck.png'],
+        notes=('The thesis prints no (C.11) parameters. model_* are those in the YAML, '
+               'fitted (fit_stribeck.py) to 91 points regenerated from Table C.5 with the '
+               'cell IV slope read as 1.833e4; the sweep (5-50 % in 1 % steps, 5 % quick, '
+               'against a 1 kN counter-force, not printed) on the simulated rig then '
+               'recovers them: f_c, f_s, ... are the fit to the sweep; '
+               'max_curve_error_vs_model_N compares the two curves for |v| >= 2 mm/s.'))
+
+
+def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
+    from .pwa_model import cq_exact, cqp_exact, flow_cells
+    plt = _plt()
+    p = load_params('paper_c')
+    cq, cqp = flow_cells(p.K, p.P_S)
+    # the four runs' mean supply pressures, from d_o of cell I = K sqrt(P_S / 2)
+    p_runs = [2.0 * (d / p.K) ** 2 for d in THESIS_D_O[0]]
+    runs = [flow_cells(p.K, ps) for ps in p_runs]
+    ours = {'k_o': list(cq.slopes), 'd_o': list(cq.offsets), 'k_n': list(cqp.slopes),
+            'd_n': list(cqp.offsets), 'p_l_breaks': list(cq.breaks),
+            'p_s_runs_bar': [ps / 1e5 for ps in p_runs]}
+    for key, attr, which in (('k_o_runs', 'slopes', 0), ('d_o_runs', 'offsets', 0),
+                             ('k_n_runs', 'slopes', 1), ('d_n_runs', 'offsets', 1)):
+        ours[key] = [[getattr(r[which], attr)[i] for r in runs] for i in range(5)]
+    pl = np.linspace(0, p.P_S, 2001)
+    ours['cq_max_rel_error_below_95pct'] = float(np.max(np.abs(
+        cq(pl[pl < 0.95 * p.P_S]) / cq_exact(pl[pl < 0.95 * p.P_S], p.K, p.P_S) - 1)))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(10, 4))
+    ax1.plot(pl / 1e5, cq_exact(pl, p.K, p.P_S) * 1e3, label='(C.18)')
+    ax1.plot(pl / 1e5, cq(pl) * 1e3, '--', label='cells (C.20)')
+    ax1.set_xlabel('P_L [bar]')
+    ax1.set_ylabel('C_q [1e-3 m^3/(s sqrt(Pa))]')
+    ax1.legend()
+    ax1.set_title('cf. Fig. C.1, P_S = 100 bar')
+    pn = pl[pl < 0.995 * p.P_S]
+    ax2.semilogy(pn / 1e5, cqp_exact(pn, p.K, p.P_S), label='(C.19), z = 1')
+    ax2.semilogy(pn / 1e5, np.maximum(cqp(pn), 1e-13), '--', label='cells (C.21)')
+    ax2.set_xlabel('P_L [bar]')
+    ax2.set_ylabel('C_qp [m^3/(s Pa)]')
+    ax2.legend()
+    ax2.set_title('cf. Fig. C.2')
+    fig.tight_layout()
+    fig.savefig(out_dir / 'table-c6-c9_cells.png', dpi=90)
+    plt.close(fig)
+    return StudyResult(
+        ours=ours,
+        thesis={'k_o_runs': THESIS_K_O, 'd_o_runs': THESIS_D_O, 'k_n_runs': THESIS_K_N,
+                'd_n_runs': THESIS_D_N},
+        plots=['table-c6-c9_cells.png'],
+        notes=('Secant cells of (C.18)/(C.19) over P_L in [0, P_S], breaks at 0.5, 0.8, '
+               '0.95, 0.97 P_S (the crossings of the printed C.6/C.7 lines sit at ~0.50, '
+               '0.80, 0.95, 0.97 of the first run\'s supply); C_q ends at P_S, C_qp at '
+               '0.995 P_S. k_o..d_n: 100 bar; *_runs: the same cells at the four runs\' '
+               'mean supplies inferred from the printed d_o of cell I, beside the printed '
+               'Tables (cells x runs). Cells I-III agree (k_o within ~10 %); the thesis\' '
+               'cells IV-V hug P_S more tightly. Printed misprints: d_o IV of run 1 '
+               '(0.388e-3, the other runs give ~3.9e-3); k_n reads E-15 where E-16 makes its '
+               'crossings coincide with the C_q cells.'))
+
+
+def _bench(out_dir: Path, quick: bool) -> StudyResult:
+    from .bench import benchmark
+    res = benchmark(seconds=0.25 if quick else 2.0, repeats=1 if quick else 3,
+                    verbose=not quick)
+    return StudyResult(ours=res, thesis={}, notes=(
+        'Control periods (0.5 ms) simulated per wall second x 0.5 ms, i.e. the real-time '
+        'factor, best of 3 runs of 2 s (quick: 1 run of 0.25 s), one process, step + measure '
+        'per period under a 40 %, 2 Hz sinusoid. Goals (issue 4): full order >= 20, PWA >= '
+        '5x cheaper than full order. The machine is shared, so figures vary run to run.'))
+
+
+ENTRIES += [
+    Entry('fig-c10', 'Figs. C.10-C.13, C.7', _fig_c10,
+          'Open-loop sinusoids on the full-order, reduced and PWA models: drift per run'),
+    Entry('table-c2', 'Table C.2, C.6.1', _table_c2,
+          'Valve FRFs on the simulated rig and the identified omega0, zeta'),
+    Entry('fig-c6', 'Fig. C.6, C.6.2', _fig_c6, 'Dead-zone sweep and the identified dead band'),
+    Entry('fig-c8', 'Fig. C.8, C.6.3', _fig_c8,
+          'Stribeck sweep against a counter-force and the (C.11) fit'),
+    Entry('table-c6-c9', 'Tables C.6-C.9, (C.18)-(C.21)', _table_c6_c9,
+          'C_q and C_qp cells regenerated for 100 bar beside the printed tables'),
+    Entry('bench-hydraulics', 'issue 4 (speed)', _bench,
+          'Real-time factor of the three models'),
+]
