@@ -162,3 +162,30 @@ def test_bulk_path_falls_back_for_a_jordan_block():
                         [0.0, 0.0])], 2, 1)
     r = simulate_pwa(s, [1.0, 0.5], [2.0], dt=0.01, n_steps=100)
     assert_allclose(r.x[-1], [1.0 + 0.5 * 1.0 + 2.0 / 2, 0.5 + 2.0], rtol=1e-12)
+
+
+def test_too_many_switches_in_one_step_ends_as_chattering():
+    # 12 slabs of width 0.01 crossed in one 1 s step, max_switches = 5
+    edges = np.linspace(0.0, 0.12, 13)
+    spec = [('left', None, 0.0, 1.0)]
+    spec += [(f's{i}', a, b, 1.0) for i, (a, b) in enumerate(zip(edges[:-1], edges[1:]))]
+    spec += [('right', 0.12, None, 1.0)]
+    s = line_system(spec)
+    r = simulate_pwa(s, [-0.5], dt=1.0, n_steps=1, max_switches=5)
+    assert r.outcome == 'chattering'
+    assert 'more than 5 switches within one step' in r.message
+    assert len(r.switches) == 6
+    r = simulate_pwa(s, [-0.5], dt=1.0, n_steps=1, max_switches=50)
+    assert r.outcome == 'ok' and len(r.switches) == 13
+    assert_allclose(r.x[-1], [0.5], rtol=1e-12)
+
+
+def test_non_finite_input_is_refused():
+    s = msd_pwa()
+    with pytest.raises(ValueError, match=r'u at step 2 is not finite'):
+        simulate_pwa(s, [0.0, 0.0], np.array([[0.0], [1.0], [np.nan]]), dt=0.1, n_steps=3)
+    st = PWAStepper(s, [0.0, 0.0])
+    with pytest.raises(ValueError, match='is not finite'):
+        st.step([np.inf], 0.1)
+    with pytest.raises(ValueError, match='dt must be > 0'):
+        st.step([0.0], 0.0)
