@@ -25,10 +25,10 @@ from pwa_plant.topics_base import (
     RUN_STATUS,
     RunState,
     TopicError,
-    from_msg,
+    decode_cdr,
+    encode_cdr,
     lockstep_qos,
     step_index,
-    to_msg,
 )
 
 from .topics import SETPOINT
@@ -94,12 +94,11 @@ class SupervisorNode:
         qos = lockstep_qos()
         self.pub_sp = self.node.create_publisher(Float64MultiArray, SETPOINT.name, qos)
         self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
-                                                      self.on_measurement, qos)
+                                                      self.on_measurement, qos, raw=True)
         self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
-                                                        self.on_status, qos)
+                                                        self.on_status, qos, raw=True)
         self.fast = [(self.sub_meas, self.on_measurement), (self.sub_status, self.on_status)]
         self._info = publish_run_info(self.node, dict(p, relay_spec=dataclasses.asdict(relay)))
-        self._msg = Float64MultiArray()
         self._last = (-1.0, 0.0, 0.0, 0.0)
         self.finished = False
         self.exit_code = 0
@@ -110,7 +109,7 @@ class SupervisorNode:
         from pwa_plant.lockstep import salvage_step
 
         try:
-            data = from_msg(self.meas_spec, msg)
+            data = decode_cdr(self.meas_spec, msg)
             k = step_index(self.meas_spec, data)
         except TopicError as exc:
             k = salvage_step(self.meas_spec, msg)
@@ -126,12 +125,12 @@ class SupervisorNode:
         if data is not None:
             mode, ref = self.sup.update(k * self.dt, data[2:].tolist())
             self._last = (float(mode), ref, self.sup.ref_position, self.sup.ref_force)
-        self.pub_sp.publish(to_msg(SETPOINT, [float(k), k * self.dt, *self._last], self._msg))
+        self.pub_sp.publish(encode_cdr(SETPOINT, (float(k), k * self.dt, *self._last)))
 
     def on_status(self, msg: Any) -> None:
         """End of run: leave."""
         try:
-            data = from_msg(RUN_STATUS, msg)
+            data = decode_cdr(RUN_STATUS, msg, allow_nonfinite=True)
         except TopicError as exc:
             self.faults('invalid', str(exc))
             return

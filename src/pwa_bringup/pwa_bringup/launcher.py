@@ -269,6 +269,7 @@ def _run_facts(bag: Path, params: dict, wall: float, result: dict) -> dict[str, 
     counts = bag_counts(bag)  # re-indexes a bag whose recorder was killed
     facts['messages'] = counts
     steps = 0
+    run_wall = float('nan')
     status_topic = next((t for t in counts if t.rsplit('/', 1)[-1] == 'run_status'), None)
     meas_topic = next((t for t in counts if t.rsplit('/', 1)[-1] == 'measurement'), None)
     if status_topic and counts[status_topic]:
@@ -278,14 +279,16 @@ def _run_facts(bag: Path, params: dict, wall: float, result: dict) -> dict[str, 
         steps = int(st['steps'][-1])
         facts['state'] = ['RUNNING', 'DONE', 'ABORTED'][int(st['state'][-1])]
         facts['faults'] = int(st['faults'][-1])
+        run_wall = float(st['wall_s'][-1])
     elif meas_topic:
         steps = counts[meas_topic]
         facts['state'] = 'UNKNOWN'
     dt = next((v['dt'] for v in params.values() if 'dt' in v), 5e-4)
     facts['steps'] = steps
     facts['sim_time_s'] = steps * dt
-    facts['wall_time_s'] = wall
-    facts['real_time_factor'] = steps * dt / wall if wall > 0 else float('nan')
+    facts['wall_time_s'] = run_wall          # step 0 to the end of the run
+    facts['wall_time_total_s'] = wall        # launcher start to end, start-up included
+    facts['real_time_factor'] = steps * dt / run_wall if run_wall > 0 else float('nan')
     facts['complete'] = bool(steps) and all(
         counts.get(t, steps) >= steps for t in counts
         if t.rsplit('/', 1)[-1] in ('measurement', 'setpoint', 'command'))
@@ -353,7 +356,10 @@ def main(argv: list[str] | None = None) -> int:
               'nodes': result['nodes']}
     if 'spin' in result:
         report['spin'] = result['spin']
-    (bag / 'run.json').write_text(json.dumps(report, indent=2, sort_keys=True))
+    from .analyze import _nan_to_none
+
+    (bag / 'run.json').write_text(json.dumps(_nan_to_none(report), indent=2, sort_keys=True,
+                                             allow_nan=False))
     codes = {n: s['exit_code'] for n, s in result['nodes'].items()}
     print(f'{facts["steps"]} steps ({facts.get("state")}), real-time factor '
           f'{facts["real_time_factor"]:.3f}, exit codes {codes}', file=sys.stderr)

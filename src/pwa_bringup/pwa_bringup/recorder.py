@@ -108,22 +108,43 @@ class RecorderNode:
         self.fast = []
         self._subs = []
         self.t_ns = 0
+        self._types = types
+        self._gate_topic = None
         for topic in p['topics']:
             mt = _msgtype(topic)
             name = self.node.resolve_topic_name(topic)   # bags hold absolute names
             self.writer.add_topic(name, mt, transient_local=mt != CLOCK)
-            qos = 10 if mt == CLOCK else lockstep_qos(20 if mt == STRING else 1000)
-            cb = self._callback(name, mt)
-            sub = self.node.create_subscription(types[mt], topic, cb, qos, raw=True)
-            self._subs.append(sub)
-            self.fast.append((sub, cb))
+            if name.rsplit('/', 1)[-1] == 'measurement':
+                self._gate_topic = (topic, name)    # subscribed once the rest is connected
+                continue
+            self._subscribe(topic, name, mt)
         self._expect = [self.node.resolve_topic_name(t) for t in p['expect']]
+        self._gate_on = [s for s in self._subs if s.topic_name in self._expect]
         self.status: tuple[int, int] | None = None   # (state, steps)
         self._t_done = 0.0
         self.finished = False
         self.exit_code = 0
         self.log.info(f'recording {len(p["topics"])} topics to {self.bag_path} '
                       f'({p["storage"]})')
+
+    def _subscribe(self, topic: str, name: str, mt: str) -> None:
+        qos = 10 if mt == CLOCK else lockstep_qos(20 if mt == STRING else 1000)
+        cb = self._callback(name, mt)
+        sub = self.node.create_subscription(self._types[mt], topic, cb, qos, raw=True)
+        self._subs.append(sub)
+        self.fast.append((sub, cb))
+
+    def _open_gate(self) -> None:
+        """Subscribe to the stepper's measurement once every other expected topic has a
+        publisher: the stepper counts this subscription before step 0, so the run cannot
+        start before the recorder hears every topic."""
+        if self._gate_topic is None:
+            return
+        if all(s.get_publisher_count() >= 1 for s in self._gate_on):
+            topic, name = self._gate_topic
+            self._gate_topic = None
+            self._subscribe(topic, name, FLOAT64_MULTI_ARRAY)
+            self.log.info('every expected topic has a publisher: subscribed to measurement')
 
     def _callback(self, topic: str, mt: str):
         w = self.writer
@@ -173,6 +194,8 @@ class RecorderNode:
         """Periodic flush; close after the end of the run."""
         if self.finished:
             return
+        if self._gate_topic is not None:
+            self._open_gate()
         if now - self.writer._last_flush >= self.writer.flush_period:
             self.writer.flush()
         if self.status is not None and (self.complete()

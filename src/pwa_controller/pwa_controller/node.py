@@ -39,10 +39,10 @@ from pwa_plant.topics_base import (
     FieldReader,
     RunState,
     TopicError,
-    from_msg,
+    decode_cdr,
+    encode_cdr,
     lockstep_qos,
     step_index,
-    to_msg,
 )
 
 from .topics import COMMAND, STATUS_FAULT, STATUS_OK, STATUS_WATCHDOG
@@ -159,19 +159,22 @@ class ControllerNode:
         self.sp_reader = self._setpoint_reader() if p['with_setpoint'] else None
         self.join = StepJoin(with_setpoint=p['with_setpoint'], lag=p['supervisor_lag'])
         qos = lockstep_qos()
-        self.pub_cmd = self.node.create_publisher(Float64MultiArray, COMMAND.name, qos)
+        # the command publisher appears only once the setpoint link is matched: the plant
+        # starts when it sees a command publisher, so it never starts before the graph is
+        # connected (see tick)
+        self.pub_cmd = None
+        self._qos = qos
         self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
-                                                      self.on_measurement, qos)
+                                                      self.on_measurement, qos, raw=True)
         self.fast = [(self.sub_meas, self.on_measurement)]
         if p['with_setpoint']:
             self.sub_sp = self.node.create_subscription(Float64MultiArray, 'setpoint',
-                                                        self.on_setpoint, qos)
+                                                        self.on_setpoint, qos, raw=True)
             self.fast.append((self.sub_sp, self.on_setpoint))
         self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
-                                                        self.on_status, qos)
+                                                        self.on_status, qos, raw=True)
         self.fast.append((self.sub_status, self.on_status))
         self._info = publish_run_info(self.node, p)
-        self._msg = Float64MultiArray()
         self.finished = False
         self.exit_code = 0
         self.answered = 0
@@ -217,9 +220,15 @@ class ControllerNode:
         return None
 
     # ------------------------------------------------------------------ protocol
+    def _make_publisher(self) -> None:
+        from std_msgs.msg import Float64MultiArray
+
+        self.pub_cmd = self.node.create_publisher(Float64MultiArray, COMMAND.name, self._qos)
+
     def _answer(self, k: int, u: float, u_c: float, status: int) -> None:
-        self.pub_cmd.publish(to_msg(COMMAND, [float(k), k * self.dt, u, u_c, float(status)],
-                                    self._msg))
+        if self.pub_cmd is None:
+            self._make_publisher()
+        self.pub_cmd.publish(encode_cdr(COMMAND, (float(k), k * self.dt, u, u_c, float(status))))
         self.answered += 1
 
     def _serve(self, joined) -> None:
@@ -250,7 +259,7 @@ class ControllerNode:
         self._started = True
         try:
             if self.reader is None:
-                data = from_msg(self.meas_spec, msg)
+                data = decode_cdr(self.meas_spec, msg)
                 k = step_index(self.meas_spec, data)
             else:
                 data = self.reader.read(msg)
@@ -295,7 +304,7 @@ class ControllerNode:
     def on_status(self, msg: Any) -> None:
         """End of run: leave."""
         try:
-            data = from_msg(RUN_STATUS, msg)
+            data = decode_cdr(RUN_STATUS, msg, allow_nonfinite=True)
         except TopicError as exc:
             self.faults('invalid', str(exc))
             return
@@ -305,7 +314,11 @@ class ControllerNode:
             self.finished = True
 
     def tick(self, now: float) -> None:
-        """Watchdog."""
+        """Connection gate, watchdog."""
+        if self.pub_cmd is None:
+            if not self.p['with_setpoint'] or self.sub_sp.get_publisher_count() >= 1:
+                self._make_publisher()
+            return
         limit = self.p['watchdog_timeout']
         if self._t_pending is not None and now - self._t_pending > limit:
             forced = self.join.force()

@@ -23,7 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from .topics_base import WATCHDOG_STEP, TopicError, TopicSpec, labels_of, step_index
+from .topics_base import (
+    WATCHDOG_STEP,
+    TopicError,
+    TopicSpec,
+    cdr_layout,
+    labels_of,
+    step_index,
+)
 
 __all__ = ['OK', 'STALE', 'AHEAD', 'StepGate', 'Stepper', 'StepJoin', 'Joined',
            'salvage_step']
@@ -65,9 +72,15 @@ class StepGate:
 def salvage_step(spec: TopicSpec, msg: Any) -> int | None:
     """``k`` of a lockstep message whose labels and length match but whose values may not.
 
-    Returns ``None`` if even ``k`` cannot be trusted.
+    ``msg`` is a message or its serialised bytes. Returns ``None`` if even ``k`` cannot be
+    trusted.
     """
     try:
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            labels, count, pos = cdr_layout(msg)
+            if labels != spec.fields or count != spec.size:
+                return None
+            return step_index(spec, np.frombuffer(msg, dtype='<f8', count=1, offset=pos))
         if labels_of(msg) != spec.fields or len(msg.data) != spec.size:
             return None
         return step_index(spec, [float(msg.data[0])])

@@ -26,9 +26,9 @@ from .topics_base import (
     FieldReader,
     RunState,
     TopicError,
+    encode_cdr,
     lockstep_qos,
     step_index,
-    to_msg,
 )
 
 __all__ = ['PARAMS', 'PlantNode', 'main']
@@ -95,11 +95,10 @@ class PlantNode:
         self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
         self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, 10)
         self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
-                                                     self.on_command, qos)
+                                                     self.on_command, qos, raw=True)
         self.reader = FieldReader('command', COMMAND_FIELDS_READ)
         self._info = publish_run_info(self.node, dict(p, steps=steps))
         self.fast = [(self.sub_cmd, self.on_command)]
-        self._msg = Float64MultiArray()
         self._clock = Clock()
         self.state = 'waiting'
         self.finished = False
@@ -133,14 +132,15 @@ class PlantNode:
             ns = int(round(s.t * 1e9))
             self._clock.clock.sec, self._clock.clock.nanosec = divmod(ns, 1_000_000_000)
             self.pub_clock.publish(self._clock)
-        self.pub_meas.publish(to_msg(MEASUREMENT, s.measurement(), self._msg))
+        self.pub_meas.publish(encode_cdr(MEASUREMENT, s.measurement()))
 
     def _finish(self, state: RunState, reason: str) -> None:
         from .node_runtime import publish_status
 
         s = self.stepper
-        publish_status(self.pub_status, s.k, self.dt, state, s.k, self.faults.count)
         self.wall_run = time.monotonic() - self._wall0 if self._wall0 else float('nan')
+        publish_status(self.pub_status, s.k, self.dt, state, s.k, self.faults.count,
+                       self.wall_run)
         if state == RunState.DONE:
             rtf = s.k * self.dt / self.wall_run if self.wall_run > 0 else float('nan')
             self.log.info(f'run done: {s.k} steps, {s.k * self.dt:g} s simulated in '
@@ -152,8 +152,8 @@ class PlantNode:
         self.state = 'linger'
         self._t_end_linger = time.monotonic() + self.p['linger']
 
-    def on_command(self, msg: Any) -> None:
-        """Command of step k: check it, integrate, publish the next measurement."""
+    def on_command(self, msg: bytes) -> None:
+        """Command of step k (serialised): check it, integrate, publish the next measurement."""
         if self.state != 'running':
             return
         try:

@@ -91,10 +91,13 @@ def publish_run_info(node: Any, parameters: dict[str, Any]) -> Any:
 
 
 def publish_status(pub: Any, k: int, dt: float, state: RunState, steps: int,
-                   faults: int) -> None:
-    """Publish one ``run_status`` message (:data:`~pwa_plant.topics_base.RUN_STATUS`)."""
+                   faults: int, wall_s: float = float('nan')) -> None:
+    """Publish one ``run_status`` message (:data:`~pwa_plant.topics_base.RUN_STATUS`).
+
+    ``wall_s``: wall-clock seconds from step 0 to now (NaN if the run never started).
+    """
     pub.publish(to_msg(RUN_STATUS, [float(k), k * dt, float(int(state)), float(steps),
-                                    float(faults)]))
+                                    float(faults), float(wall_s)]))
 
 
 class SpinStats:
@@ -150,9 +153,12 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
     executor = SingleThreadedExecutor(context=ctx)
     for p in parts:
         executor.add_node(p.node)
-    subs = [(sub, cb) for p in parts for sub, cb in p.fast]
-    ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle) if subs else None
-    handles = [(sub.handle, sub.msg_type, sub.raw, cb) for sub, cb in subs]
+    def _handles():
+        subs = [(sub, cb) for p in parts for sub, cb in p.fast]
+        ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle) if subs else None
+        return ws, [(sub.handle, sub.msg_type, sub.raw, cb) for sub, cb in subs], len(subs)
+
+    ws, handles, n_fast = _handles()
     last_service = 0.0
     st = stats if stats is not None else SpinStats()
     clock = time.perf_counter
@@ -167,6 +173,8 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             st.ticks += t1 - t0
             if all(p.finished for p in parts):
                 break
+            if sum(len(p.fast) for p in parts) != n_fast:   # a participant subscribed late
+                ws, handles, n_fast = _handles()
             if mode == 'executor' or ws is None:
                 executor.spin_once(timeout_sec=_WAIT_NS * 1e-9)
                 st.executor += clock() - t1

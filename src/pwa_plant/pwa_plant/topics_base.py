@@ -30,7 +30,8 @@ topic           publisher        fields (first two always ``k``, ``t``)
                                  diode_circuit.topics)
 ``setpoint``    supervisor       ``k, t, mode, <references>`` (mode_switch.topics)
 ``command``     controller       ``k, t, u, ...`` (pwa_controller.topics)
-``run_status``  stepper          :data:`RUN_STATUS`: ``k, t, state, steps, faults``
+``run_status``  stepper          :data:`RUN_STATUS`: ``k, t, state, steps, faults,
+                                 wall_s``
 ``run_info``    every node       std_msgs/String, JSON ``{"node": ..., "parameters":
                                  {...}}``, once at start (transient-local), so a bag
                                  carries the settings (e.g. the relay thresholds)
@@ -73,7 +74,9 @@ topic           publisher        fields (first two always ``k``, ``t``)
    (:data:`WATCHDOG_STEP`), which steppers count as a fault and never integrate.
 7. **End of run.** After integrating the command of the last step ``N - 1`` the stepper
    publishes ``run_status`` with ``state = DONE``, ``k = steps = N``, ``t = N * dt``,
-   ``faults`` = number of rejected messages, and exits 0 after a short linger. Measurements
+   ``faults`` = number of rejected messages, ``wall_s`` = wall-clock seconds from step 0
+   to the end (the run's real-time factor is ``t / wall_s``), and exits 0 after a short
+   linger (until the other nodes have left, at most ``linger`` s). Measurements
    are therefore ``k = 0 .. N-1``, each answered once: a complete bag holds N messages on
    ``measurement``, ``setpoint`` (if a supervisor ran), ``command`` and ``/clock``. Every
    other node exits 0 when it reads a ``run_status`` with ``state != RUNNING`` (the
@@ -85,6 +88,7 @@ from __future__ import annotations
 
 import enum
 import math
+import struct
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -107,6 +111,9 @@ __all__ = [
     'RunState',
     'TopicError',
     'TopicSpec',
+    'cdr_layout',
+    'decode_cdr',
+    'encode_cdr',
     'from_msg',
     'labels_of',
     'lockstep_qos',
@@ -275,9 +282,9 @@ def lockstep_topic(name: str, fields: Iterable[str], units: Iterable[str],
 
 
 RUN_STATUS = lockstep_topic(
-    'run_status', ('state', 'steps', 'faults'), ('1', '1', '1'),
+    'run_status', ('state', 'steps', 'faults', 'wall_s'), ('1', '1', '1', 's'),
     'End-of-run signal from the stepper: state 0 running, 1 done, 2 aborted; steps '
-    'integrated; messages rejected.')
+    'integrated; messages rejected; wall-clock time of the run.')
 
 
 def labels_of(msg: Any) -> tuple[str, ...]:
@@ -393,15 +400,19 @@ class FieldReader:
         self.spec: TopicSpec | None = None
 
     def read(self, msg: Any, *, allow_nonfinite: bool = False) -> np.ndarray:
-        """Checked data of ``msg`` in its own field order (see :func:`from_msg`)."""
+        """Checked data of ``msg`` (a message or its serialised bytes) in its own field order
+        (see :func:`from_msg`, :func:`decode_cdr`)."""
+        raw = isinstance(msg, (bytes, bytearray, memoryview))
         if self.spec is None:
-            fields = labels_of(msg)
+            fields = cdr_layout(msg)[0] if raw else labels_of(msg)
             missing = [f for f in self.required if f not in fields]
             if missing:
                 raise TopicError(f'topic {self.name!r}: fields {missing} missing from the '
                                  f'message labels {",".join(fields)!r}')
             self.spec = TopicSpec(self.name, fields, ('',) * len(fields),
                                   f'layout adopted from the first message on {self.name}')
+        if raw:
+            return decode_cdr(self.spec, msg, allow_nonfinite=allow_nonfinite)
         return from_msg(self.spec, msg, allow_nonfinite=allow_nonfinite)
 
     def index(self, field: str) -> int:
@@ -409,6 +420,112 @@ class FieldReader:
         if self.spec is None:
             raise RuntimeError(f'FieldReader {self.name!r}: no message read yet')
         return self.spec.index(field)
+
+
+# --------------------------------------------------------------------------- CDR fast path
+# A Float64MultiArray with one labelled dimension, serialised (little-endian CDR, as rmw
+# does): header, dim count, label (length incl. NUL, bytes, NUL), pad to 4, size, stride,
+# data_offset, data count, pad to 8, doubles. The bytes before the doubles depend only on
+# the spec, so encoding is one concatenation and decoding one comparison and a frombuffer;
+# both skip building Python message objects (tens of microseconds per message in rclpy).
+_U32 = struct.Struct('<I')
+_PREFIX_CACHE: dict[str, bytes] = {}
+_CHECK_CACHE: dict[str, tuple[int, int, int, bytes]] = {}
+
+
+def _pad(pos: int, align: int) -> int:
+    return (-(pos - 4)) % align   # CDR alignment counts from the end of the 4-byte header
+
+
+def _prefix(spec: TopicSpec) -> bytes:
+    pre = _PREFIX_CACHE.get(spec.label)
+    if pre is None:
+        lab = spec.label.encode() + b'\x00'
+        b = bytearray(b'\x00\x01\x00\x00')
+        b += _U32.pack(1) + _U32.pack(len(lab)) + lab
+        b += b'\x00' * _pad(len(b), 4)
+        b += _U32.pack(spec.size) + _U32.pack(spec.size) + _U32.pack(0) + _U32.pack(spec.size)
+        b += b'\x00' * _pad(len(b), 8)
+        pre = bytes(b)
+        _PREFIX_CACHE[spec.label] = pre
+        # padding bytes are not specified (rmw leaves them uninitialised): the check compares
+        # header + label, and the integers after the label's padding
+        end_label = 12 + len(lab)
+        start_ints = end_label + _pad(end_label, 4)
+        _CHECK_CACHE[spec.label] = (end_label, start_ints, start_ints + 16, pre)
+    return pre
+
+
+def encode_cdr(spec: TopicSpec, values: Sequence[float] | np.ndarray) -> bytes:
+    """Serialised Float64MultiArray of ``spec`` (what ``serialize_message(to_msg(...))``
+    gives), for ``Publisher.publish(bytes)``."""
+    arr = np.ascontiguousarray(values, dtype='<f8').reshape(-1)
+    if arr.size != spec.size:
+        raise TopicError(f'topic {spec.name!r}: expected {spec.size} values ({spec.label}), '
+                         f'got {arr.size}')
+    return _prefix(spec) + arr.tobytes()
+
+
+def cdr_layout(raw: bytes | memoryview) -> tuple[tuple[str, ...], int, int]:
+    """``(labels, count, data_offset_in_bytes)`` of a serialised Float64MultiArray.
+
+    Raises
+    ------
+    TopicError
+        The bytes are not a little-endian CDR Float64MultiArray.
+    """
+    try:
+        if bytes(raw[:2]) != b'\x00\x01':
+            raise TopicError('not little-endian CDR')
+        pos = 4
+        (ndim,) = _U32.unpack_from(raw, pos)
+        pos += 4
+        labels: tuple[str, ...] = ()
+        for i in range(ndim):
+            (n,) = _U32.unpack_from(raw, pos)
+            pos += 4
+            if i == 0 and n > 1:
+                labels = tuple(bytes(raw[pos:pos + n - 1]).decode().split(','))
+            pos += n
+            pos += _pad(pos, 4) + 8
+        pos += 4
+        (count,) = _U32.unpack_from(raw, pos)
+        pos += 4
+        pos += _pad(pos, 8)
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise TopicError(f'malformed Float64MultiArray ({exc})') from None
+    if pos + 8 * count > len(raw):
+        raise TopicError(f'truncated Float64MultiArray: {count} values announced, '
+                         f'{(len(raw) - pos) // 8} present')
+    return labels, count, pos
+
+
+def decode_cdr(spec: TopicSpec, raw: bytes | memoryview, *,
+               allow_nonfinite: bool = False) -> np.ndarray:
+    """:func:`from_msg` on serialised bytes (a raw subscription's message).
+
+    Raises
+    ------
+    TopicError
+        As :func:`from_msg`: labels, length, NaN/Inf; or bytes that are no Float64MultiArray.
+    """
+    pre = _prefix(spec)
+    n = len(pre)
+    e_lab, s_int, e_int, _ = _CHECK_CACHE[spec.label]
+    if (len(raw) == n + 8 * spec.size and raw[:e_lab] == pre[:e_lab]
+            and raw[s_int:e_int] == pre[s_int:e_int]):
+        arr = np.frombuffer(raw, dtype='<f8', count=spec.size, offset=n).astype(np.float64)
+    else:
+        try:
+            labels, count, pos = cdr_layout(raw)
+        except TopicError as exc:
+            raise TopicError(f'topic {spec.name!r}: {exc}') from None
+        data = np.frombuffer(raw, dtype='<f8', count=count, offset=pos)
+        return spec.validate(','.join(labels), data, allow_nonfinite=allow_nonfinite)
+    if not allow_nonfinite and not np.isfinite(arr).all():
+        i = int(np.flatnonzero(~np.isfinite(arr))[0])
+        raise TopicError(f'topic {spec.name!r}: field {spec.fields[i]!r} is {float(arr[i])!r}')
+    return arr
 
 
 def step_index(spec: TopicSpec, data: Sequence[float] | np.ndarray) -> int:

@@ -105,7 +105,7 @@ def test_step_index_must_be_integer(k):
 
 
 def test_run_status_and_qos():
-    assert RUN_STATUS.fields == ('k', 't', 'state', 'steps', 'faults')
+    assert RUN_STATUS.fields == ('k', 't', 'state', 'steps', 'faults', 'wall_s')
     assert [int(s) for s in RunState] == [0, 1, 2]
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
@@ -138,3 +138,43 @@ def test_field_reader_adopts_the_first_layout():
     r2 = FieldReader('command', ('k', 't', 'u'))
     with pytest.raises(TopicError, match=r"fields \['u'\] missing"):
         r2.read(to_msg(SPEC, [0, 0, 0, 0]))
+
+
+@pytest.mark.parametrize('fields', [('x',), ('x', 'f_l'), ('abc', 'd', 'e'),
+                                    ('u', 'u_c', 'status'), ('mode', 'ref', 'ref_x', 'ref_f')])
+def test_cdr_fast_path_equals_rclpy_serialisation(fields):
+    from rclpy.serialization import serialize_message
+
+    from pwa_plant.topics_base import cdr_layout, decode_cdr, encode_cdr
+
+    spec = lockstep_topic('a', fields, ('1',) * len(fields), '')
+    vals = [17.0, 0.0085] + [0.1 * (i + 1) for i in range(len(fields))]
+    raw = serialize_message(to_msg(spec, vals))
+    mine = encode_cdr(spec, vals)
+    assert len(mine) == len(raw)
+    # rmw leaves alignment padding uninitialised: compare everything else
+    lab = 12 + len(spec.label) + 1
+    ints = lab + (-(lab - 4)) % 4
+    assert mine[:lab] == raw[:lab] and mine[ints:ints + 16] == raw[ints:ints + 16]
+    assert mine[-8 * spec.size:] == raw[-8 * spec.size:]
+    np.testing.assert_array_equal(decode_cdr(spec, raw), vals)
+    np.testing.assert_array_equal(decode_cdr(spec, mine), vals)
+    assert cdr_layout(raw)[:2] == (spec.fields, spec.size)
+
+
+def test_cdr_decode_rejects_like_from_msg():
+    from rclpy.serialization import serialize_message
+
+    from pwa_plant.topics_base import decode_cdr, encode_cdr
+
+    other = lockstep_topic('measurement', ('x',), ('m',), '')
+    with pytest.raises(TopicError, match='differ from'):
+        decode_cdr(SPEC, encode_cdr(other, [0, 0, 1]))
+    with pytest.raises(TopicError, match="field 'x' is nan"):
+        decode_cdr(SPEC, encode_cdr(SPEC, [0, 0, math.nan, 1]))
+    with pytest.raises(TopicError, match='truncated'):
+        decode_cdr(SPEC, encode_cdr(SPEC, [0, 0, 1, 1])[:-3])
+    with pytest.raises(TopicError, match='not little-endian CDR'):
+        decode_cdr(SPEC, b'\x00\x00\x00\x00')
+    raw = serialize_message(to_msg(SPEC, [0, 0, math.inf, 1]))
+    assert math.isinf(decode_cdr(SPEC, raw, allow_nonfinite=True)[2])
