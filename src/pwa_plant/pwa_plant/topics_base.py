@@ -48,7 +48,11 @@ topic           publisher        fields (first two always ``k``, ``t``)
 3. **Start.** The stepper waits until ``measurement`` has at least ``min_subscribers``
    matched subscriptions and ``command`` at least one matched publisher (parameter
    ``start_timeout`` s wall-clock; on expiry it publishes ``run_status`` ABORTED and exits
-   non-zero with a message naming what is missing). Then it publishes step 0.
+   non-zero with a message naming what is missing). Then it publishes step 0. Gates make
+   those two counts mean "the whole graph is connected": the controller creates its
+   ``command`` publisher only once its ``setpoint`` subscription has a publisher (or at once
+   without a supervisor); the recorder subscribes to ``measurement`` only once each of its
+   other expected topics (parameter ``expect``) has a publisher.
 4. **Step k.** The stepper publishes ``/clock = t_k``, then ``measurement`` k (noise from
    its own seeded generator). The supervisor answers measurement k with ``setpoint`` k.
    The controller, once it holds measurement k *and* setpoint k (either arrival order),
@@ -82,6 +86,21 @@ topic           publisher        fields (first two always ``k``, ``t``)
    other node exits 0 when it reads a ``run_status`` with ``state != RUNNING`` (the
    recorder first writes it and closes the bag). ABORTED (``state = 2``) ends a run the
    same way with ``steps`` = steps integrated, and the stepper exits 1.
+
+Writing another stepper (the diode rig)
+---------------------------------------
+Reuse, do not re-implement: :class:`pwa_plant.lockstep.Stepper` (``step(u, dt)``,
+``measure()``, ``dt``, ``steps``) does the bookkeeping of rules 1, 4, 5 and 7;
+:mod:`pwa_plant.node_runtime` has ``create_node``, ``spin`` (the fast loop), ``main_wrapper``,
+``publish_status``, ``publish_run_info`` and ``FaultLog``; :func:`encode_cdr` /
+:func:`decode_cdr` are the per-message fast path (raw subscriptions, ``publish(bytes)``);
+:class:`pwa_plant.node_params.ParamTable` declares the parameters. ``pwa_plant.node``
+(``PlantNode``) is the worked example: the diode rig is the same class with its own core and
+topic spec. The generic controller answers it with ``law: state_feedback``,
+``with_setpoint: false``; the command's ``u`` is the rig's input. Register a launcher run in
+``pwa_bringup.launcher.SCENARIO_RUNS`` (a :class:`~pwa_bringup.launcher.ScenarioRun`: the
+per-node parameters and the executables; give the recorder ``expect: [measurement,
+command]``).
 """
 
 from __future__ import annotations
