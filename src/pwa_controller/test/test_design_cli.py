@@ -17,6 +17,12 @@ def test_poles_command_prints_and_writes(tmp_path, capsys):
     assert (tmp_path / 'design_bode.png').stat().st_size > 10_000
 
 
+def test_poles_paper_d(capsys):
+    assert main(['poles', '--model', 'paper_d', '--gains', 'paper_d']) == 0
+    out = capsys.readouterr().out
+    assert 'Paper D closed loop' in out and out.count('poles [rad/s]') == 2
+
+
 @pytest.mark.parametrize('argv, match', [
     (['place', '--mode', 'position', '--poles=-1,-2'], '2 poles requested'),
     (['place', '--mode', 'force', '--poles', 'a,b,c,d'], 'cannot read'),

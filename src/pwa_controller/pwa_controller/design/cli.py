@@ -3,6 +3,7 @@
 Subcommands::
 
     design poles     [--gains paper_e] [--operating printed|derived] [--out DIR]
+                     [--model paper_e|paper_d]
     design place     --mode position|force --poles="-270+1255j,-270-1255j,-58,-49"
     design lyapunov  [--periods 4] [--out DIR]
     design lmi       [--case all|linear|switched|diode]
@@ -41,6 +42,8 @@ def _mode(text: str) -> int:
 def cmd_poles(args) -> int:
     from .paper_e import load_plant_params, report_lines, table_e2_report, write_figures
 
+    if args.model == 'paper_d':
+        return _poles_paper_d(args)
     params = load_plant_params(args.params)
     reports = table_e2_report(params, args.gains, args.operating, args.friction)
     print(f'closed-loop poles and bandwidths, gains {args.gains!r}, plant {args.params!r}, '
@@ -52,6 +55,29 @@ def cmd_poles(args) -> int:
                               args.friction)
         for f in files:
             print(f'wrote {Path(args.out) / f}')
+    return 0
+
+
+def _poles_paper_d(args) -> int:
+    from pwa_controller.gains import GAIN_PRESETS
+
+    from . import models as dm
+    from .analysis import mode_report
+    from .paper_d import paper_d_closed_loop, paper_d_point
+    from .paper_e import load_plant_params
+
+    params = load_plant_params('paper_d' if args.params == 'paper_e' else args.params)
+    if args.gains not in GAIN_PRESETS:
+        raise ValueError(f'unknown gain preset {args.gains!r}; have {sorted(GAIN_PRESETS)}')
+    gs = GAIN_PRESETS[args.gains]
+    print(f'Paper D closed loop (D.7)-(D.11) linearised at its steady state, gains '
+          f'{args.gains!r}, plant {params.name!r}')
+    for mode in (dm.POSITION, dm.FORCE):
+        pt = paper_d_point(params, mode)
+        rep = mode_report(paper_d_closed_loop(params, mode, gs.for_mode(mode), pt),
+                          name=f'{dm.mode_name(mode)} control at {pt.cells}')
+        for line in rep.lines():
+            print(line)
     return 0
 
 
@@ -121,6 +147,8 @@ def build_parser() -> argparse.ArgumentParser:
     q = sub.add_parser('poles', help='closed-loop poles and bandwidths of a gain set')
     common(q)
     q.add_argument('--gains', default='paper_e', help='gain preset (GAIN_PRESETS)')
+    q.add_argument('--model', choices=('paper_e', 'paper_d'), default='paper_e',
+                   help='linearised loop: (E.27)-(E.35) or (D.7)-(D.11)')
     q.add_argument('--out', default=None, help='directory for the pole-zero and Bode PNGs')
     q.set_defaults(func=cmd_poles)
 
