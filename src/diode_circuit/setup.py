@@ -26,6 +26,7 @@ setup(
     entry_points={
         'console_scripts': [
             # EXECUTABLES (diode_circuit) -- keep one per line, sorted
+            'diode_rig = diode_circuit.node:main',
         ],
     },
 )
