@@ -15,7 +15,7 @@ from pwa_controller.design.analysis import (
     transfer_function,
 )
 from pwa_controller.design.paper_e import load_plant_params, table_e2_report
-from pwa_controller.design.placement import place_mode, scenario_check
+from pwa_controller.design.placement import nonlinear_check, place_mode, scenario_check
 from pwa_controller.gains import GAIN_PRESETS
 
 POS, FOR = dm.POSITION, dm.FORCE
@@ -202,3 +202,15 @@ def test_invariant_zero_position_without_ff(consts, params):
     op = dm.printed_operating_point(params, POS)
     loop = dm.paper_e_closed_loop(consts, op, GAIN_PRESETS['paper_e'].position, ff=0.0)
     assert invariant_zeros(loop).size == 0     # no FF: no finite zero
+
+
+@pytest.mark.parametrize('mode', [POS, FOR])
+def test_table_e2_in_the_nonlinear_loop(mode):
+    # the design run in run_loop around the full-order plant (compensator, LPF, saturation):
+    # the valve is asked for well under its saturation and the reference is reached
+    chk = nonlinear_check(GAIN_PRESETS['paper_e'].for_mode(mode), mode, t_end=1.5)
+    assert chk.within_saturation and chk.u_peak < 0.6
+    if mode == POS:
+        assert abs(chk.y[-1] - chk.r[-1]) < 1e-5           # 0.03 m/s ramp, m
+    else:
+        assert abs(chk.y[-1] - 3500.0) < 5.0                # N

@@ -97,10 +97,16 @@ def cmd_place(args) -> int:
         print(f'  {k:>2} = {v:.6g}')
     for line in mode_report(res.closed_loop).lines():
         print(line)
-    chk = res.check
-    print(f'scenario ({chk.description}): max |u| = {chk.u_peak:.3g} '
-          f'(saturation {chk.u_max}): {"ok" if chk.within_saturation else "SATURATES"}')
-    return 0 if chk.within_saturation else 1
+    checks = [res.check]
+    if args.nonlinear:
+        from .placement import nonlinear_check
+
+        checks.append(nonlinear_check(res.gains, args.mode, params=args.params,
+                                      u_max=args.u_max))
+    for chk in checks:
+        print(f'scenario ({chk.description}): max |u| = {chk.u_peak:.3g} '
+              f'(saturation {chk.u_max}): {"ok" if chk.within_saturation else "SATURATES"}')
+    return 0 if all(c.within_saturation for c in checks) else 1
 
 
 def cmd_lyapunov(args) -> int:
@@ -159,6 +165,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help='comma-separated, rad/s; write --poles="-270+1255j,-270-1255j,-58,-49" '
                         '(with =, since the values start with a minus)')
     q.add_argument('--u-max', type=float, default=1.0, help='valve saturation (normalised)')
+    q.add_argument('--nonlinear', action='store_true',
+                   help='also run the design in run_loop around the full-order plant')
     q.set_defaults(func=cmd_place)
 
     q = sub.add_parser('lyapunov', help='multiple Lyapunov functions (E.36) at periodic '

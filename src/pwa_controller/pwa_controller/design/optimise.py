@@ -80,17 +80,20 @@ class _FixedMode:
         return self.mode, self.ref(t)
 
 
-def _gain_set(mode: int, k: Sequence[float]):
+def _gain_set(mode: int, k: Sequence[float], ff: float = 0.0):
     from pwa_controller.gains import GainSet, ModeGains
 
-    g = ModeGains.from_vector(tuple(k), ff=0.0)
+    g = ModeGains.from_vector(tuple(k), ff=ff)
     other = ModeGains.from_vector((0.0, 0.0, 0.0, 0.0, 0.0))
     return GainSet(g, other, name='optimisation') if mode == dm.POSITION else \
         GainSet(other, g, name='optimisation')
 
 
-def simulate_mode(scenario: ScenarioD, k: Sequence[float], params=None):
-    """Run the closed loop of ``scenario`` with gains ``k = (K1, K2, K3, K4, Ki)``."""
+def simulate_mode(scenario: ScenarioD, k: Sequence[float], params=None, ff: float = 0.0):
+    """Run the closed loop of ``scenario`` with gains ``k = (K1, K2, K3, K4, Ki)``.
+
+    ``ff`` is the feed-forward gain (0 in Paper D, K1 / K4 in Paper E).
+    """
     from pwa_controller.compensator import DeadZoneCompensator
     from pwa_controller.controller import HybridController
     from pwa_controller.loop import run_loop
@@ -108,7 +111,7 @@ def simulate_mode(scenario: ScenarioD, k: Sequence[float], params=None):
                                x0={'x': params.x_s}, on_violation='record')
         level = scenario.force
         sup = _FixedMode(dm.FORCE, lambda t: level)
-    ctl = HybridController(_gain_set(scenario.mode, k), DeadZoneCompensator(params.deadzone),
+    ctl = HybridController(_gain_set(scenario.mode, k, ff), DeadZoneCompensator(params.deadzone),
                            SecondOrderLowPass(100.0, 2000.0), u_max=1.0)
     return run_loop(plant, ctl, sup, scenario.t_end, record_true=False)
 
@@ -265,11 +268,11 @@ def optimise_mode(mode: int, *, start='paper', max_nfev: int = 60, progress: boo
     return out
 
 
-def _simulate_with_uf(scenario, k, params):
+def _simulate_with_uf(scenario, k, params, ff: float = 0.0):
     """:func:`simulate_mode`, keeping the compensated command ``u_f`` for (D.15)."""
     from pwa_controller.compensator import DeadZoneCompensator
 
-    res = simulate_mode(scenario, k, params)
+    res = simulate_mode(scenario, k, params, ff=ff)
     comp = DeadZoneCompensator(params.deadzone)
     res.meta['u_f'] = comp.apply(res.u_c)
     return res

@@ -36,7 +36,7 @@ from .models import (
 )
 
 __all__ = ['DEFAULT_DESIGN_GAINS', 'PlacementResult', 'ScenarioCheck', 'place_mode',
-           'scenario_check', 'check_poles']
+           'scenario_check', 'check_poles', 'nonlinear_check']
 
 DEFAULT_DESIGN_GAINS = {POSITION: ('K1', 'K2', 'K3', 'Ki'), FORCE: ('K2', 'K3', 'K4', 'Ki')}
 
@@ -212,3 +212,28 @@ def scenario_check(consts: HydraulicConstants, op: OperatingPoint, gains, *,
     peak = float(np.max(np.abs(u)))
     return ScenarioCheck(t, np.asarray(res.outputs).ravel(), r, u, peak, float(u_max),
                          peak <= u_max, desc)
+
+
+def nonlinear_check(gains, mode: int, *, params: str = 'paper_e', model: str = 'full_order',
+                    t_end: float = 2.0, ramp: float = 0.03, force: float = 3500.0,
+                    u_max: float = 1.0) -> ScenarioCheck:
+    """Run the design in the project's closed loop around the nonlinear plant.
+
+    ``run_loop`` with ``HybridController`` (FF as in (E.22), dead-zone compensator, 100 Hz
+    LPF, saturation) and ``HydraulicPlant(model)``: position mode follows ``ramp`` in free
+    motion from rest, force mode holds ``force`` in contact with the hard stop. ``u_peak``
+    is the largest compensated command before saturation (what the valve is asked for).
+    """
+    from .optimise import ScenarioD, _simulate_with_uf
+
+    k = gain_vector(gains)
+    ff = feed_forward(gains, mode)
+    sc = ScenarioD(mode, float(t_end), ramp=ramp, force=force, params=params, model=model)
+    from .paper_e import load_plant_params
+
+    res = _simulate_with_uf(sc, k, load_plant_params(params), ff=ff)
+    u_f = res.meta['u_f']
+    y = res['x'] if mode == POSITION else res['f_l']
+    peak = float(np.max(np.abs(u_f)))
+    return ScenarioCheck(res.t, y, res.ref, u_f, peak, float(u_max), peak <= u_max,
+                         f'{mode_name(mode)}: {model} plant in run_loop, {t_end} s')
