@@ -155,3 +155,36 @@ def test_malformed_systems_are_refused():
         PWASystem(good, 2, 1).check_partition()
     with pytest.raises(ValueError, match='lies in no cell'):
         PWASystem(good[:1], 2, 1).find_cell([0.0, 5.0], [0.0])
+
+
+def test_grid_system_builds_combinations_of_cuts():
+    from pwa_plant.pwa import PiecewiseAffine1D, grid_system, simulate_pwa, simulate_pwa_ivp
+    from pwa_plant.pwa.examples import MSDParams, msd_damper_pwa
+
+    p = MSDParams()
+    damper = msd_damper_pwa(p)
+    # a continuous dead-zone with saturation in the force input: 5 cells, breaks ±2, ±12 N
+    dz = PiecewiseAffine1D.from_points([-12.0, -2.0, 2.0, 12.0], [-10.0, 0.0, 0.0, 10.0],
+                                       extend='flat', names=('I', 'II', 'III', 'IV', 'V'))
+
+    def dyn(idx):
+        i_u, i_v = idx
+        k, d = damper.slopes[i_v], damper.offsets[i_v]
+        kg, dg = dz.slopes[i_u], dz.offsets[i_u]
+        A = [[0.0, 1.0], [-p.s / p.m, -k / p.m]]
+        return A, [0.0, kg / p.m], [0.0, (dg - d) / p.m]
+
+    s = grid_system([(2, dz), (1, damper)], 2, 1, dyn,
+                    domain=[(-1.0, 1.0), (-3.0, 3.0), (-20.0, 20.0)])
+    assert len(s.cells) == 15
+    assert s.names[0] == 'I|1' and s.names[-1] == 'V|3'
+    assert s.check_partition(n_samples=5000).ok
+    assert s.continuity().max_jump < 1e-9           # both cuts are continuous
+    assert s.names[s.find_cell([0.0, 1.0], [5.0])] == 'IV|3'
+    u = (15 * np.sin(np.linspace(0, 6 * np.pi, 300)))[:, None]
+    a = simulate_pwa(s, [0.0, 0.0], u, dt=0.01, n_steps=300)
+    b = simulate_pwa_ivp(s, [0.0, 0.0], u, dt=0.01, n_steps=300)
+    assert len(a.switches) > 10
+    assert_allclose(a.x, b.x, atol=1e-8)
+    with pytest.raises(ValueError, match='split index 5'):
+        grid_system([(5, dz)], 2, 1, dyn)

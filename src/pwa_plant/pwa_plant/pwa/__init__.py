@@ -4,7 +4,8 @@ ROS-free (numpy and scipy only); every other package builds its PWA models on it
 
 - :mod:`.piecewise` — :class:`PiecewiseAffine1D` (tables of cells ``k v + d``);
 - :mod:`.system` — :class:`Cell`, :class:`PWASystem` (1.16) with partition / continuity checks
-  and the Lyapunov matrices of (1.22)-(1.26); :func:`slab_cells` (B.21)-(B.26);
+  and the Lyapunov matrices of (1.22)-(1.26); :func:`slab_cells` (B.21)-(B.26),
+  :func:`grid_system` (cells as combinations of 1-D cuts);
 - :mod:`.linearise` — tangent (2.18)-(2.21) and secant (2.22) cells in one and two variables,
   automatic breakpoints, per-cell error reports;
 - :mod:`.simulate` — exact per-cell ZOH simulation (:func:`simulate_pwa`, :class:`PWAStepper`)
@@ -28,11 +29,11 @@ from .linearise import (
 )
 from .piecewise import PiecewiseAffine1D
 from .simulate import OUTCOMES, PWAResult, PWAStepper, simulate_pwa, simulate_pwa_ivp
-from .system import Cell, ContinuityReport, PartitionReport, PWASystem, slab_cells
+from .system import Cell, ContinuityReport, PartitionReport, PWASystem, grid_system, slab_cells
 
 __all__ = [
     'PiecewiseAffine1D',
-    'Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells',
+    'Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells', 'grid_system',
     'tangent_linearise', 'secant_linearise', 'secant_breakpoints', 'error_report', 'CellError',
     'AffinePiece', 'PiecewiseAffine2D', 'tangent_linearise_2d', 'secant_linearise_2d',
     'PWAStepper', 'PWAResult', 'simulate_pwa', 'simulate_pwa_ivp', 'OUTCOMES',

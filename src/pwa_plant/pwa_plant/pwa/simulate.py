@@ -101,6 +101,21 @@ def _hermite_low(g0, g1, d0, d1) -> np.ndarray:
     return np.min(cubic, axis=0) < 0.1 * np.minimum(g0, g1)
 
 
+def _stack(system: PWASystem, faces):
+    """All cells' (unit-normal) face rows stacked, cached on the system."""
+    st = getattr(system, '_face_stack', None)
+    if st is None:
+        sizes = np.array([len(g0) for _, _, g0 in faces])
+        starts = np.r_[0, np.cumsum(sizes)[:-1]]
+        nx, nu = system.n_x, system.n_u
+        GX = np.vstack([f[0] for f in faces]) if sizes.sum() else np.zeros((0, nx))
+        GU = np.vstack([f[1] for f in faces]) if sizes.sum() else np.zeros((0, nu))
+        G0 = np.concatenate([f[2] for f in faces]) if sizes.sum() else np.zeros(0)
+        st = (GX, GU, G0, starts, sizes)
+        system._face_stack = st
+    return st
+
+
 def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
               exclude: int | None, slack_time: float = 0.0) -> tuple[int | None, str]:
     """Cell to continue in from the face point ``x`` (not ``exclude``).
@@ -112,17 +127,20 @@ def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
     covers in that time.
     """
     v_exit = system.cells[exclude].rhs(x, u) if exclude is not None else None
+    GX, GU, G0, starts, sizes = _stack(system, faces)
+    c0 = GU @ u + G0
+    vals = GX @ x + c0
+    tol = 1e-7 * (np.abs(c0) + np.max(np.abs(x), initial=0.0)) + 1e-300
+    if v_exit is not None and slack_time:
+        tol = tol + 4.0 * np.abs(GX @ v_exit) * slack_time
+    ok = vals >= -tol
     holders = []
-    for q, (Gx, Gu, g0) in enumerate(faces):
+    for q in range(len(faces)):
         if q == exclude:
             continue
-        c0 = Gu @ u + g0
-        vals = Gx @ x + c0
-        tol = _tolerance(Gx, x, c0) * 100
-        if v_exit is not None and slack_time:
-            tol = tol + 4.0 * np.abs(Gx @ v_exit) * slack_time
-        if np.all(vals >= -tol):
-            holders.append((q, vals, tol))
+        a, k = starts[q], sizes[q]
+        if k == 0 or ok[a:a + k].all():
+            holders.append((q, vals[a:a + k], tol[a:a + k]))
     if not holders:
         return None, 'left_domain'
     for q, vals, tol in holders:

@@ -28,7 +28,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import linprog
 
-__all__ = ['Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells']
+__all__ = ['Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells',
+           'grid_system']
 
 _TOL = 1e-9
 
@@ -353,14 +354,36 @@ class PWASystem:
             inside |= np.all(vals[:, r[q]:r[q + 1]] >= -1e-9, axis=1)
         holes = pts[~inside]
         overlaps = []
+        boxes = [self._box(q) for q in range(len(self.cells))]
         for a in range(len(self.cells)):
             for b in range(a + 1, len(self.cells)):
+                if boxes[a] is None or boxes[b] is None:
+                    continue      # an empty cell overlaps nothing
+                lo = np.maximum(boxes[a][0], boxes[b][0])
+                hi = np.minimum(boxes[a][1], boxes[b][1])
+                if np.any(hi - lo <= 1e-9 * (1 + np.abs(lo))):
+                    continue      # bounding boxes only touch: interiors cannot meet
                 Ga, Gb = self._scaled(a), self._scaled(b)
                 res = self._lp(np.r_[np.zeros(nz), 1.0], [Ga, Gb], t_var=True)
                 if res.status == 0 and -res.fun > 1e-7:
                     overlaps.append((self.names[a], self.names[b], float(-res.fun)))
         return PartitionReport(tuple(tuple(map(float, h)) for h in holes[:max_listed]),
                                int(len(holes)), int(len(pts)), tuple(overlaps))
+
+    def _box(self, q: int):
+        """Bounding box ``(lo, hi)`` of cell ``q`` within the domain (None if empty)."""
+        nz = self.n_x + self.n_u
+        lo, hi = np.empty(nz), np.empty(nz)
+        G = self.cells[q].G
+        for i in range(nz):
+            c = np.zeros(nz)
+            c[i] = 1.0
+            r1 = self._lp(-c, [G], t_var=False)     # _lp maximises: -z_i -> min
+            r2 = self._lp(c, [G], t_var=False)
+            if r1.status != 0 or r2.status != 0:
+                return None
+            lo[i], hi[i] = r1.x[i], r2.x[i]
+        return lo, hi
 
     def _scaled(self, q: int) -> np.ndarray:
         """Face rows of cell ``q`` normalised to unit normals over ``[x; u]``."""
@@ -566,3 +589,53 @@ def slab_cells(breaks: Sequence[float], index: int, n_z: int) -> list[np.ndarray
         out.append(np.vstack([lower(a), upper(b)]))
     out.append(lower(w[-1])[None, :])
     return out
+
+
+def grid_system(splits: Sequence[tuple[int, object]], n_x: int, n_u: int, dynamics,
+                domain: Sequence[tuple[float, float]] | None = None) -> PWASystem:
+    """A PWA system on the grid of slabs cut along several entries of ``z = [x; u]``.
+
+    This is how the thesis' models are assembled: each nonlinearity is cut in one variable
+    (the dead-zone in ``u``, Table C.4; the friction in the velocity, Table C.5; the diode in
+    ``x1``, Table B.6), and the cells of the model are the combinations.
+
+    Parameters
+    ----------
+    splits : sequence of ``(index, cuts)``
+        ``index`` the entry of ``[x; u]`` that is cut; ``cuts`` a
+        :class:`~pwa_plant.pwa.piecewise.PiecewiseAffine1D` (its breaks and names are used)
+        or an increasing sequence of breaks.
+    n_x, n_u : int
+    dynamics : callable ``dynamics(idx) -> (A, B, f)`` or ``(A, B, f, C, D, g)``
+        ``idx`` is the tuple of cell indices, one per split (left to right).
+    domain : optional box over ``[x; u]``
+
+    Returns
+    -------
+    PWASystem whose cells are named by joining the split cells' names with ``'|'``.
+    """
+    from itertools import product
+
+    from .piecewise import PiecewiseAffine1D
+
+    n_z = n_x + n_u
+    per_split = []
+    for index, cuts in splits:
+        if isinstance(cuts, PiecewiseAffine1D):
+            breaks, names = cuts.breaks, cuts.names
+        else:
+            breaks = tuple(float(b) for b in cuts)
+            names = tuple(str(i) for i in range(len(breaks) + 1))
+        if not 0 <= int(index) < n_z:
+            raise ValueError(f'grid_system: split index {index} outside [x; u] of size {n_z}')
+        per_split.append((names, slab_cells(breaks, int(index), n_z)))
+    cells = []
+    for idx in product(*[range(len(G)) for _, G in per_split]):
+        G = np.vstack([per_split[j][1][i] for j, i in enumerate(idx)])
+        name = '|'.join(per_split[j][0][i] for j, i in enumerate(idx))
+        dyn = dynamics(idx)
+        if len(dyn) not in (3, 6):
+            raise ValueError(f'grid_system: dynamics{idx} must return (A, B, f) or '
+                             f'(A, B, f, C, D, g), got {len(dyn)} items')
+        cells.append(Cell(name, G, *dyn))
+    return PWASystem(cells, n_x, n_u, domain=domain)
