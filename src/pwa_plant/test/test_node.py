@@ -1,0 +1,108 @@
+"""Node hydraulic_plant in a private ROS domain, driven by a scripted controller peer."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pwa_plant.graph_testing import Peer, ros_context, run
+from pwa_plant.topics_base import encode_cdr, lockstep_topic
+
+CMD = lockstep_topic('command', ('u', 'u_c', 'status'), ('1', '1', '1'), 'command')
+DT = 5e-4
+
+
+def _args(**kw):
+    p = {'t_end': 0.01, 'min_subscribers': 1, 'sensors': False, 'linger': 0.2,
+         'command_timeout': 5.0, 'start_timeout': 20.0, **kw}
+    out = ['--ros-args']
+    for k, v in p.items():
+        out += ['-p', f'{k}:={str(v).lower() if isinstance(v, bool) else v}']
+    return out
+
+
+def _answer(u):
+    def react(peer, topic, labels, data):
+        if topic == 'measurement':
+            k = int(data[0])
+            for bad in peer.state.pop(k, []):   # scripted faulty messages first
+                peer.send('command', bad)
+            peer.send('command', encode_cdr(CMD, [k, k * DT, u, u, 0]))
+    return react
+
+
+def test_lockstep_run_matches_the_plant_core_bit_for_bit():
+    from pwa_plant.hydraulics import HydraulicPlant, load_params
+    from pwa_plant.node import PlantNode
+
+    with ros_context() as ctx:
+        plant = PlantNode(ctx, _args())
+        peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
+                    react=_answer(0.1))
+        run(ctx, [plant, peer], timeout=30)
+        assert plant.exit_code == 0
+        meas = np.array(peer.heard['measurement'])
+        status = peer.heard['run_status'][-1]
+        plant.node.destroy_node()
+        peer.node.destroy_node()
+    assert peer.labels['measurement'] == ('k', 't', 'x', 'x_dot', 'p_a', 'p_b', 'p_l', 'f_l',
+                                          'spool')
+    np.testing.assert_array_equal(meas[:, 0], np.arange(20))
+    np.testing.assert_array_equal(meas[:, 1], np.arange(20) * DT)
+    ref = HydraulicPlant(load_params('paper_e'), model='full_order', environment='hard_stop')
+    rows = []
+    for _ in range(20):
+        rows.append(ref.measure())
+        ref.step(0.1, DT)
+    np.testing.assert_array_equal(meas[:, 2:], np.array(rows))
+    assert status[2] == 1.0 and status[3] == 20 and status[4] == 0   # DONE, 20 steps, 0 faults
+    assert meas[-1, 2] > meas[0, 2]   # the valve opened: the piston moved out
+
+
+def test_bad_commands_are_rejected_counted_and_the_run_goes_on():
+    from pwa_plant.node import PlantNode
+
+    wrong = lockstep_topic('command', ('v',), ('1',), '')
+    with ros_context() as ctx:
+        plant = PlantNode(ctx, _args())
+        peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
+                    react=_answer(0.0))
+        peer.state[3] = [encode_cdr(CMD, [3, 3 * DT, float('nan'), 0, 0]),   # NaN
+                         encode_cdr(wrong, [3, 3 * DT, 0.5]),                  # wrong labels
+                         encode_cdr(CMD, [5, 5 * DT, 0.5, 0, 0]),              # ahead
+                         encode_cdr(CMD, [2, 2 * DT, 0.5, 0, 0])]              # stale
+        run(ctx, [plant, peer], timeout=30)
+        assert plant.exit_code == 0
+        assert plant.faults.count == 4
+        assert plant.faults.by_kind == {'invalid': 2, 'ahead': 1, 'stale': 1}
+        assert peer.heard['run_status'][-1][4] == 4
+        assert len(peer.heard['measurement']) == 20
+        plant.node.destroy_node()
+        peer.node.destroy_node()
+
+
+def test_command_timeout_stops_the_run_with_a_clear_message():
+    from pwa_plant.node import PlantNode
+
+    def answer_two(peer, topic, labels, data):
+        if topic == 'measurement' and data[0] < 2:
+            peer.send('command', encode_cdr(CMD, [data[0], data[1], 0.0, 0, 0]))
+
+    with ros_context() as ctx:
+        plant = PlantNode(ctx, _args(command_timeout=0.3))
+        peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
+                    react=answer_two)
+        run(ctx, [plant, peer], timeout=30)
+        assert plant.exit_code == 1
+        status = peer.heard['run_status'][-1]
+        assert status[2] == 2.0 and status[3] == 2   # ABORTED after 2 steps
+        assert len(peer.heard['measurement']) == 3
+        plant.node.destroy_node()
+        peer.node.destroy_node()
+
+
+def test_bad_parameter_is_refused():
+    from pwa_plant.node import PlantNode
+
+    with ros_context() as ctx, pytest.raises(ValueError, match="'model' = 'linear'"):
+        PlantNode(ctx, _args(model='linear'))
