@@ -13,6 +13,9 @@ slabs of (B.21)-(B.26) along ``x1`` (``pwa_plant.pwa.slab_cells``).
 :func:`equilibrium_analysis` is what is decidable without a Lyapunov search: the closed
 loop's equilibrium for ``r`` lies at ``x1 = r``, in exactly one cell, whose eigenvalues
 decide its local stability; all-cells-unstable (``k_i < 0``) leaves no stable equilibrium.
+:func:`lyapunov_certificate` goes further with the piecewise-quadratic Lyapunov SDP of
+issue 6 (``pwa_controller.design.lmi.pwq_lyapunov``, (1.27)-(1.29)) on the loop shifted to
+its equilibrium, over the operating box ``pwa_controller.design.lmi.DIODE_DOMAIN``.
 """
 
 from __future__ import annotations
@@ -30,7 +33,8 @@ from .closed_loop import TABLE_B5, LoopGains, check_reference
 from .diode import load_pwa_diode
 
 __all__ = ['CellEquilibrium', 'PWAPlant', 'closed_loop_matrices', 'diode_pwa_circuit',
-           'diode_pwa_system', 'equilibrium_analysis']
+           'diode_pwa_system', 'equilibrium_analysis', 'lyapunov_certificate',
+           'shift_to_equilibrium']
 
 # Boxes over [x; u] for the partition checks of pwa_plant (cells I and IV are unbounded).
 _OPEN_DOMAIN = ((-1.0, 2.0), (-0.1, 0.1), (-50.0, 50.0))      # V, A, V
@@ -158,3 +162,55 @@ def equilibrium_analysis(system: PWASystem) -> CellEquilibrium:
     return CellEquilibrium(system.names[q], tuple(float(v) for v in x),
                            tuple(complex(e) for e in ev), bool(np.all(ev.real < 0)),
                            not any(hurwitz))
+
+
+def shift_to_equilibrium(system: PWASystem, x_star, domain=None) -> PWASystem:
+    """The autonomous ``system`` in coordinates ``z = x - x_star``.
+
+    Each cell keeps ``A``; its affine term becomes ``A x* + f`` (zero, to rounding, in the
+    cell whose equilibrium ``x*`` is, and set exactly to zero there) and its faces move with
+    the origin. ``domain`` (absolute coordinates, default the system's) is shifted too.
+    """
+    if system.n_u:
+        raise ValueError(f'shift_to_equilibrium: needs an autonomous system, n_u = '
+                         f'{system.n_u}')
+    xs = np.asarray(x_star, float).reshape(-1)
+    if xs.shape != (system.n_x,):
+        raise ValueError(f'shift_to_equilibrium: x_star has {xs.size} entries, system has '
+                         f'n_x = {system.n_x}')
+    home = system.containing(xs)
+    cells = []
+    for q, c in enumerate(system.cells):
+        G = c.G.copy()
+        G[:, -1] = G[:, -1] + G[:, :-1] @ xs
+        f = c.A @ xs + c.f
+        if q in home and np.max(np.abs(f)) <= 1e-9 * (1.0 + np.max(np.abs(c.A @ xs))):
+            f = np.zeros_like(f)
+        cells.append(Cell(c.name, G, c.A, None, f))
+    dom = system.domain if domain is None else np.asarray(domain, float)
+    if dom is not None:
+        dom = [(lo - x, hi - x) for (lo, hi), x in zip(np.asarray(dom, float), xs)]
+    return PWASystem(cells, system.n_x, 0, domain=dom)
+
+
+def lyapunov_certificate(circuit: CircuitParams, reference: float,
+                         gains: LoopGains = TABLE_B5, diode: PiecewiseAffine1D | None = None):
+    """Piecewise-quadratic Lyapunov search (issue 6) for the closed loop at ``reference``.
+
+    Builds :func:`diode_pwa_system`, shifts it to its equilibrium (:func:`equilibrium_analysis`)
+    and runs ``pwa_controller.design.lmi.pwq_lyapunov`` with the cells bounded by the
+    operating box ``DIODE_DOMAIN`` (``bound_domain=True``: a local certificate over the
+    operating range).
+
+    Returns
+    -------
+    (LMIResult, CellEquilibrium)
+        ``result.status`` is ``'feasible'`` (certified exponentially stable on the box),
+        ``'infeasible'`` (no such function exists) or ``'inconclusive'``.
+    """
+    from pwa_controller.design.lmi import DIODE_DOMAIN, pwq_lyapunov
+
+    system = diode_pwa_system(circuit, reference, gains, diode)
+    eq = equilibrium_analysis(system)
+    shifted = shift_to_equilibrium(system, eq.x, DIODE_DOMAIN)
+    return pwq_lyapunov(shifted, bound_domain=True), eq

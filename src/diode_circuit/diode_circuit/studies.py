@@ -272,7 +272,7 @@ def study_fig_b17_b20(out_dir: Path, quick: bool) -> StudyResult:
     ``diode_pwa_system`` with the reference in the affine term (the thesis' PWLTool)."""
     from pwa_plant.pwa.simulate import simulate_pwa
 
-    from .pwa_model import diode_pwa_system, equilibrium_analysis
+    from .pwa_model import diode_pwa_system, equilibrium_analysis, lyapunov_certificate
 
     p, h = load_circuit(), load_kappa()
     t_end = 0.03 if quick else 0.1
@@ -289,6 +289,7 @@ def study_fig_b17_b20(out_dir: Path, quick: bool) -> StudyResult:
         eq = equilibrium_analysis(system)
         ours[f'equilibrium_cell_{key}'] = eq.cell
         ours[f'equilibrium_stable_{key}'] = 'yes' if eq.stable else 'no'
+        ours[f'lyapunov_{key}'] = lyapunov_certificate(p, r, g)[0].status
         n = min(len(nl.t), len(pw.t))
         if key != 'unstable':
             ours[f'max_diff_{key}_v'] = float(np.max(np.abs(nl.x[:n, 0] - pw.x[:n, 0])))
@@ -318,8 +319,10 @@ def study_fig_b17_b20(out_dir: Path, quick: bool) -> StudyResult:
              'thesis reports only qualitative accordance (no numbers). Equilibrium analysis: '
              'the equilibrium x1 = r lies in cell I / II / IV; its eigenvalues are stable / '
              'an unstable focus (hence the limit cycle) / stable; with k_i = -30000 no cell '
-             'is Hurwitz. The Lyapunov analysis of pwa_controller.design was not applied '
-             '(not available when this was written).' + (' Quick: 0.03 s.' if quick else ''))
+             'is Hurwitz. lyapunov_*: the piecewise-quadratic Lyapunov SDP of issue 6 '
+             '(pwa_controller.design.lmi.pwq_lyapunov, cells bounded by DIODE_DOMAIN) on the '
+             'loop shifted to its equilibrium: feasible = exponentially stable on that box.'
+             + (' Quick: 0.03 s.' if quick else ''))
     return StudyResult(ours, {}, notes, [name])
 
 

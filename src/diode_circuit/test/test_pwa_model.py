@@ -13,6 +13,8 @@ from diode_circuit.pwa_model import (
     diode_pwa_circuit,
     diode_pwa_system,
     equilibrium_analysis,
+    lyapunov_certificate,
+    shift_to_equilibrium,
 )
 from pwa_plant.pwa.simulate import simulate_pwa
 
@@ -71,3 +73,36 @@ def test_bad_inputs_refused():
         diode_pwa_system(P, 0.8)
     with pytest.raises(ValueError, match='PiecewiseAffine1D'):
         diode_pwa_system(P, 0.2, diode=lambda v: v)
+
+
+@pytest.mark.parametrize('r,status', [(0.025, 'feasible'), (0.2, 'infeasible'),
+                                      (0.5, 'feasible')])
+def test_lyapunov_certificate_of_issue_6(r, status):
+    # the PWQ Lyapunov SDP (1.27)-(1.29) on the loop shifted to its equilibrium: certified
+    # where the simulation converges, infeasible at 0.2 V where it cycles
+    res, eq = lyapunov_certificate(P, r)
+    assert res.status == status
+    assert eq.x[0] == pytest.approx(r)
+
+
+def test_negative_ki_has_no_certificate():
+    res, _ = lyapunov_certificate(P, 0.2, LoopGains(ki=-30000.0))
+    assert res.status == 'infeasible'
+
+
+def test_shifted_system_is_the_one_of_issue_6():
+    # two implementations of (B.13)-(B.18) about x*: ours and pwa_controller.design's
+    from pwa_controller.design.lmi import DIODE_DOMAIN, diode_loop_pwa
+
+    theirs, x_star, cell = diode_loop_pwa(0.5)
+    s = diode_pwa_system(P, 0.5)
+    eq = equilibrium_analysis(s)
+    ours = shift_to_equilibrium(s, eq.x, DIODE_DOMAIN)
+    assert cell == eq.cell
+    np.testing.assert_allclose(eq.x, x_star, rtol=1e-12)
+    for a, b in zip(ours.cells, theirs.cells):
+        np.testing.assert_allclose(a.A, b.A, rtol=1e-12)
+        np.testing.assert_allclose(a.f, b.f, atol=1e-9)
+        np.testing.assert_allclose(a.G, b.G, atol=1e-12)
+    with pytest.raises(ValueError, match='x_star has 2'):
+        shift_to_equilibrium(s, [0.1, 0.2])
