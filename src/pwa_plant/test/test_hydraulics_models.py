@@ -18,6 +18,7 @@ from pwa_plant.hydraulics.identification import (
 )
 from pwa_plant.hydraulics.kernels import (
     make_full_order,
+    make_full_order_antagonist_fast,
     make_full_order_fast,
     make_pwa,
     make_pwa_fast,
@@ -53,6 +54,19 @@ def test_flat_kernels_equal_generic_ones(env, f_load):
         w0 = rnd.uniform(200, 900)
         np.testing.assert_allclose(full[1](s6, u, h, w0), full[0](s6, u, h, w0), rtol=1e-9,
                                    atol=1e-9)
+
+
+def test_flat_antagonist_kernel_equals_generic_one():
+    rnd = random.Random(5)
+    slow, fast = make_full_order(P, 'antagonist', 300.0), make_full_order_antagonist_fast(P, 300.0)
+    for _ in range(400):
+        h = rnd.choice([2.5e-4, 5e-4])
+        s = [rnd.uniform(-1.2, 1.2), rnd.uniform(-50, 50), rnd.uniform(-1e5, 1.1e7),
+             rnd.uniform(-1e5, 1.1e7), rnd.uniform(-1e-3, 0.201),
+             rnd.uniform(-0.3, 0.3) * rnd.choice([1.0, 0.01]), rnd.uniform(-1e5, 5e6),
+             rnd.uniform(-1e5, 5e6), rnd.uniform(0, 4e6)]
+        u, w0 = rnd.uniform(-1, 1), rnd.uniform(200, 900)
+        np.testing.assert_allclose(fast(s, u, h, w0), slow(s, u, h, w0), rtol=1e-9, atol=1e-9)
 
 
 def test_flow_cells_against_tables_c6_to_c9():

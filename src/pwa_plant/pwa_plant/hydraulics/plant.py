@@ -59,7 +59,7 @@ import numpy as np
 
 from .kernels import (
     make_friction,
-    make_full_order,
+    make_full_order_antagonist_fast,
     make_full_order_fast,
     make_pwa,
     make_pwa_fast,
@@ -189,7 +189,8 @@ class HydraulicPlant:
         ant = self._antagonist
         fl = self.load_force
         if self.model == 'full_order':
-            self._kernel = (make_full_order if ant else make_full_order_fast)(p, env, fl)
+            self._kernel = (make_full_order_antagonist_fast(p, fl) if ant
+                            else make_full_order_fast(p, env, fl))
         elif self.model == 'reduced':
             self._kernel = (make_reduced if ant else make_reduced_fast)(p, env, fl)
         elif ant or self.pwa_flow.include_cqp:
