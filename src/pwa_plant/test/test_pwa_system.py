@@ -184,7 +184,13 @@ def test_grid_system_builds_combinations_of_cuts():
     u = (15 * np.sin(np.linspace(0, 6 * np.pi, 300)))[:, None]
     a = simulate_pwa(s, [0.0, 0.0], u, dt=0.01, n_steps=300)
     b = simulate_pwa_ivp(s, [0.0, 0.0], u, dt=0.01, n_steps=300)
+    c = simulate_pwa(s, [0.0, 0.0], u, dt=0.01, n_steps=300, bulk=False)
     assert len(a.switches) > 10
+    # input-driven switches (dead-zone cells) happen at the sample instants
+    assert any(abs(t / 0.01 - round(t / 0.01)) < 1e-9 and a_[0] != b_[0]
+               for t, a_, b_ in a.switches)
     assert_allclose(a.x, b.x, atol=1e-8)
+    assert_allclose(a.x, c.x, atol=1e-10)
+    assert [n for _, *n in a.switches] == [n for _, *n in c.switches]
     with pytest.raises(ValueError, match='split index 5'):
         grid_system([(5, dz)], 2, 1, dyn)

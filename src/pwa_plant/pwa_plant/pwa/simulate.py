@@ -199,6 +199,7 @@ class PWAStepper:
         self._omega = [float(np.max(np.abs(np.linalg.eigvals(c.A).imag), initial=0.0))
                        for c in system.cells]
         self._anorm = [float(np.linalg.norm(c.A, 1)) for c in system.cells]
+        self._udep = [bool(np.any(c.G[:, system.n_x:-1])) for c in system.cells]
         # face rates: d/dt (Gx x) = GA x + GB u + Gf inside the cell
         self._rates = [(Gx @ c.A, Gx @ c.B, Gx @ c.f)
                        for (Gx, _, _), c in zip(self._faces, system.cells)]
@@ -275,9 +276,31 @@ class PWAStepper:
             self.q = self._initial_cell(u)
         return self._advance(u, dt)
 
+    def _reselect(self, u: np.ndarray) -> bool:
+        """After a new input: if the current cell depends on ``u`` and no longer holds
+        ``[x; u]``, move to the cell that does (a switch caused by the input). False if
+        the run ended (no cell holds the point)."""
+        q = self.q
+        Gx, Gu, g0 = self._faces[q]
+        c0 = Gu @ u + g0
+        if np.all(Gx @ self.x + c0 >= -_tolerance(Gx, self.x, c0)):
+            return True
+        nq, why = next_cell(self.system, self._faces, self.x, u, None)
+        if nq is None:
+            holders = self.system.containing(self.x, u, tol=1e-7)
+            if not holders:
+                self._stop('left_domain', self.t, self.x, q)
+                return False
+            nq = holders[0]
+        self.switches.append((self.t, self.system.names[q], self.system.names[nq]))
+        self.q = nq
+        return True
+
     def _advance(self, u: np.ndarray, dt: float) -> np.ndarray:
         """:meth:`step` without the input checks (``u`` a float array of n_u entries)."""
         sys_ = self.system
+        if self._udep[self.q] and not self._reselect(u):
+            return self.x
         remaining, cached, n_sw = dt, True, 0
         while True:
             q = self.q
@@ -385,6 +408,11 @@ class PWAStepper:
             tol = 1e-9 * (np.abs(c0) + np.abs(X).max(axis=1, keepdims=True))
             bad = np.any(vals < -tol, axis=1)
             Xp = np.vstack([self.x[None, :], X[:-1]])
+            if self._udep[q]:
+                # the new input of each sample must keep the start point in the cell
+                v_start = Xp @ Gx.T + c0
+                tol0 = 1e-9 * (np.abs(c0) + np.abs(Xp).max(axis=1, keepdims=True))
+                bad |= np.any(v_start < -tol0, axis=1)
             rb = U @ GB.T + Gf
             d0 = Xp @ GA.T + rb
             d1 = X @ GA.T + rb
@@ -624,6 +652,20 @@ def simulate_pwa_ivp(system: PWASystem, x0, u=None, dt: float = 5e-4,
                 raise ValueError(f'simulate_pwa_ivp: initial state x0 = {_fmt(x)} lies in '
                                  'no cell')
             Q[0] = q
+        Gx, Gu, g0 = faces[q]
+        c0 = Gu @ uk + g0
+        if np.any(Gx @ x + c0 < -_tolerance(Gx, x, c0)):
+            # the new input moved [x; u] out of the cell
+            nq, why = next_cell(system, faces, x, uk, None)
+            if nq is None:
+                holders = system.containing(x, uk, tol=1e-7)
+                if not holders:
+                    outcome, t_stop = 'left_domain', t0
+                    message = f'left_domain at t = {t0:.6g} s after an input change'
+                    break
+                nq = holders[0]
+            switches.append((t0, system.names[q], system.names[nq]))
+            q = nq
         t, n_sw = t0, 0
         while t < t1 - 1e-15 * max(1.0, t1):
             c = system.cells[q]
