@@ -107,3 +107,28 @@ def test_common_quadratic_dimension_error():
 def test_diode_equilibrium_outside_domain():
     with pytest.raises(ValueError, match='outside the domain'):
         lmi.diode_loop_pwa(0.9)
+
+
+@pytest.mark.parametrize('mode, friction', [(dm.POSITION, None), (dm.FORCE, None),
+                                            (dm.POSITION, 'cell'), (dm.POSITION, 'tangent')])
+def test_hydraulic_loops_sdp_agrees_with_eigenvalues(mode, friction):
+    # one cell, origin inside: the SDP is feasible exactly when A is Hurwitz. The states
+    # span twelve decades (m to Pa): this checks the scaling of the SDP
+    sys_ = lmi.hydraulic_loop_pwa(mode, friction)
+    hurwitz = bool(np.all(np.linalg.eigvals(sys_.cells[0].A).real < 0))
+    res = lmi.pwq_lyapunov(sys_)
+    assert res.feasible is hurwitz
+    assert res.status == ('feasible' if hurwitz else 'infeasible')
+    cq = lmi.common_quadratic([sys_.cells[0].A])
+    assert cq.feasible is hurwitz
+
+
+def test_common_quadratic_certificate_in_original_coordinates():
+    A = lmi.hydraulic_loop_pwa(dm.FORCE).cells[0].A
+    res = lmi.common_quadratic([A])
+    P = res.P['P']
+    assert np.min(np.linalg.eigvalsh(P)) > 0
+    M = A.T @ P + P @ A
+    # negative definite (relative to its size: the entries span many decades)
+    d = 1 / np.sqrt(np.abs(np.diag(M)))
+    assert np.max(np.linalg.eigvalsh(d[:, None] * M * d[None, :])) < 0

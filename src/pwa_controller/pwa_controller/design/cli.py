@@ -6,7 +6,7 @@ Subcommands::
                      [--model paper_e|paper_d]
     design place     --mode position|force --poles="-270+1255j,-270-1255j,-58,-49"
     design lyapunov  [--periods 4] [--out DIR]
-    design lmi       [--case all|linear|switched|diode]
+    design lmi       [--case all|linear|switched|diode|hydraulic]
     design optimise  --mode position|force [--max-nfev N] [--out DIR]
 
 Every failure the tools foresee (bad poles, an unreachable state, an infeasible SDP) ends
@@ -177,7 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     q = sub.add_parser('lmi', help='piecewise-quadratic Lyapunov SDP (1.27)-(1.29)')
     q.add_argument('--case', default='all',
-                   choices=('all', 'linear', 'switched', 'diode'))
+                   choices=('all', 'linear', 'switched', 'diode', 'hydraulic'))
     q.set_defaults(func=cmd_lmi)
 
     q = sub.add_parser('optimise', help='Paper D least-squares gain optimisation (D.15/D.16)')

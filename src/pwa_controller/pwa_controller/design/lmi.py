@@ -38,7 +38,7 @@ import scipy.linalg
 from . import models as dm
 
 __all__ = ['LMIResult', 'pwq_lyapunov', 'common_quadratic', 'stable_linear_system',
-           'diode_loop_pwa', 'project_cases', 'lmi_study']
+           'diode_loop_pwa', 'hydraulic_loop_pwa', 'DIODE_DOMAIN', 'project_cases', 'lmi_study']
 
 _SOLVER = 'CLARABEL'
 
@@ -177,6 +177,9 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
     Di = np.diag(1.0 / np.diag(D))
     Dbar = scipy.linalg.block_diag(D, [[1.0]])
     k_rows = Fbar[0].shape[0]
+    row_scale = np.max([np.max(np.abs(F @ Dbar), axis=1) for F in Fbar
+                        if F.shape == (k_rows, n + 1)], axis=0)
+    row_scale = np.where(row_scale > 0, row_scale, 1.0)
     T = cp.Variable((k_rows, k_rows), symmetric=True, name='T')
     cons: list = []
     exprs = []
@@ -193,7 +196,9 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
         # scaled coordinates z = D^-1 x, tau = w t
         Ab = (np.linalg.inv(Dbar) @ Abar @ Dbar) / w
         Eb = Ebar @ Dbar
-        Fb = F @ Dbar
+        # T is free, so each row of F may be rescaled (T -> S^T T S): normalise the rows in
+        # the scaled coordinates, with one row scale shared by all cells (continuity)
+        Fb = (F @ Dbar) / row_scale[:, None]
         if i0:
             if np.linalg.norm(Abar[:n, n]) > 1e-9 * max(1.0, np.linalg.norm(Abar[:n, :n])):
                 raise ValueError(f'pwq_lyapunov: cell {c.name!r} holds the origin but its '
@@ -285,9 +290,14 @@ def common_quadratic(As: Sequence[np.ndarray], expected: bool | None = None) -> 
         if A.shape != (n, n):
             raise ValueError(f'common_quadratic: matrix {i} has shape {A.shape}, expected '
                              f'{(n, n)}')
-    w = max(float(np.max(np.abs(np.linalg.eigvals(A)))) for A in As) or 1.0
+    _, (sc, _) = scipy.linalg.matrix_balance(sum(np.abs(A) for A in As) + 1e-300,
+                                             permute=False, separate=True)
+    D = np.diag(sc)
+    Di = np.diag(1.0 / sc)
+    Bs = [Di @ A @ D for A in As]   # the same systems in z = D^-1 x
+    w = max(float(np.max(np.abs(np.linalg.eigvals(B)))) for B in Bs) or 1.0
     P = cp.Variable((n, n), symmetric=True)
-    cons = [P >> np.eye(n)] + [(A.T / w) @ P + P @ (A / w) << -np.eye(n) for A in As]
+    cons = [P >> np.eye(n)] + [(B.T / w) @ P + P @ (B / w) << -np.eye(n) for B in Bs]
     prob = cp.Problem(cp.Minimize(0), cons)
     try:
         prob.solve(solver=_SOLVER)
@@ -295,12 +305,15 @@ def common_quadratic(As: Sequence[np.ndarray], expected: bool | None = None) -> 
         raise ValueError(f'common_quadratic: the solver {_SOLVER} failed ({exc})') from None
     if prob.status in (cp.INFEASIBLE, cp.INFEASIBLE_INACCURATE) or P.value is None:
         return LMIResult('infeasible', str(prob.status), False, expected=expected)
-    Pv = 0.5 * (P.value + P.value.T)
-    margins = {f'A{i + 1}': (float(np.max(np.linalg.eigvalsh(A.T @ Pv + Pv @ A))),
-                             float(np.min(np.linalg.eigvalsh(Pv)))) for i, A in enumerate(As)}
-    ok = all(d < 0 and p > 0 for d, p in margins.values())
-    return LMIResult('feasible' if ok else 'inconclusive', str(prob.status), ok, margins, Pv,
-                     {'P': Pv}, expected=expected)
+    Pz = 0.5 * (P.value + P.value.T)
+    # margins in the scaled coordinates (half the imposed one must survive)
+    margins = {f'A{i + 1}': (float(np.max(np.linalg.eigvalsh(B.T @ Pz + Pz @ B) / w)) + 0.5,
+                             float(np.min(np.linalg.eigvalsh(Pz))) - 0.5)
+               for i, B in enumerate(Bs)}
+    ok = all(d <= 0 and p >= 0 for d, p in margins.values())
+    Px = Di.T @ Pz @ Di          # L = z^T Pz z = x^T Px x
+    return LMIResult('feasible' if ok else 'inconclusive', str(prob.status), ok, margins, Pz,
+                     {'P': Px}, expected=expected)
 
 
 # --- the project's PWA systems ----------------------------------------------------------------
@@ -362,12 +375,37 @@ def diode_loop_pwa(r: float, loop: dm.DiodeLoopConstants = dm.DIODE_V3_TABLE_B5,
         characteristic.names[q_star]
 
 
+def hydraulic_loop_pwa(mode: int, friction: str | None = None, gains='paper_e'):
+    """The linearised Paper E loop (E.27) of a mode as a one-cell system about its
+    equilibrium (4 states: the decoupled F_L / x is left out, see analysis.minimal_poles).
+
+    ``friction=None`` uses the E.3.5 operating point, else :func:`models.operating_point`
+    with that friction line.
+    """
+    from pwa_controller.gains import GAIN_PRESETS
+    from pwa_plant.pwa.system import Cell, PWASystem
+
+    from .paper_e import load_plant_params
+
+    params = load_plant_params('paper_e')
+    consts = dm.hydraulic_constants(params)
+    op = (dm.printed_operating_point(params, mode) if friction is None
+          else dm.operating_point(params, mode, friction=friction))
+    loop = dm.paper_e_closed_loop(consts, op, GAIN_PRESETS[gains].for_mode(mode))
+    idx = [0, 1, 2, 4] if mode == dm.POSITION else [1, 2, 3, 4]
+    A = loop.A[np.ix_(idx, idx)]
+    return PWASystem([Cell(dm.mode_name(mode), np.zeros((0, 5)), A, None, np.zeros(4))], 4, 0,
+                     domain=[(-1.0, 1.0)] * 4)
+
+
 def project_cases(which: str = 'all') -> dict[str, LMIResult]:
-    """The SDPs with known answers: ``linear``, ``switched`` (1.14), ``diode`` (B.13)-(B.18)."""
+    """The SDPs with known answers: ``linear``, ``switched`` (1.14), ``diode`` (B.13)-(B.18),
+    ``hydraulic`` (the linearised Paper E loops (E.27), whose eigenvalues give the answer)."""
     from pwa_plant.pwa.examples import A1_SWITCHED, A2_SWITCHED, switched_system
 
-    if which not in ('all', 'linear', 'switched', 'diode'):
-        raise ValueError(f"case must be all, linear, switched or diode, got {which!r}")
+    if which not in ('all', 'linear', 'switched', 'diode', 'hydraulic'):
+        raise ValueError(f"case must be all, linear, switched, diode or hydraulic, got "
+                         f"{which!r}")
     out: dict[str, LMIResult] = {}
     if which in ('all', 'linear'):
         out['stable linear system'] = pwq_lyapunov(stable_linear_system(), expected=True)
@@ -381,6 +419,12 @@ def project_cases(which: str = 'all') -> dict[str, LMIResult]:
             sys_, _, cell = diode_loop_pwa(r)
             out[f'diode loop r = {r} V (equilibrium in cell {cell})'] = pwq_lyapunov(
                 sys_, expected=exp, bound_domain=True)
+    if which in ('all', 'hydraulic'):
+        for mode in (dm.POSITION, dm.FORCE):
+            out[f'Paper E {dm.mode_name(mode)} loop (E.27), Table E.2'] = pwq_lyapunov(
+                hydraulic_loop_pwa(mode), expected=True)
+        out['Paper E position loop, friction of Table C.5 cell VI (unstable)'] = pwq_lyapunov(
+            hydraulic_loop_pwa(dm.POSITION, friction='cell'), expected=False)
     return out
 
 
@@ -393,12 +437,15 @@ def lmi_study(out_dir: Path, quick: bool):
             'feasible_switched_1_14': 'switched (1.14), piecewise quadratic',
             'feasible_common_quadratic_1_14': 'switched (1.14), common quadratic'}
     ours = {k: int(res[v].feasible) for k, v in keys.items()}
+    ours['feasible_paper_e_position'] = int(res['Paper E position loop (E.27), Table E.2'].feasible)
+    ours['feasible_paper_e_force'] = int(res['Paper E force loop (E.27), Table E.2'].feasible)
     for r, key in ((0.025, 'feasible_diode_0025'), (0.2, 'feasible_diode_0200'),
                    (0.5, 'feasible_diode_0500')):
         name = next(n for n in res if n.startswith(f'diode loop r = {r} V'))
         ours[key] = int(res[name].feasible)
     notes = '; '.join(f'{n}: {r.summary()}' for n, r in res.items())
     thesis = {'feasible_switched_1_14': 0, 'feasible_common_quadratic_1_14': 0,
+              'feasible_paper_e_position': 1, 'feasible_paper_e_force': 1,
               'feasible_diode_0025': 1, 'feasible_diode_0500': 1, 'feasible_diode_0200': 0}
     return StudyResult(ours=ours, thesis=thesis, notes=(
         'Piecewise-quadratic Lyapunov SDP (1.27)-(1.29), cvxpy + Clarabel, every certificate '
