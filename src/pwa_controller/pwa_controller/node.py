@@ -47,7 +47,7 @@ from pwa_plant.topics_base import (
 
 from .topics import COMMAND, STATUS_FAULT, STATUS_OK, STATUS_WATCHDOG
 
-__all__ = ['PARAMS', 'ControllerNode', 'main']
+__all__ = ['PARAMS', 'ControllerNode', 'build_hybrid', 'main']
 
 PARAMS = ParamTable('controller', (
     Param('law', 'hybrid_hydraulic', '', 'control law',
@@ -126,6 +126,29 @@ class _StateFeedbackLaw:
         return min(max(self.u_c, p['u_min']), p['u_max'])
 
 
+def build_hybrid(p: dict):
+    """The ``HybridController`` the node's parameters ``p`` describe (no ROS)."""
+    from pwa_plant.hydraulics import load_params
+
+    from .compensator import DeadZoneCompensator
+    from .controller import HybridController
+    from .gains import GAIN_PRESETS
+    from .lpf import SecondOrderLowPass
+
+    g = GAIN_PRESETS[p['gain_preset']]
+    if p['feed_forward'] == 'on':
+        g = g.with_paper_e_feed_forward()
+    elif p['feed_forward'] == 'off':
+        g = g.without_feed_forward()
+    comp = DeadZoneCompensator(load_params(p['params_set']).deadzone) \
+        if p['compensator'] else None
+    lpf = SecondOrderLowPass(p['lpf_cutoff_hz'], 1.0 / p['dt']) \
+        if p['lpf_cutoff_hz'] > 0 else None
+    if not p['u_max'] > 0:
+        raise ValueError(f"node 'controller': u_max must be > 0, got {p['u_max']}")
+    return HybridController(g, comp, lpf, u_max=p['u_max'])
+
+
 class ControllerNode:
     """The controller participant (see :func:`pwa_plant.node_runtime.spin`)."""
 
@@ -143,7 +166,7 @@ class ControllerNode:
         self.dt = p['dt']
         self.hybrid = p['law'] == 'hybrid_hydraulic'
         if self.hybrid:
-            self.ctl = self._make_hybrid(p)
+            self.ctl = build_hybrid(p)
             self.meas_spec = _measurement_spec()
             self.reader = None
         else:
@@ -188,28 +211,6 @@ class ControllerNode:
     def _setpoint_reader():
         # mode_switch is above pwa_controller in the import graph: read its layout by name
         return FieldReader('setpoint', ('k', 't', 'mode', 'ref'))
-
-    @staticmethod
-    def _make_hybrid(p: dict):
-        from pwa_plant.hydraulics import load_params
-
-        from .compensator import DeadZoneCompensator
-        from .controller import HybridController
-        from .gains import GAIN_PRESETS
-        from .lpf import SecondOrderLowPass
-
-        g = GAIN_PRESETS[p['gain_preset']]
-        if p['feed_forward'] == 'on':
-            g = g.with_paper_e_feed_forward()
-        elif p['feed_forward'] == 'off':
-            g = g.without_feed_forward()
-        comp = DeadZoneCompensator(load_params(p['params_set']).deadzone) \
-            if p['compensator'] else None
-        lpf = SecondOrderLowPass(p['lpf_cutoff_hz'], 1.0 / p['dt']) \
-            if p['lpf_cutoff_hz'] > 0 else None
-        if not p['u_max'] > 0:
-            raise ValueError(f"node 'controller': u_max must be > 0, got {p['u_max']}")
-        return HybridController(g, comp, lpf, u_max=p['u_max'])
 
     def _on_change(self, name: str, value: Any) -> str | None:
         if name == 'u_max' and self.hybrid:

@@ -31,7 +31,7 @@ from .topics_base import (
     step_index,
 )
 
-__all__ = ['PARAMS', 'PlantNode', 'main']
+__all__ = ['PARAMS', 'PlantNode', 'build_plant', 'main']
 
 _DEFAULT_NOISE = [0.0, 0.0, 0.0, 0.0, 0.0, 500.0, 0.0]
 
@@ -65,6 +65,19 @@ PARAMS = ParamTable('hydraulic_plant', (
 ))
 
 
+def build_plant(p: dict) -> Any:
+    """The ``HydraulicPlant`` the node's parameters ``p`` describe (no ROS)."""
+    from .hydraulics import HydraulicPlant, SensorConfig, load_params
+
+    noise = p['noise']
+    if len(noise) != 7:
+        raise ValueError(f"node 'hydraulic_plant': parameter 'noise' needs 7 entries "
+                         f'(one per measurement channel), got {len(noise)}')
+    sensors = SensorConfig(noise=tuple(noise)) if p['sensors'] else None
+    return HydraulicPlant(load_params(p['params_set']), model=p['model'],
+                          environment=p['environment'], sensors=sensors, seed=p['seed'])
+
+
 class PlantNode:
     """The stepper participant (see :func:`pwa_plant.node_runtime.spin`)."""
 
@@ -73,21 +86,15 @@ class PlantNode:
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64MultiArray
 
-        from .hydraulics import HydraulicPlant, SensorConfig, load_params
         from .lockstep import Stepper
         from .node_runtime import FaultLog, create_node, publish_run_info
 
         self.node = create_node(name, context, cli_args=cli_args)
         self.p = p = PARAMS.declare(self.node, on_change=self._on_change)
-        if plant is None:
-            sensors = SensorConfig(noise=tuple(self._noise())) if p['sensors'] else None
-            plant = HydraulicPlant(load_params(p['params_set']), model=p['model'],
-                                   environment=p['environment'], sensors=sensors,
-                                   seed=p['seed'])
-        self.plant = plant
+        self.plant = plant if plant is not None else build_plant(p)
         self.dt = p['dt']
         steps = int(round(p['t_end'] / self.dt))
-        self.stepper = Stepper(plant.step, plant.measure, self.dt, steps)
+        self.stepper = Stepper(self.plant.step, self.plant.measure, self.dt, steps)
         self.log = self.node.get_logger()
         self.faults = FaultLog(self.log)
         qos = lockstep_qos()
@@ -112,13 +119,6 @@ class PlantNode:
         self.log.info(f'{p["model"]} plant, {p["environment"]}, {steps} steps of '
                       f'{self.dt * 1e3:g} ms, seed {p["seed"]}; waiting for '
                       f'{p["min_subscribers"]} subscribers on measurement')
-
-    def _noise(self) -> list[float]:
-        noise = self.p['noise']
-        if len(noise) != 7:
-            raise ValueError(f"node 'hydraulic_plant': parameter 'noise' needs 7 entries "
-                             f'(one per measurement channel), got {len(noise)}')
-        return noise
 
     def _on_change(self, name: str, value: Any) -> str | None:
         self.p[name] = value

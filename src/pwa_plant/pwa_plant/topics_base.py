@@ -597,6 +597,7 @@ def markdown_table(specs: Iterable[TopicSpec], direction: Mapping[str, str] | No
         name = f'`{s.name}`'
         if direction and s.name in direction:
             name += f' ({direction[s.name]})'
-        fields = ', '.join(f'{f} [{u}]' for f, u in zip(s.fields, s.units))
-        rows.append(f'| {name} | {s.msg_type} | {fields} | {s.description} |')
+        fields = ', '.join(f'{f} [{u}]' for f, u in zip(s.fields, s.units)).replace('|', '\\|')
+        desc = s.description.replace('|', '\\|')
+        rows.append(f'| {name} | {s.msg_type} | {fields} | {desc} |')
     return '\n'.join(rows) + '\n'
