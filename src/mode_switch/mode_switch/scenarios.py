@@ -18,23 +18,32 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
 ``e41`` (E.4.1, Figs. E.6-E.9)
     Paper E parameters, Table E.2 gains with FF; ramp 0.03 m/s to the hard stop, 3500 N held,
     then a slow half cosine to zero, switch back at F_L <= 500 N (F_H <= beta), -0.03 m/s
-    ramp home. *Chosen*: hold 2.0 s and fall 3.8 s after the switch, so that the
-    noise-free switch back falls at about 8.5 s, where Fig. E.6 zooms on it; end at 13 s,
-    0.8 s after the ramp reaches 0.
+    ramp home. *Chosen*: hold 2.0 s and fall 5.0 s after the switch, so that the switch
+    back (with the noise below: when the true force is near 1500 N) falls at about 8.5 s,
+    where Fig. E.6 zooms on it; end at 13 s, about 0.8 s after the ramp reaches 0.
 ``e42`` (E.4.2, Figs. E.10-E.13)
     Paper E parameters and gains; antagonist environment (left cylinder, PRV pulsed 10 s /
     60 %, high from 4 s to 10 s, in the plant); ramp within 1.5 s, then a slow sinusoid;
     force steps 3375 -> 4500 -> 3150 N; the position reference is recomputed on the fly after
     switching back. *Chosen*: ramp to 0.05 m, sinusoid amplitude 0.02 m and period 6 s; force
     steps at 0, 2.0 and 3.5 s after the switch; end at 14 s (before the next PRV pulse).
-    Experiment settings of the antagonist (not printed): PRV high level 27.5 bar, i.e. about
-    3.6 kN on A_C, above the 3.5 kN switching level and between the force references (so
-    the rod retracts at 3375/3150 N and extends at 4500 N, and stays inside the stroke, as
-    E.4.2 says the steps were chosen); BDCV opening K_bdcv = 1e-7 (40 % of the plant's
-    fully-open value), so the rod's relative motion during the force phase is a few cm/s.
+    Experiment setting of the antagonist (not printed): PRV high level 27.5 bar, i.e. about
+    3.6 kN on A_C, above the 3.5 kN switching level and between the force references, so the
+    rod retracts at 3375 / 3150 N and extends at 4500 N (E.4.2: relative motion while the
+    force is held). Known difference: with the plant's fully open BDCV the rod moves at up to
+    ~0.1 m/s in the force phase and touches the stroke ends, which E.4.2 says the chosen
+    steps avoided; a smaller BDCV opening keeps it inside the stroke but then the force
+    controller follows the yielding antagonist after 10 s and the release (F_L <= 500 N)
+    is missed in most runs (0 of 6 seeds with K_bdcv = 1e-7, 3 of 6 with 1.5e-7).
 
-All use the force-sensor noise of D.3.4 (Gaussian, 500 N standard deviation: peaks of about
-+-1500 N) on 16-bit channels (``SensorConfig.rig``), and the 100 Hz LPF.
+All use force-sensor noise on 16-bit channels (``SensorConfig.rig``) and the 100 Hz LPF. The
+noise level is derived, not printed: D.3.4 reports peaks "of up to 1500 N in either
+direction"; the largest of the ~2e4 samples of a run of Gaussian noise is about 4.3 standard
+deviations, so std = 1500 / 4.3 = 350 N. (Table D.2's force MSE of 178e3 N^2, i.e. an RMS of
+422 N including the contact transient, bounds it from above.) With std = 500 N (+-3 std =
+1500 N) the peaks reach ~2200 N and the hysteresis band of 3000 N is crossed by noise alone
+in some runs: 2 of 20 E.4.1 seeds then fail to switch exactly once each way (seed 9
+switches twice each way).
 """
 
 from __future__ import annotations
@@ -183,7 +192,7 @@ class ScenarioSpec:
     t_end : float
         Run length [s].
     force_noise : float
-        Standard deviation of the force-sensor noise [N] (D.3.4: 500); 0 and
+        Standard deviation of the force-sensor noise [N] (350, from D.3.4); 0 and
         ``other_noise`` empty with ``sensors=False`` gives ideal sensors.
     other_noise : tuple of (field, std)
         Further channel noise for ``SensorConfig.rig``.
@@ -208,7 +217,7 @@ class ScenarioSpec:
     t_end: float
     feed_forward: bool | None = None
     param_overrides: tuple[tuple[str, float], ...] = ()
-    force_noise: float = 500.0
+    force_noise: float = 350.0  # N, derived from D.3.4 (module docstring)
     other_noise: tuple[tuple[str, float], ...] = ()
     sensors: bool = True
     lpf_cutoff_hz: float = 100.0
@@ -260,14 +269,14 @@ SCENARIOS: dict[str, ScenarioSpec] = {
         name='e41', source='Paper E, E.4.1, Figs. E.6-E.9',
         params='paper_e', environment='hard_stop', gains='paper_e', relay=_HYST,
         position=RampSpec(0.03, return_slope=-0.03, home=0.0),
-        force=HoldCosineSpec(3500.0, hold=2.0, fall=5.7), t_end=13.0,
+        force=HoldCosineSpec(3500.0, hold=2.0, fall=5.0), t_end=13.0,
         description='0.03 m/s to the hard stop, 3500 N, cosine down, switch back, ramp home'),
     'e42': ScenarioSpec(
         name='e42', source='Paper E, E.4.2, Figs. E.10-E.13',
         params='paper_e', environment='antagonist', gains='paper_e', relay=_HYST,
         position=RampSineSpec(x1=0.05, t_ramp=1.5, amplitude=0.02, period=6.0),
         force=ForceStepsSpec((0.0, 2.0, 3.5), (3375.0, 4500.0, 3150.0)), t_end=14.0,
-        param_overrides=(('prv_high', 2.75e6), ('K_bdcv', 1.0e-7)),
+        param_overrides=(('prv_high', 2.75e6),),
         description='dynamic environment: antagonist cylinder, PRV pulse 4-10 s, force steps'),
 }
 

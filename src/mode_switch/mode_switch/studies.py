@@ -181,6 +181,7 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     -------
     dict
         ``switches_to_force``, ``switches_to_position`` (maxima over runs),
+        ``runs_once_each_way`` (runs with exactly one switch each way),
         ``t_switch_force_s``, ``t_switch_position_s`` (means), ``pos_err_mean_mm`` (time
         average of |mean over runs|), ``pos_err_std_mm`` (time average of the std over
         runs), ``pos_err_max_mm`` (largest |mean|), the same for force in N,
@@ -201,6 +202,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     inds = [r.indicators for r in results]
     out['switches_to_force'] = int(max(i['switches_to_force'] for i in inds))
     out['switches_to_position'] = int(max(i['switches_to_position'] for i in inds))
+    out['runs_once_each_way'] = int(sum(i['switches_to_force'] == 1 and
+                                        i['switches_to_position'] == 1 for i in inds))
     out['t_switch_force_s'] = float(np.nanmean([i['t_switch_force_s'] for i in inds]))
     tp = [i['t_switch_position_s'] for i in inds if np.isfinite(i['t_switch_position_s'])]
     out['t_switch_position_s'] = float(np.mean(tp)) if tp else float('nan')
@@ -309,15 +312,15 @@ def _repeated_study(scenario: str, entry: str, out_dir: Path, quick: bool, title
 def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
     ours, plots, _ = _repeated_study('e41', 'fig-e8-e9', out_dir, quick,
                                      'E.4.1 hard stop, Table E.2 gains with FF', None)
-    notes = ('E.4.1 on the full-order model, force noise std 500 N (D.3.4), one run per '
-             'seed (quick: 2 seeds). Only the force sensor is noisy (D.3.4 gives no other '
-             'noise level), so the position phase is the same in every run: pos_err_std_mm '
-             'is 0 by construction. '
-             'Errors of the 100 Hz low-passed measured signals, mean/std over runs sample by '
-             'sample; *_mean = time average of |mean|, *_std = time average of std. The '
-             'thesis prints no numbers for Figs. E.8/E.9; it reports one switch each way, '
-             'switch back near 8.5 s (Fig. E.6 zoom) and a return to the start position. '
-             'Force-plan timing (hold 2 s, fall 3.8 s) is chosen (not printed).')
+    notes = ('E.4.1 on the full-order model, force noise std 350 N (derived from D.3.4, '
+             'see mode_switch.scenarios), one run per seed (quick: 2 seeds). Only the force '
+             'sensor is noisy (D.3.4 gives no other noise level), so the outbound ramp is '
+             'the same in every run (zero spread); runs differ after the contact. Errors of '
+             'the 100 Hz low-passed measured signals, mean/std over runs sample by sample; '
+             '*_mean = time average of |mean|, *_std = time average of std, *_max = largest '
+             '|mean|. The thesis prints no numbers for Figs. E.8/E.9; it reports one switch '
+             'each way, the switch back near 8.5 s (Fig. E.6 zoom) and a return to the start '
+             'position. Force-plan timing (hold 2 s, fall 5 s) is chosen (not printed).')
     thesis = {'switches_to_force': 1, 'switches_to_position': 1, 'final_position_mm': 0.0}
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 
@@ -381,7 +384,7 @@ def run_ff_limit_cycle(out_dir: Path, quick: bool) -> StudyResult:
     name = 'ff-limit-cycle_runs.png'
     fig.savefig(out_dir / name, dpi=110)
     plt.close(fig)
-    notes = ('E.4.1 (full-order model, force noise std 500 N) without the feed-forward term. '
+    notes = ('E.4.1 (full-order model, force noise std 350 N) without the feed-forward term. '
              'Main keys: the Paper D structure (Table D.1 gains, FF = 0) - the force phase '
              'holds 3500 N, but at the switch back u_c = -K1 x - K3 P_L with the integrator '
              'reset saturates the valve (u_c_at_switch_back, minus_k1_x_at_switch_back), the '
@@ -449,7 +452,7 @@ def run_table_d2(out_dir: Path, quick: bool) -> StudyResult:
     plt.close(fig)
     plots.append(name)
     notes = ('Paper D parameters and Table D.1 gains (no FF), full-order model, force noise '
-             'std 500 N, seed 0 (quick: runs end 1 s after the nominal contact). Errors '
+             'std 350 N, seed 0 (quick: runs end 1 s after the nominal contact). Errors '
              'e = y - r on the measured signals. SSE = |mean e| over the last 0.5 s of each '
              'phase (0.05 s before a switch left out; signed values under *_signed_*). '
              'ISE is reported as the sample sum sum(e_i^2), because Table D.2 ISE / MSE equals '

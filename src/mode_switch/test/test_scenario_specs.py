@@ -23,7 +23,7 @@ def test_four_scenarios_with_thesis_numbers():
     assert e42.force.levels == (3375.0, 4500.0, 3150.0) and e42.position.t_ramp == 1.5
     for s in SCENARIOS.values():
         assert (s.relay.alpha, s.relay.beta, s.relay.offset) == (1500.0, -1500.0, 2000.0)
-        assert s.lpf_cutoff_hz == 100.0 and s.force_noise == 500.0
+        assert s.lpf_cutoff_hz == 100.0 and s.force_noise == 350.0
 
 
 def test_factories_build_fresh_objects():
