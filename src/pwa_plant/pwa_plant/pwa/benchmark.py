@@ -33,11 +33,14 @@ __all__ = ['compare_at_equal_error', 'compare_free_run', 'msd_benchmark', 'nonli
            'rk4_zoh', 'trajectory_error']
 
 
-def trajectory_error(x: np.ndarray, ref: np.ndarray) -> float:
+def trajectory_error(x: np.ndarray, ref: np.ndarray, components=None) -> float:
     """Largest error over the samples, per state normalised by the reference's peak, max over
-    states: ``max_i max_k |x_ki - ref_ki| / max_k |ref_ki|``."""
+    states: ``max_i max_k |x_ki - ref_ki| / max_k |ref_ki|`` (``i`` over ``components``, or
+    all states)."""
     x = np.asarray(x, float)
     ref = np.asarray(ref, float)
+    if components is not None:
+        x, ref = x[:, list(components)], ref[:, list(components)]
     n = min(len(x), len(ref))
     scale = np.max(np.abs(ref), axis=0)
     scale[scale == 0] = 1.0
@@ -90,8 +93,8 @@ def _timed(fn: Callable, repeats: int):
 def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *,
                            reference: np.ndarray | None = None, reference_rtol: float = 1e-11,
                            atol_scale=None, rtols=None, method: str = 'RK45',
-                           repeats: int = 3, progress: Callable[[str], None] | None = None
-                           ) -> dict:
+                           repeats: int = 3, progress: Callable[[str], None] | None = None,
+                           components=None) -> dict:
     """Sampled stepping: PWA exact steps against the nonlinear model at the same error.
 
     Parameters
@@ -115,6 +118,8 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
         Tolerance ladder, loose to tight (default ``1e-1 ... 1e-11``).
     repeats : int
         Timings are the best of this many runs.
+    components : sequence of int, optional
+        The states the error is measured on (default all), e.g. only the output.
 
     Returns
     -------
@@ -142,7 +147,7 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
     pwa_t, pwa = _timed(lambda: simulate_pwa(system, x0, u, dt=dt, n_steps=n), repeats)
     if pwa.outcome != 'ok':
         raise RuntimeError(f'compare_at_equal_error: PWA run ended early: {pwa.message}')
-    e_pwa = trajectory_error(pwa.x, reference)
+    e_pwa = trajectory_error(pwa.x, reference, components)
     say(f'  PWA (bulk): error {e_pwa:.4g}, {pwa_t / t_sim * 1e3:.3g} ms per simulated s')
     step_t, pwa_s = _timed(lambda: simulate_pwa(system, x0, u, dt=dt, n_steps=n, bulk=False),
                            repeats)
@@ -153,7 +158,7 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
     chosen = None
     for rt in rtols:
         x = nonlinear_zoh(rhs, x0, u, dt, rtol=rt, atol=rt * scale, method=method)
-        e = trajectory_error(x, reference)
+        e = trajectory_error(x, reference, components)
         ladder.append([rt, e])
         say(f'  solve_ivp rtol {rt:g}: error {e:.4g}')
         if e <= e_pwa:
@@ -172,10 +177,11 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
         'pwa_error': e_pwa, 'pwa_switches': len(pwa.switches),
         'pwa_step_cost': step_t / t_sim, 'pwa_step_cost_per_step': step_t / n,
         'nl_cost': nl_t / t_sim, 'nl_cost_per_step': nl_t / n,
-        'nl_error': trajectory_error(x_nl, reference), 'nl_rtol': chosen,
+        'nl_error': trajectory_error(x_nl, reference, components), 'nl_rtol': chosen,
         'speedup': nl_t / pwa_t,
         'rk4_cost': rk_t / t_sim, 'rk4_cost_per_step': rk_t / n,
-        'rk4_error': trajectory_error(x_rk, reference), 'speedup_vs_rk4': rk_t / pwa_t,
+        'rk4_error': trajectory_error(x_rk, reference, components),
+        'speedup_vs_rk4': rk_t / pwa_t,
         'speedup_stepwise': nl_t / step_t, 'speedup_stepwise_vs_rk4': rk_t / step_t,
         'ladder': ladder,
     }
@@ -188,7 +194,7 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
 def compare_free_run(system: PWASystem, rhs: Callable, x0, u_of_t: Callable, t_end: float, *,
                      pwa_dts=None, rtols=None, reference_rtol: float = 1e-11,
                      method: str = 'RK45', repeats: int = 3,
-                     progress: Callable[[str], None] | None = None) -> dict:
+                     progress: Callable[[str], None] | None = None, components=None) -> dict:
     """Free run under a smooth input ``u_of_t(t) -> (n_u,)``: each method picks its steps.
 
     The error of both is measured on a common grid of 1000 points against a tight
@@ -224,24 +230,24 @@ def compare_free_run(system: PWASystem, rhs: Callable, x0, u_of_t: Callable, t_e
         return np.array([np.interp(grid, r.t, r.x[:, i]) for i in range(system.n_x)]).T
 
     pwa_dts = sorted(pwa_dts or [t_end / m for m in (20000, 5000, 2000, 1000, 500, 200, 100)])
-    errs = {h: trajectory_error(pwa_run(h), ref) for h in pwa_dts}
+    errs = {h: trajectory_error(pwa_run(h), ref, components) for h in pwa_dts}
     floor = min(errs.values())
     costs = {h: _timed(lambda h=h: pwa_run(h), repeats)[0] for h in pwa_dts
              if errs[h] <= 1.1 * floor}
     h_best = min(costs, key=costs.get)
     pwa_t, xp = _timed(lambda: pwa_run(h_best), repeats)
-    e_pwa = trajectory_error(xp, ref)
+    e_pwa = trajectory_error(xp, ref, components)
     say(f'  free run PWA: dt {h_best:g} s, error {e_pwa:.4g}, {pwa_t / t_end * 1e3:.3g} ms/s')
     chosen = None
     for rt in (rtols or [10.0**-k for k in range(1, 12)]):
-        if trajectory_error(nl(rt, rt * scale), ref) <= e_pwa:
+        if trajectory_error(nl(rt, rt * scale), ref, components) <= e_pwa:
             chosen = rt
             break
     if chosen is None:
         raise RuntimeError('compare_free_run: no tolerance reached the PWA error')
     nl_t, xn = _timed(lambda: nl(chosen, chosen * scale), repeats)
     out = {'pwa_dt': h_best, 'pwa_cost': pwa_t / t_end, 'pwa_error': e_pwa,
-           'nl_rtol': chosen, 'nl_cost': nl_t / t_end, 'nl_error': trajectory_error(xn, ref),
+           'nl_rtol': chosen, 'nl_cost': nl_t / t_end, 'nl_error': trajectory_error(xn, ref, components),
            'speedup': nl_t / pwa_t}
     say(f'  free run solve_ivp: rtol {chosen:g}, error {out["nl_error"]:.4g}, '
         f'{out["nl_cost"] * 1e3:.3g} ms/s; speedup {out["speedup"]:.3g}')
