@@ -129,8 +129,9 @@ def test_c7_findings_drift(amp, freq):
 def test_table_c2_recovered_within_10_percent():
     res = identify_valve(PC, step=10.0)
     for a, (w0, zeta, *_) in res.items():
-        assert w0 == pytest.approx(PC.omega0(a), rel=0.10)
-        assert zeta == pytest.approx(0.7, rel=0.10)
+        # the issue asks for 10 %; the exact valve update recovers Table C.2 within 1 %
+        assert w0 == pytest.approx(PC.omega0(a), rel=0.01)
+        assert zeta == pytest.approx(0.7, rel=0.01)
 
 
 def test_second_order_fit_is_exact_on_exact_data():
@@ -178,3 +179,15 @@ def test_table_c6_c9_entry(tmp_path):
     assert len(res.ours['k_o']) == 5 and len(res.ours['p_l_breaks']) == 4
     assert res.ours['p_l_breaks'][0] == pytest.approx(50e5)
     assert (tmp_path / res.plots[0]).is_file()
+
+
+def test_valve_update_is_the_exact_second_order_response():
+    from scipy.linalg import expm
+
+    from pwa_plant.hydraulics.kernels import valve_exact
+    step = valve_exact(0.7)
+    w0, h, u = 628.3, 5e-4, 0.3
+    a = np.array([[0.0, 1.0, 0.0], [-w0 ** 2, -2 * 0.7 * w0, w0 ** 2], [0.0, 0.0, 0.0]])
+    ref = expm(a * h) @ np.array([0.1, -20.0, u])
+    np.testing.assert_allclose(step(0.1, -20.0, u, h, w0), ref[:2], rtol=1e-12, atol=1e-12)
+    assert valve_exact(1.0) is None

@@ -55,7 +55,7 @@ def test_hard_stop_holds_stall_force(model):
 
 @pytest.mark.parametrize('model', ['full_order', 'reduced', 'pwa'])
 def test_hard_stop_force_converges(model):
-    """Halving the integration step changes the contact force by < 0.5 % from 20 ms on."""
+    """Halving the integration step changes the contact force by < 0.5 % (from 10 ms on)."""
     forces = {}
     for n in (2, 4) if model != 'pwa' else (1, 2):
         plant = HydraulicPlant(P, model=model, environment='hard_stop', x0={'x': 0.105},
@@ -64,7 +64,7 @@ def test_hard_stop_force_converges(model):
     a, b = forces.values()
     k0 = int(np.argmax(b > 0))
     assert 0.08 < k0 * DT < 0.1           # ~0.05 m/s over 5 mm
-    idx = k0 + np.array([40, 100, 200, 400])
+    idx = k0 + np.array([20, 40, 100, 200, 400])
     rel = np.abs(a[idx] - b[idx]) / b[idx]
     assert rel.max() < 5e-3, rel
 

@@ -5,6 +5,10 @@ Each ``make_*`` returns ``substep(s, u, h[, w0]) -> list`` advancing the state l
 :mod:`pwa_plant.hydraulics.plant`; here they are written out flat for speed (the closed-loop
 studies call them 10^5-10^6 times per run).
 
+The valve (C.3) is linear with ``u`` and ``omega0`` held over a step, so its two states are
+advanced exactly (:func:`valve_exact`); the Rosenbrock stages still carry them to evaluate
+the opening inside the step.
+
 Jacobian choices (the W of the Rosenbrock-W method; any W keeps ROS2 second order, the
 stiff parts must be in it for stability): the contact springs enter when the rod is within
 ``2 h |x_dot|`` of a stop (so a stage that enters contact is already treated implicitly), and
@@ -18,11 +22,36 @@ import math
 
 from .params import HydraulicParams
 
-__all__ = ['make_full_order', 'make_full_order_fast', 'make_full_order_antagonist_fast',
+__all__ = ['valve_exact', 'make_full_order', 'make_full_order_fast',
+           'make_full_order_antagonist_fast',
            'make_reduced', 'make_reduced_fast', 'make_pwa', 'make_pwa_fast', 'make_friction',
            'GAMMA']
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2 (Verwer et al. 1999)
+
+
+def valve_exact(zeta: float):
+    """Exact ZOH update of the valve (C.3) over ``h`` for constant ``u`` and ``omega0``.
+
+    Returns ``step(nu, nu_dot, u, h, w0) -> (nu, nu_dot)`` (``zeta < 1``), or None for
+    ``zeta >= 1`` (then the Rosenbrock stages integrate the valve too).
+    """
+    if not zeta < 1.0:
+        return None
+    root = math.sqrt(1.0 - zeta * zeta)
+    exp, cos, sin = math.exp, math.cos, math.sin
+
+    def step(nu, nud, u, h, w0):
+        wd = w0 * root
+        zw = zeta * w0
+        e = exp(-zw * h)
+        c = cos(wd * h)
+        sn = sin(wd * h)
+        y = nu - u
+        return (u + e * ((c + zw / wd * sn) * y + sn / wd * nud),
+                e * (-w0 * w0 * sn / wd * y + (c - zw / wd * sn) * nud))
+
+    return step
 
 
 def make_friction(p: HydraulicParams):
@@ -185,6 +214,8 @@ def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
         return [d0, d1, (r[2] + g * j_av * dv) / da_, (r[3] + g * j_bv * dv) / db_,
                 r[4] + g * dv, dv]
 
+    vexact = valve_exact(zeta)
+
     def substep(s, u, h, w0):
         g = g0 * h
         e1 = 1.0 + 2.0 * g * zeta * w0
@@ -194,7 +225,10 @@ def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
         s1 = [a + h * b for a, b in zip(s, k1)]
         f1, _ = rhs(s1, u, w0, h, False)
         k2 = solve(j, [a - 2.0 * b for a, b in zip(f1, k1)], g, w0, det, e1)
-        return [a + h * (1.5 * b + 0.5 * c) for a, b, c in zip(s, k1, k2)]
+        out = [a + h * (1.5 * b + 0.5 * c) for a, b, c in zip(s, k1, k2)]
+        if vexact is not None:
+            out[0], out[1] = vexact(s[0], s[1], u, h, w0)
+        return out
 
     return substep
 
@@ -376,6 +410,7 @@ def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0
     sqrt = math.sqrt
     tanh = math.tanh
     exp = math.exp
+    vexact = valve_exact(zeta)
 
     def substep(s, u, h, w0):
         nu, nud, p_a, p_b, x, v = s
@@ -473,7 +508,12 @@ def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0
             if stage == 0:
                 k1 = kk
         k2 = kk
-        return [nu + h * (1.5 * k1[0] + 0.5 * k2[0]), nud + h * (1.5 * k1[1] + 0.5 * k2[1]),
+        if vexact is not None:
+            nu_n, nud_n = vexact(nu, nud, u, h, w0)
+        else:
+            nu_n = nu + h * (1.5 * k1[0] + 0.5 * k2[0])
+            nud_n = nud + h * (1.5 * k1[1] + 0.5 * k2[1])
+        return [nu_n, nud_n,
                 p_a + h * (1.5 * k1[2] + 0.5 * k2[2]), p_b + h * (1.5 * k1[3] + 0.5 * k2[3]),
                 x + h * (1.5 * k1[4] + 0.5 * k2[4]), v + h * (1.5 * k1[5] + 0.5 * k2[5])]
 
@@ -664,6 +704,7 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
     sqrt = math.sqrt
     tanh = math.tanh
     exp = math.exp
+    vexact = valve_exact(zeta)
 
     def substep(s, u, h, w0):
         nu, nud, p_a, p_b, x, v, p_c, p_d, p_prv = s
@@ -790,7 +831,12 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
             if stage == 0:
                 k1 = kk
         k2 = kk
-        return [nu + h * (1.5 * k1[0] + 0.5 * k2[0]), nud + h * (1.5 * k1[1] + 0.5 * k2[1]),
+        if vexact is not None:
+            nu_n, nud_n = vexact(nu, nud, u, h, w0)
+        else:
+            nu_n = nu + h * (1.5 * k1[0] + 0.5 * k2[0])
+            nud_n = nud + h * (1.5 * k1[1] + 0.5 * k2[1])
+        return [nu_n, nud_n,
                 p_a + h * (1.5 * k1[2] + 0.5 * k2[2]), p_b + h * (1.5 * k1[3] + 0.5 * k2[3]),
                 x + h * (1.5 * k1[4] + 0.5 * k2[4]), v + h * (1.5 * k1[5] + 0.5 * k2[5]),
                 p_c + h * (1.5 * k1[6] + 0.5 * k2[6]), p_d + h * (1.5 * k1[7] + 0.5 * k2[7]),
