@@ -247,7 +247,8 @@ def compare_free_run(system: PWASystem, rhs: Callable, x0, u_of_t: Callable, t_e
         raise RuntimeError('compare_free_run: no tolerance reached the PWA error')
     nl_t, xn = _timed(lambda: nl(chosen, chosen * scale), repeats)
     out = {'pwa_dt': h_best, 'pwa_cost': pwa_t / t_end, 'pwa_error': e_pwa,
-           'nl_rtol': chosen, 'nl_cost': nl_t / t_end, 'nl_error': trajectory_error(xn, ref, components),
+           'nl_rtol': chosen, 'nl_cost': nl_t / t_end,
+           'nl_error': trajectory_error(xn, ref, components),
            'speedup': nl_t / pwa_t}
     say(f'  free run solve_ivp: rtol {chosen:g}, error {out["nl_error"]:.4g}, '
         f'{out["nl_cost"] * 1e3:.3g} ms/s; speedup {out["speedup"]:.3g}')
