@@ -124,6 +124,10 @@ def test_c7_findings_drift(amp, freq):
     amplitude = np.ptp(red.x)
     assert rms < 0.01 * amplitude
     assert not full.violations
+    # (C.17)/(C.20)/(C.21) read literally: a slight drift, small against the full order's
+    literal = open_loop_run(PC, 'pwa', amp, freq,
+                            pwa_flow=PWAFlow.for_supply(PC, include_cqp=True, signed=False))
+    assert 1e-5 < abs(literal.drift) < 0.05 * full.drift
 
 
 def test_table_c2_recovered_within_10_percent():

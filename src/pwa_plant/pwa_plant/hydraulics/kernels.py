@@ -526,8 +526,8 @@ def _stops(p: HydraulicParams, environment: str):
 
 def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
     """Flat trapezoidal substep of the PWA model, free or hard stop, ``Q_L = C_q z``."""
-    if pwa_flow.include_cqp:
-        raise ValueError('make_pwa_fast: include_cqp needs make_pwa')
+    if pwa_flow.include_cqp or not pwa_flow.signed:
+        raise ValueError('make_pwa_fast: include_cqp or signed=False need make_pwa')
     lin = p.stribeck_linearised
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
     w0_, w1_, w2_, w3_, w4_, w5_ = wb

@@ -193,7 +193,7 @@ class HydraulicPlant:
                             else make_full_order_fast(p, env, fl))
         elif self.model == 'reduced':
             self._kernel = (make_reduced if ant else make_reduced_fast)(p, env, fl)
-        elif ant or self.pwa_flow.include_cqp:
+        elif ant or self.pwa_flow.include_cqp or not self.pwa_flow.signed:
             self._kernel = make_pwa(p, env, self.pwa_flow, fl)
         else:
             self._kernel = make_pwa_fast(p, env, self.pwa_flow, fl)

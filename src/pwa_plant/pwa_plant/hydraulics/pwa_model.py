@@ -83,21 +83,27 @@ class PWAFlow:
         (C.20), (C.21) cells over the signed load pressure [Pa].
     include_cqp : bool
         Add the ``C_qp P_L`` term of (C.17) as printed (see the module docstring).
+    signed : bool
+        Evaluate the cells at ``sign(z) P_L`` as (C.18) implies (default). ``False`` reads
+        (C.20) literally, ``C_q(P_L)`` for either sign of ``z``: retraction then sees the
+        cells mirrored, which makes the model drift (see ``fig-c10``).
     """
 
     cq: PiecewiseAffine1D
     cqp: PiecewiseAffine1D
     include_cqp: bool = False
+    signed: bool = True
 
     @classmethod
     def for_supply(cls, params, P_S: float | None = None, include_cqp: bool = False,
-                   fractions: Sequence[float] = BREAK_FRACTIONS) -> PWAFlow:
+                   fractions: Sequence[float] = BREAK_FRACTIONS,
+                   signed: bool = True) -> PWAFlow:
         """Cells for ``params.K`` at supply ``P_S`` (default ``params.P_S``)."""
         P_S = params.P_S if P_S is None else float(P_S)
         if not (math.isfinite(P_S) and P_S > 0):
             raise ValueError(f'PWAFlow.for_supply: P_S must be > 0, got {P_S}')
         cq, cqp = flow_cells(params.K, P_S, fractions)
-        return cls(cq, cqp, include_cqp)
+        return cls(cq, cqp, include_cqp, signed)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, '_cb', self.cq.breaks)
@@ -109,7 +115,7 @@ class PWAFlow:
 
     def flow(self, z: float, p_l: float) -> float:
         """``Q_L`` [m^3/s] for opening ``z`` and load pressure ``p_l`` [Pa] (scalar)."""
-        pt = p_l if z > 0.0 else -p_l
+        pt = p_l if (z > 0.0 or not self.signed) else -p_l
         i = _cell(self._cb, pt)
         q = z * (self._ck[i] * pt + self._cd[i])
         if self.include_cqp:
@@ -119,7 +125,7 @@ class PWAFlow:
 
     def dq_dp(self, z: float, p_l: float) -> float:
         """``dQ_L/dP_L`` [m^3/(s Pa)] in the active cell (scalar)."""
-        sg = 1.0 if z > 0.0 else -1.0
+        sg = 1.0 if (z > 0.0 or not self.signed) else -1.0
         pt = sg * p_l
         i = _cell(self._cb, pt)
         d = z * sg * self._ck[i]

@@ -60,21 +60,23 @@ def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
     for a in amps:
         for f in freqs:
             tag = f'{round(a * 100)}_{round(f)}'
-            for model in ('full_order', 'reduced', 'pwa'):
+            for model in ('full_order', 'reduced', 'pwa', 'pwa_literal'):
                 ours[f'drift_{model}_{tag}'] = runs[model, a, f].drift * 1e3
-            fo, rd, pw = (runs[m, a, f] for m in ('full_order', 'reduced', 'pwa'))
+            fo, rd, pw, pl = (runs[m, a, f] for m in ('full_order', 'reduced', 'pwa',
+                                                      'pwa_literal'))
             ours[f'rms_full_order_vs_reduced_mm_{tag}'] = float(
                 np.sqrt(np.mean((fo.x - rd.x) ** 2)) * 1e3)
             ours[f'rms_pwa_vs_reduced_mm_{tag}'] = float(
                 np.sqrt(np.mean((pw.x - rd.x) ** 2)) * 1e3)
             fig, (ax1, ax2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
-            for run, style in ((fo, '-'), (rd, '--'), (pw, ':')):
+            for run, style in ((fo, '-'), (rd, '--'), (pw, ':'), (pl, '-.')):
                 ax1.plot(run.t, run.x * 1e3, style, label=run.model)
             ax1.set_ylabel('x [mm]')
             ax1.legend()
             ax1.set_title(f'C.7 open loop: {a:.0%} at {f:g} Hz (cf. Figs. C.10-C.13)')
             ax2.plot(fo.t, (fo.x - rd.x) * 1e3, label='full order - reduced')
             ax2.plot(pw.t, (pw.x - rd.x) * 1e3, label='PWA - reduced')
+            ax2.plot(pl.t, (pl.x - rd.x) * 1e3, label='PWA literal - reduced')
             ax2.set_ylabel('error [mm]')
             ax2.set_xlabel('t [s]')
             ax2.legend()
@@ -85,7 +87,7 @@ def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
             plots.append(name)
     full = [v for k, v in ours.items() if k.startswith('drift_full_order')]
     red = [v for k, v in ours.items() if k.startswith('drift_reduced')]
-    pwa = [v for k, v in ours.items() if k.startswith('drift_pwa')]
+    pwa = [v for k, v in ours.items() if k.startswith('drift_pwa_') and 'literal' not in k]
     ours['full_order_drifts_positive'] = 'yes' if min(full) > 0 else 'no'
     ours['max_abs_drift_reduced'] = float(max(abs(v) for v in red))
     ours['max_abs_drift_pwa_minus_reduced'] = float(
@@ -99,8 +101,12 @@ def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
                'C.10-C.13). Finding reproduced: the full-order model drifts positive '
                '(extension faster than retraction by ~r^(-1/2) = 1.31 for the area ratio r '
                '= A_B/A_A), the reduced model does not; the PWA model follows the reduced '
-               'one closely, but its drift is ~0 here (our C_q cells are symmetric in '
-               'sign(z) P_L and Table C.5 nearly so), not the slight drift the thesis saw.'),
+               'one closely; with C_q evaluated at sign(z) P_L as (C.18) implies its drift is '
+               '~0. drift_pwa_literal_*: the PWA model with (C.17), (C.20), (C.21) read '
+               'literally (C_q(P_L) for either sign of z, plus C_qp P_L): it drifts slightly '
+               '(negative, a few percent of the full-order drift), which matches the thesis\' '
+               '"slight drifting motion of the linearized model due to the cell '
+               'segmentation".'),
         plots=plots)
 
 

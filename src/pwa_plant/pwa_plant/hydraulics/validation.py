@@ -46,8 +46,11 @@ class OpenLoopRun:
 
 
 def open_loop_run(params: HydraulicParams, model: str, amplitude: float, frequency: float,
-                  periods: int = 6, x0: float = 0.005) -> OpenLoopRun:
-    """Simulate one C.7 run (command sampled at mid-step, held for ``DT``)."""
+                  periods: int = 6, x0: float = 0.005, pwa_flow=None) -> OpenLoopRun:
+    """Simulate one C.7 run (command sampled at mid-step, held for ``DT``).
+
+    ``pwa_flow`` selects the PWA flow variant (default :meth:`PWAFlow.for_supply`).
+    """
     if model not in MODELS:
         raise ValueError(f'open_loop_run: model must be one of {MODELS}, got {model!r}')
     if not 0 < amplitude <= 1:
@@ -55,7 +58,7 @@ def open_loop_run(params: HydraulicParams, model: str, amplitude: float, frequen
     if not frequency > 0 or periods < 6:
         raise ValueError('open_loop_run: need frequency > 0 and at least 6 periods')
     plant = HydraulicPlant(params, model=model, environment='free', x0={'x': x0},
-                           on_violation='record')
+                           on_violation='record', pwa_flow=pwa_flow)
     n = int(round(periods / frequency / DT))
     t = (np.arange(n) + 1) * DT
     u = amplitude * np.sin(2.0 * math.pi * frequency * (np.arange(n) + 0.5) * DT)
@@ -72,13 +75,24 @@ def open_loop_run(params: HydraulicParams, model: str, amplitude: float, frequen
 
 
 def drift_table(params: HydraulicParams, amplitudes=AMPLITUDES, frequencies=FREQUENCIES,
-                models=MODELS, periods: int = 6, progress: bool = False
+                models=MODELS + ('pwa_literal',), periods: int = 6, progress: bool = False
                 ) -> dict[tuple[str, float, float], OpenLoopRun]:
-    """All runs, keyed ``(model, amplitude, frequency)``."""
+    """All runs, keyed ``(model, amplitude, frequency)``.
+
+    ``'pwa_literal'`` is the PWA model with (C.17), (C.20), (C.21) read literally
+    (``PWAFlow(include_cqp=True, signed=False)``), see :mod:`pwa_model`.
+    """
+    from .pwa_model import PWAFlow
+    literal = PWAFlow.for_supply(params, include_cqp=True, signed=False)
     runs = {}
     for model in models:
         for a in amplitudes:
             for f in frequencies:
+                if model == 'pwa_literal':
+                    runs[model, a, f] = open_loop_run(params, 'pwa', a, f, periods,
+                                                      pwa_flow=literal)
+                    runs[model, a, f].model = 'pwa_literal'
+                    continue
                 runs[model, a, f] = open_loop_run(params, model, a, f, periods)
                 if progress:
                     print(f'  fig-c10 {model} {a:.0%} {f:g} Hz: drift '
