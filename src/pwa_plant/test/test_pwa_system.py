@@ -194,3 +194,30 @@ def test_grid_system_builds_combinations_of_cuts():
     assert [n for _, *n in a.switches] == [n for _, *n in c.switches]
     with pytest.raises(ValueError, match='split index 5'):
         grid_system([(5, dz)], 2, 1, dyn)
+
+
+def test_printed_auxiliary_matrices_b28_b31_are_valid_continuity_matrices():
+    # Paper B's 3-state closed loop (B.13)-(B.18), r folded into f (B.8); circuit V.3
+    R, C, L = 1.5e3, 47e-6, 1e-3
+    k1, k2, ki, r = 10.0, 5.0, 3e4, 0.2
+    cells = []
+    for n, G, k, d in zip(('I', 'II', 'III', 'IV'), slab_cells(W, 0, 3), K, D):
+        A = [[-k / C, 1 / C, 0], [-(1 + k1) / L, -(R + k2) / L, -ki / L], [1, 0, 0]]
+        cells.append(Cell(n, G, A, None, [-d / C, 0.0, -r]))
+    s = PWASystem(cells, 3, 0, domain=[(-0.2, 0.8), (-0.01, 0.01), (-1.0, 1.0)])
+    w1, w2, w3 = W
+    eye = np.hstack([np.eye(3), np.zeros((3, 1))])
+    printed = [np.vstack([[0, 0, 0, 0], eye]),                               # (B.28)
+               np.vstack([[1, 0, 0, -w1], eye]),                             # (B.29)
+               np.vstack([[-1, 0, 0, -w1 + 2 * w2], eye]),                   # (B.30)
+               np.vstack([[0, 0, 0, -w1 + 2 * w2 - w3], eye])]               # (B.31)
+    err, _ = s.continuity_matrices_error(printed)
+    assert err < 1e-12
+    err, _ = s.continuity_matrices_error(s.continuity_matrices())
+    assert err < 1e-12
+    # a wrong offset in (B.30) breaks (1.25) at W2 and W3, and is caught
+    bad = [m.copy() for m in printed]
+    bad[2][0, -1] += 0.01
+    err, pair = s.continuity_matrices_error(bad)
+    assert_allclose(err, 0.01, rtol=1e-9)
+    assert pair in (('II', 'III'), ('III', 'IV'))

@@ -533,6 +533,47 @@ class PWASystem:
             out.append(F)
         return out
 
+    def continuity_matrices_error(self, F: Sequence[np.ndarray], u=None) -> tuple[float, tuple]:
+        """Largest ``|F̄_q [x; 1] - F̄_r [x; 1]|`` over every intersection of two cells.
+
+        Checks any set of continuity matrices (1.25), ours or printed ones such as
+        (B.28)-(B.31); zero (to rounding) means they are valid. Returns ``(error, (q_name,
+        r_name))``. Exact: the difference is affine, its maximum over the bounded
+        intersection an LP per row and sign. Requires ``domain``.
+        """
+        self._need_domain('continuity_matrices_error')
+        u = self._u(u)
+        nx = self.n_x
+        F = [np.asarray(f, dtype=float) for f in F]
+        if len(F) != len(self.cells):
+            raise ValueError(f'continuity_matrices_error: {len(F)} matrices for '
+                             f'{len(self.cells)} cells')
+        for c, f in zip(self.cells, F):
+            if f.ndim != 2 or f.shape[1] != nx + 1 or f.shape[0] != F[0].shape[0]:
+                raise ValueError(f'cell {c.name!r}: continuity matrix has shape {f.shape}, '
+                                 f'expected ({F[0].shape[0]}, {nx + 1})')
+        dom = self.domain[:nx]
+        worst, where = 0.0, None
+        for a in range(len(self.cells)):
+            for b in range(a + 1, len(self.cells)):
+                Es = [np.hstack([c.G[:, :nx], (c.G[:, -1] + c.G[:, nx:-1] @ u)[:, None]])
+                      for c in (self.cells[a], self.cells[b])]
+                E = np.vstack(Es)
+                kw = dict(A_ub=-E[:, :nx] if len(E) else None,
+                          b_ub=E[:, -1] if len(E) else None,
+                          bounds=[tuple(r) for r in dom], method='highs')
+                if linprog(np.zeros(nx), **kw).status != 0:
+                    continue
+                D = F[a] - F[b]
+                for row in D:
+                    for sgn in (1.0, -1.0):
+                        res = linprog(-sgn * row[:nx], **kw)
+                        if res.status == 0:
+                            val = abs(row[:nx] @ res.x + row[-1])
+                            if val > worst:
+                                worst, where = float(val), (self.names[a], self.names[b])
+        return worst, where
+
     def _range_on_cell(self, q: int, h: np.ndarray, u: np.ndarray) -> tuple[float, float]:
         """min and max of ``h [x; 1]`` over cell ``q`` (at input ``u``) within the domain."""
         nx = self.n_x
