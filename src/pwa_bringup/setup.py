@@ -26,7 +26,9 @@ setup(
     entry_points={
         'console_scripts': [
             # EXECUTABLES (pwa_bringup) -- keep one per line, sorted
+            'analyze = pwa_bringup.analyze:main',
             'recorder = pwa_bringup.recorder:main',
+            'replay = pwa_bringup.replay:main',
             'reproduce = pwa_bringup.reproduce:main',
             'scenario = pwa_bringup.launcher:main',
         ],
