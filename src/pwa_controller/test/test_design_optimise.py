@@ -56,3 +56,23 @@ def test_bad_start_is_refused():
                          scenario=SHORT[dm.POSITION], progress=False)
     with pytest.raises(ValueError, match="'paper', 'table'"):
         op.optimise_mode(dm.FORCE, start='nowhere', progress=False)
+
+
+def test_unknown_sensor_model():
+    sc = op.ScenarioD(dm.FORCE, 0.1, sensors='perfect')
+    with pytest.raises(ValueError, match="'ideal' or 'rig'"):
+        op.simulate_mode(sc, op.TABLE_D1[dm.FORCE])
+
+
+def test_rig_noise_enters_force_cost():
+    # the measured force carries the D.3.4 noise (500 N std): the (D.16) cost of the same
+    # gains is far larger than noise-free, and the fixed seed makes it repeat exactly
+    p = op.load_plant_params('paper_d')
+    sc = op.ScenarioD(dm.FORCE, 0.3, sensors='rig')
+    r1 = op.cost_terms(sc, op._simulate_with_uf(sc, op.TABLE_D1[dm.FORCE], p))
+    r2 = op.cost_terms(sc, op._simulate_with_uf(sc, op.TABLE_D1[dm.FORCE], p))
+    sc0 = op.ScenarioD(dm.FORCE, 0.3)
+    r0 = op.cost_terms(sc0, op._simulate_with_uf(sc0, op.TABLE_D1[dm.FORCE], p))
+    assert r1 @ r1 == r2 @ r2
+    # noise part alone ~ 500^2 * int t^2 dt = 2.5e5 * 0.009 = 2250
+    assert r1 @ r1 - r0 @ r0 > 1000.0

@@ -26,7 +26,7 @@ import inspect
 import sys
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -64,6 +64,8 @@ class ScenarioD:
     force: float = 3500.0  # N, (D.16)
     params: str = 'paper_d'
     model: str = 'pwa'
+    sensors: str = 'ideal'   # 'ideal' (true values) or 'rig' (SensorConfig.rig(): force noise)
+    seed: int = 0            # noise seed, the same in every run (common random numbers)
 
 
 SCENARIOS_D = {dm.POSITION: ScenarioD(dm.POSITION, 2.0), dm.FORCE: ScenarioD(dm.FORCE, 1.5)}
@@ -101,14 +103,22 @@ def simulate_mode(scenario: ScenarioD, k: Sequence[float], params=None, ff: floa
     from pwa_plant.hydraulics import HydraulicPlant
 
     params = load_plant_params(scenario.params) if params is None else params
+    if scenario.sensors == 'ideal':
+        sensors = None
+    elif scenario.sensors == 'rig':
+        from pwa_plant.hydraulics import SensorConfig
+
+        sensors = SensorConfig.rig()
+    else:
+        raise ValueError(f"sensors must be 'ideal' or 'rig', got {scenario.sensors!r}")
+    common = dict(model=scenario.model, sensors=sensors, seed=scenario.seed,
+                  on_violation='record')
     if scenario.mode == dm.POSITION:
-        plant = HydraulicPlant(params, model=scenario.model, environment='free',
-                               on_violation='record')
+        plant = HydraulicPlant(params, environment='free', **common)
         slope = scenario.ramp
         sup = _FixedMode(dm.POSITION, lambda t: slope * t)
     else:
-        plant = HydraulicPlant(params, model=scenario.model, environment='hard_stop',
-                               x0={'x': params.x_s}, on_violation='record')
+        plant = HydraulicPlant(params, environment='hard_stop', x0={'x': params.x_s}, **common)
         level = scenario.force
         sup = _FixedMode(dm.FORCE, lambda t: level)
     ctl = HybridController(_gain_set(scenario.mode, k, ff), DeadZoneCompensator(params.deadzone),
@@ -309,26 +319,45 @@ def plot_convergence(results: Sequence[OptimisationResult], path, title: str = '
 
 
 def optimisation_study(out_dir: Path, quick: bool):
-    """The ``fig-d3-d4`` reproduce entry: both modes from the printed start points."""
+    """The ``fig-d3-d4`` reproduce entry: both modes from the printed start points.
+
+    Full run: with the rig's sensor noise (``SensorConfig.rig()``, force noise of D.3.4,
+    fixed seed) from the D.3.5 start points - the primary numbers - and noise-free from
+    four start points (D.3.5, x0.5, x2, Table D.1) to show how flat the minimum is.
+    Quick run: noise-free from D.3.5 with a budget of 12 simulations (not converged).
+    """
     from pwa_plant.reproduce_api import StudyResult
 
     out_dir = Path(out_dir)
     nfev = 12 if quick else 150
-    runs = {}
+    primary = {}
+    ideal_runs = {}
     plots = []
     for mode in (dm.POSITION, dm.FORCE):
-        starts = ['paper'] if quick else ['paper', 'x0.5', 'x2', 'table']
-        results = []
-        for s in starts:
-            k = _named_start(mode, s)
-            results.append(optimise_mode(mode, start=k, max_nfev=nfev, progress=not quick))
-        runs[mode] = results
-        name = f'fig-d3-d4_{dm.mode_name(mode)}_convergence.png'
-        plot_convergence(results, out_dir / name,
-                         title=f'{dm.mode_name(mode)}: cost and normalised gains '
-                               f'({"D.15" if mode == dm.POSITION else "D.16"})')
+        base = SCENARIOS_D[mode]
+        label = dm.mode_name(mode)
+        if quick:
+            primary[mode] = optimise_mode(mode, start='paper', max_nfev=nfev, progress=False,
+                                          scenario=base)
+            runs = [primary[mode]]
+        else:
+            print(f'fig-d3-d4: {label}, rig sensor noise, D.3.5 start', file=sys.stderr)
+            primary[mode] = optimise_mode(mode, start='paper', max_nfev=nfev, progress=True,
+                                          scenario=replace(base, sensors='rig'))
+            ideal_runs[mode] = []
+            for st in ('paper', 'x0.5', 'x2', 'table'):
+                print(f'fig-d3-d4: {label}, noise-free, start {st}', file=sys.stderr)
+                ideal_runs[mode].append(optimise_mode(mode, start=_named_start(mode, st),
+                                                      max_nfev=nfev, progress=True,
+                                                      scenario=base))
+            runs = [primary[mode], *ideal_runs[mode]]
+        name = f'fig-d3-d4_{label}_convergence.png'
+        plot_convergence(runs, out_dir / name,
+                         title=f'{label}: cost and normalised gains '
+                               f'({"D.15" if mode == dm.POSITION else "D.16"})'
+                               + ('' if quick else '; first column with sensor noise'))
         plots.append(name)
-    pos, force = runs[dm.POSITION][0], runs[dm.FORCE][0]
+    pos, force = primary[dm.POSITION], primary[dm.FORCE]
     ours = {
         'gains_position': table_d1_order(pos.gains),
         'gains_force': table_d1_order(force.gains),
@@ -337,20 +366,25 @@ def optimisation_study(out_dir: Path, quick: bool):
         'cost_table_d1_position': pos.cost_table_d1, 'cost_table_d1_force': force.cost_table_d1,
         'iterations': [pos.iterations, force.iterations],
         'nfev': [pos.nfev, force.nfev],
+        'sensors': 'ideal' if quick else 'rig',
     }
     for mode, label in ((dm.POSITION, 'position'), (dm.FORCE, 'force')):
-        for r, s in zip(runs[mode][1:], ['x0.5', 'x2', 'table'], strict=False):
-            tag = s.replace('.', '')
-            ours[f'gains_{label}_from_{tag}'] = table_d1_order(r.gains)
-            ours[f'cost_{label}_from_{tag}'] = r.cost
+        for r, st in zip(ideal_runs.get(mode, []), ('paper', 'x05', 'x2', 'table')):
+            ours[f'gains_{label}_noise_free_from_{st}'] = table_d1_order(r.gains)
+            ours[f'cost_{label}_noise_free_from_{st}'] = r.cost
+            ours[f'cost_table_d1_{label}_noise_free'] = r.cost_table_d1
     thesis = {'gains_position': table_d1_order(TABLE_D1[dm.POSITION]),
               'gains_force': table_d1_order(TABLE_D1[dm.FORCE])}
-    notes = ('Least squares (scipy trf, FD Jacobian) of (D.15)/(D.16) on closed-loop runs of '
-             'run_loop + HybridController (compensator, 100 Hz LPF, saturation) around the '
-             "PWA plant (HydraulicPlant model='pwa', params paper_d); gains in Table D.1 order "
-             f'(Ki, K1, K2, K3, K4). Budget {nfev} simulations per run'
-             + (' (quick run: few iterations, not converged).' if quick else
-                '; start points: D.3.5, x0.5, x2 and Table D.1.'))
+    notes = ('Least squares (scipy trf, FD Jacobian, variables gains/start) of (D.15)/(D.16) '
+             'on closed-loop runs of run_loop + HybridController (compensator, 100 Hz LPF, '
+             "saturation, no FF) around the PWA plant (HydraulicPlant model='pwa', params "
+             'paper_d): position 2 s of the 0.05 m/s ramp in free motion, force 1.5 s at '
+             '3500 N in contact; gains in Table D.1 order (Ki, K1, K2, K3, K4). Budget '
+             f'{nfev} simulations per run'
+             + (' (quick run: noise-free, few iterations, not converged).' if quick else
+                '; primary keys with the rig force noise (500 N std, seed 0, the same in '
+                'every run); *_noise_free_from_*: no noise, start points D.3.5, x0.5, x2, '
+                'Table D.1.'))
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 
 
