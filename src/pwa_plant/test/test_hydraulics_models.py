@@ -23,6 +23,7 @@ from pwa_plant.hydraulics.kernels import (
     make_pwa,
     make_pwa_fast,
     make_reduced,
+    make_reduced_antagonist_fast,
     make_reduced_fast,
 )
 from pwa_plant.hydraulics.pwa_model import cq_exact, flow_cells
@@ -67,6 +68,21 @@ def test_flat_antagonist_kernel_equals_generic_one():
              rnd.uniform(-1e5, 5e6), rnd.uniform(0, 4e6)]
         u, w0 = rnd.uniform(-1, 1), rnd.uniform(200, 900)
         np.testing.assert_allclose(fast(s, u, h, w0), slow(s, u, h, w0), rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize('pwa', [False, True])
+def test_flat_reduced_antagonist_kernels_equal_generic_ones(pwa):
+    rnd = random.Random(7)
+    flow = PWAFlow.for_supply(P)
+    slow = make_pwa(P, 'antagonist', flow, 200.0) if pwa else make_reduced(P, 'antagonist',
+                                                                             200.0)
+    fast = make_reduced_antagonist_fast(P, flow if pwa else None, 200.0)
+    for _ in range(400):
+        s = [rnd.uniform(-1e-3, 0.201), rnd.uniform(-0.3, 0.3) * rnd.choice([1.0, 0.01]),
+             rnd.uniform(-1.1e7, 1.1e7), rnd.uniform(-1e5, 5e6), rnd.uniform(-1e5, 5e6),
+             rnd.uniform(0, 4e6)]
+        u, h = rnd.uniform(-1, 1), rnd.choice([2.5e-4, 5e-4])
+        np.testing.assert_allclose(fast(s, u, h), slow(s, u, h), rtol=1e-9, atol=1e-9)
 
 
 def test_flow_cells_against_tables_c6_to_c9():

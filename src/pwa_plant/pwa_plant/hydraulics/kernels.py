@@ -23,7 +23,7 @@ import math
 from .params import HydraulicParams
 
 __all__ = ['valve_exact', 'make_full_order', 'make_full_order_fast',
-           'make_full_order_antagonist_fast',
+           'make_full_order_antagonist_fast', 'make_reduced_antagonist_fast',
            'make_reduced', 'make_reduced_fast', 'make_pwa', 'make_pwa_fast', 'make_friction',
            'GAMMA']
 
@@ -841,5 +841,151 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
                 x + h * (1.5 * k1[4] + 0.5 * k2[4]), v + h * (1.5 * k1[5] + 0.5 * k2[5]),
                 p_c + h * (1.5 * k1[6] + 0.5 * k2[6]), p_d + h * (1.5 * k1[7] + 0.5 * k2[7]),
                 p_prv]
+
+    return substep
+
+
+def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: float = 0.0):
+    """Flat substep of the reduced (``pwa_flow=None``, ROS2) or PWA (trapezoid) model coupled
+    to the antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``. Same equations and
+    Jacobian as :func:`make_reduced` / :func:`make_pwa` with ``environment='antagonist'``.
+    """
+    pwa = pwa_flow is not None
+    if pwa and (pwa_flow.include_cqp or not pwa_flow.signed or len(pwa_flow.cq.breaks) != 4):
+        raise ValueError('make_reduced_antagonist_fast: needs the default five-cell PWAFlow')
+    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
+    dfs = fs - fc
+    inv_chi = 1.0 / chi
+    slope0 = gamma * fs + sigma
+    band = 1.5 * chi + 3.0 / gamma
+    lin = p.stribeck_linearised
+    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
+    w0_, w1_, w2_, w3_, w4_, w5_ = wb
+    k_max = max(wk)
+    band_w = 2.0 * max(abs(wb[2]), abs(wb[3]))
+    if pwa:
+        b0, b1, b2, b3 = pwa_flow.cq.breaks
+        ck, cd = pwa_flow.cq.slopes, pwa_flow.cq.offsets
+    A, E, V_t, C_L, K, P_S, P_T, L = p.A_bar, p.E, p.V_t, p.C_L, p.K, p.P_S, p.P_T, p.stroke
+    c4 = 4.0 * E / V_t
+    dz = p.deadzone
+    reg2 = p.dp_reg ** 2
+    x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
+    inv_m = 1.0 / (p.m + p.m_left)
+    A_C, A_D, V_C, V_D, K_b = p.A_C, p.A_D, p.V_C, p.V_D, p.K_bdcv
+    VC0 = V_C + A_C * x_s
+    VD0 = V_D + A_D * (L - x_s)
+    j_pv = -c4 * A
+    j_vp = A * inv_m
+    j_vc = -A_C * inv_m
+    j_vd = A_D * inv_m
+    g0 = 0.5 if pwa else GAMMA
+    sqrt = math.sqrt
+    tanh = math.tanh
+    exp = math.exp
+
+    def substep(s, u, h):
+        x, v, p_l, p_c, p_d, p_prv = s
+        z = dz(u)
+        zk = z * K
+        sg = 1.0 if z > 0.0 else -1.0
+        az = z if z >= 0.0 else -z
+        g = g0 * h
+        ah = 2.0 * h * (v if v >= 0.0 else -v)
+        k_x = c_stop if x - x_s + ah > 0.0 else 0.0
+        if x < ah or x > L - ah:
+            k_x += c_end
+        if pwa:
+            fsl = k_max if -band_w < v < band_w else wk[
+                0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
+                4 if v < w4_ else 5 if v < w5_ else 6]
+        elif -band < v < band:
+            fsl = slope0
+        else:
+            th = tanh(gamma * v)
+            a = v * inv_chi
+            if a < 0.0:
+                a = -a
+            ad = a ** delta
+            e = exp(-ad)
+            fsl = gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
+        j_vv = -2.0 * fsl * inv_m
+        j_vx = -k_x * inv_m
+        k1 = None
+        for stage in ((0,) if pwa else (0, 1)):
+            if stage:
+                x_ = x + h * k1[0]
+                v_ = v + h * k1[1]
+                p_ = p_l + h * k1[2]
+                p_c_ = p_c + h * k1[3]
+                p_d_ = p_d + h * k1[4]
+            else:
+                x_, v_, p_, p_c_, p_d_ = x, v, p_l, p_c, p_d
+            if pwa:
+                pt = sg * p_
+                i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
+                r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v_ - C_L * p_)
+                j = (0 if v_ < w0_ else 1 if v_ < w1_ else 2 if v_ < w2_ else 3 if v_ < w3_
+                     else 4 if v_ < w4_ else 5 if v_ < w5_ else 6)
+                fr = wk[j] * v_ + wd[j]
+            else:
+                arg = 0.5 * (P_S - sg * p_)
+                q2 = arg * arg + reg2
+                r = sqrt(sqrt(q2))
+                r2 = c4 * (zk * arg / r - A * v_ - C_L * p_)
+                a = v_ * inv_chi
+                if a < 0.0:
+                    a = -a
+                fr = tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) + sigma * v_
+            dc = p_prv - p_c_
+            dd = p_d_ - P_T
+            qc2 = dc * dc + reg2
+            qd2 = dd * dd + reg2
+            rc = sqrt(sqrt(qc2))
+            rd = sqrt(sqrt(qd2))
+            c_c = E / (VC0 - A_C * x_)
+            c_d = E / (VD0 + A_D * x_)
+            r3 = c_c * (K_b * dc / rc + A_C * v_)
+            r4 = c_d * (-K_b * dd / rd - A_D * v_)
+            force = p_ * A - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
+            if x_ > x_s:
+                force -= c_stop * (x_ - x_s)
+            if x_ < 0.0:
+                force -= c_end * x_
+            elif x_ > L:
+                force -= c_end * (x_ - L)
+            r0 = v_
+            r1 = force * inv_m
+            if stage == 0:
+                if pwa:
+                    j_pp = c4 * (az * ck[i] - C_L)
+                else:
+                    j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+                j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+                j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+                j_cv = c_c * A_C
+                j_dv = -c_d * A_D
+                dp_ = 1.0 - g * j_pp
+                dc_ = 1.0 - g * j_cc
+                dd_ = 1.0 - g * j_dd
+                lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx + j_vc * j_cv / dc_
+                                                 + j_vd * j_dv / dd_))
+            else:
+                r0 -= 2.0 * k1[0]
+                r1 -= 2.0 * k1[1]
+                r2 -= 2.0 * k1[2]
+                r3 -= 2.0 * k1[3]
+                r4 -= 2.0 * k1[4]
+            dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0 + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
+            kk = (r0 + g * dv, dv, (r2 + g * j_pv * dv) / dp_, (r3 + g * j_cv * dv) / dc_,
+                  (r4 + g * j_dv * dv) / dd_)
+            if stage == 0:
+                k1 = kk
+        if pwa:
+            return [x + h * k1[0], v + h * k1[1], p_l + h * k1[2], p_c + h * k1[3],
+                    p_d + h * k1[4], p_prv]
+        return [x + h * (1.5 * k1[0] + 0.5 * kk[0]), v + h * (1.5 * k1[1] + 0.5 * kk[1]),
+                p_l + h * (1.5 * k1[2] + 0.5 * kk[2]), p_c + h * (1.5 * k1[3] + 0.5 * kk[3]),
+                p_d + h * (1.5 * k1[4] + 0.5 * kk[4]), p_prv]
 
     return substep

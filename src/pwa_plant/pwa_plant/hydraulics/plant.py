@@ -63,7 +63,7 @@ from .kernels import (
     make_full_order_fast,
     make_pwa,
     make_pwa_fast,
-    make_reduced,
+    make_reduced_antagonist_fast,
     make_reduced_fast,
 )
 from .params import HydraulicParams
@@ -192,9 +192,12 @@ class HydraulicPlant:
             self._kernel = (make_full_order_antagonist_fast(p, fl) if ant
                             else make_full_order_fast(p, env, fl))
         elif self.model == 'reduced':
-            self._kernel = (make_reduced if ant else make_reduced_fast)(p, env, fl)
-        elif ant or self.pwa_flow.include_cqp or not self.pwa_flow.signed:
+            self._kernel = (make_reduced_antagonist_fast(p, None, fl) if ant
+                            else make_reduced_fast(p, env, fl))
+        elif self.pwa_flow.include_cqp or not self.pwa_flow.signed:
             self._kernel = make_pwa(p, env, self.pwa_flow, fl)
+        elif ant:
+            self._kernel = make_reduced_antagonist_fast(p, self.pwa_flow, fl)
         else:
             self._kernel = make_pwa_fast(p, env, self.pwa_flow, fl)
         self._free = env == 'free'
