@@ -37,12 +37,12 @@ def real_time_factor(params: HydraulicParams, model: str, environment: str = 'fr
 
 def benchmark(seconds: float = 1.0, repeats: int = 3, params: HydraulicParams | None = None,
               verbose: bool = False) -> dict[str, float]:
-    """``rtf_<model>`` (free motion) and ``rtf_<model>_hard_stop`` for every model."""
+    """``rtf_<model>`` (free motion), ``rtf_<model>_<environment>`` for the others."""
     params = params or load_params('paper_e')
     out: dict[str, float] = {}
-    for env in ('free', 'hard_stop'):
+    for env in ('free', 'hard_stop', 'antagonist'):
         for model in MODELS:
-            key = f'rtf_{model}' + ('' if env == 'free' else '_hard_stop')
+            key = f'rtf_{model}' + ('' if env == 'free' else f'_{env}')
             out[key] = real_time_factor(params, model, env, seconds, repeats)
             if verbose:
                 print(f'{key:28s} {out[key]:8.1f} x real time', flush=True)

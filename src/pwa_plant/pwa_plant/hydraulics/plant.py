@@ -31,13 +31,17 @@ back-flow instead of a complex number). The flow changes by
 
 Numerics
 --------
-Every model is integrated with fixed steps, ``substeps`` per call of :meth:`step`, by the
+Every model is integrated with fixed steps, ``substeps`` per call of :meth:`step` (default 2
+for the full-order and reduced models, 1 for the PWA model, :data:`DEFAULT_SUBSTEPS`), by the
 second-order, L-stable Rosenbrock-W method ROS2 (Verwer et al., SIAM J. Sci. Comput. 20,
 1999), which stays second-order for any approximate Jacobian. Our Jacobian keeps the stiff
 couplings (orifice flows on their own pressure, oil spring, friction slope, contact spring,
 valve) so the linear system has an arrow structure and is solved in closed form in scalar
-Python. The PWA model is affine inside a cell, so one linearly-implicit trapezoidal stage per
-substep is exact trapezoid (A-stable, second order) and much cheaper.
+Python (:mod:`kernels`). The valve states are advanced exactly (linear, input held). The PWA
+model is affine inside a cell, so one linearly-implicit trapezoidal stage per substep is
+exact trapezoid (A-stable, second order) and much cheaper. Convergence: halving the step
+changes the hard-stop force by < 0.2 % from 10 ms after contact on (full order, default
+substeps; ``test_hydraulics_plant``).
 
 Environments
 ------------
