@@ -124,3 +124,15 @@ def test_overrides_and_replace_validate():
     with pytest.raises(ValueError, match='alpha'):
         DeadZone(alpha=-1.0)
     assert math.isclose(p.hydraulic_frequency, math.sqrt(4e9 * 1e-6 / (1.4e-3 * 1.7026)))
+
+
+def test_paper_e_position_linearisation_matches_the_fitted_friction():
+    # E.3.5: Omega = sqrt(0.5 (P_S - P_L)) at the 0.03 m/s ramp; in steady motion the load
+    # pressure only carries the friction, P_L = f(0.03) / A_bar, with the fitted (C.11)
+    from pwa_plant.hydraulics import stribeck
+    p = load_params('paper_e')
+    p_l = float(stribeck(0.03, p.stribeck)) / p.A_bar
+    assert 80e3 < p_l < 100e3
+    assert math.sqrt(0.5 * (p.P_S - p_l)) == pytest.approx(p.omega_position, rel=0.005)
+    # and the slope k_s of the position-mode line is the fitted viscous coefficient sigma
+    assert p.stribeck.sigma == pytest.approx(p.k_s_position, rel=0.01)
