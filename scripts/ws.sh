@@ -109,19 +109,19 @@ cmd_test() {
   rm -rf build/_system_tests
   local rc=0
   colcon test --base-paths src --executor sequential --event-handlers console_direct+ \
-    --pytest-args -p no:cacheprovider || rc=1
+    --return-code-on-test-failure --pytest-args -p no:cacheprovider || rc=1
   log "system tests (test/)"
   mkdir -p build/_system_tests
   python -m pytest -p no:cacheprovider test --junitxml=build/_system_tests/pytest.xml -q || rc=1
   log "colcon test-result"
   local summary
-  summary=$(colcon test-result --all --verbose 2>&1 || true)
+  summary=$(colcon test-result --all --verbose 2>&1) || rc=1
   printf '%s\n' "$summary" | tail -n 40
   local line tests errors failures skipped
   line=$(printf '%s\n' "$summary" | grep -E '^Summary: ' | tail -n 1 || true)
   tests=$(sed -nE 's/^Summary: ([0-9]+) tests.*/\1/p' <<<"$line")
-  errors=$(sed -nE 's/.* ([0-9]+) errors.*/\1/p' <<<"$line")
-  failures=$(sed -nE 's/.* ([0-9]+) failures.*/\1/p' <<<"$line")
+  errors=$(sed -nE 's/.* ([0-9]+) errors?.*/\1/p' <<<"$line")
+  failures=$(sed -nE 's/.* ([0-9]+) failures?.*/\1/p' <<<"$line")
   skipped=$(sed -nE 's/.* ([0-9]+) skipped.*/\1/p' <<<"$line")
   tests=${tests:-0}; errors=${errors:-0}; failures=${failures:-0}; skipped=${skipped:-0}
   local failed=$((errors + failures))
