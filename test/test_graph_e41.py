@@ -1,0 +1,114 @@
+"""System tests: the real node processes (installed executables) on E.4.1.
+
+* E.4.1 through the graph (plant, supervisor, controller, recorder as separate processes)
+  gives the same (D.17) indicators and switch times as the in-process ``run_scenario``, and
+  the bag holds every step of every lockstep topic.
+* SIGKILL of the plant and then of the recorder mid-run leaves a bag that opens (re-indexed)
+  and holds a contiguous prefix of the run; the controller's watchdog zeroes the valve.
+
+Needs the workspace built and sourced (``scripts/ws.sh test`` does both).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from pwa_bringup.analyze import analyze_bag, joined_series
+from pwa_bringup.bagio import needs_reindex, read_arrays
+from pwa_bringup.launcher import find_executable, scenario_parameters, write_params_file
+from pwa_plant.testing import isolated_ros_domain
+
+
+def _exe(pkg, name):
+    try:
+        return find_executable(pkg, name)
+    except FileNotFoundError as exc:
+        pytest.skip(f'workspace not built/sourced: {exc}')
+
+
+def test_e41_through_the_graph_equals_the_in_process_run(tmp_path):
+    from mode_switch.scenarios import run_scenario
+
+    scenario = _exe('pwa_bringup', 'scenario')
+    bag = tmp_path / 'e41'
+    with isolated_ros_domain():
+        proc = subprocess.run([scenario, 'e41', '--bag', str(bag)], capture_output=True,
+                              text=True, timeout=600, env=os.environ.copy())
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run = json.loads((bag / 'run.json').read_text())
+    steps = 26000   # 13 s at 2 kHz
+    assert run['steps'] == steps and run['state'] == 'DONE' and run['complete']
+    assert all(n['exit_code'] == 0 for n in run['nodes'].values()), run['nodes']
+    for topic in ('/measurement', '/setpoint', '/command', '/clock'):
+        assert run['messages'][topic] == steps, topic
+    graph = analyze_bag(bag)
+    ref = run_scenario('e41')
+    for mode in ('position', 'force'):
+        for q in ('sse', 'ise', 'mse'):
+            np.testing.assert_allclose(graph['indicators'][mode][q],
+                                       ref.indicators[f'{q}_{mode}'], rtol=1e-12, atol=0)
+    np.testing.assert_allclose([s['t'] for s in graph['switches']],
+                               ref.indicators['switch_times_s'], rtol=0, atol=1e-12)
+    assert [s['to'] for s in graph['switches']][:2] == ['force', 'position']
+    # the same loop, sample for sample: the graph is the in-process loop cut into processes
+    s = joined_series(read_arrays(bag))
+    np.testing.assert_array_equal(s['u'], ref.loop.u)
+    np.testing.assert_array_equal(s['f_l'], ref.loop['f_l'])
+
+
+def test_sigkill_of_plant_and_recorder_leaves_a_bag_that_opens(tmp_path):
+    params = scenario_parameters('e41')
+    params['controller']['watchdog_timeout'] = 0.3
+    pfile = write_params_file(params, tmp_path / 'params.yaml')
+    bag = tmp_path / 'bag'
+    exes = [('pwa_bringup', 'recorder'), ('mode_switch', 'supervisor'),
+            ('pwa_controller', 'controller'), ('pwa_plant', 'hydraulic_plant')]
+    cmds = [[_exe(p, e), '--ros-args', '--params-file', str(pfile)] for p, e in exes]
+    cmds[0] += ['-p', f'bag:={bag}', '-p', 'flush_period:=0.1']
+    procs = {}
+    with isolated_ros_domain():
+        try:
+            for (_p, e), cmd in zip(exes, cmds):
+                with (tmp_path / f'{e}.log').open('w') as log:
+                    procs[e] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                env=os.environ.copy())
+            plant_log = tmp_path / 'hydraulic_plant.log'
+            t_end = time.monotonic() + 90
+            while time.monotonic() < t_end and 'step 0' not in plant_log.read_text():
+                time.sleep(0.1)
+            assert 'step 0' in plant_log.read_text(), plant_log.read_text()
+            time.sleep(3.0)                                  # the run is under way
+            procs['hydraulic_plant'].send_signal(signal.SIGKILL)
+            time.sleep(1.5)                                  # watchdog fires, recorder flushes
+            procs['recorder'].send_signal(signal.SIGKILL)
+            for e in ('hydraulic_plant', 'recorder'):
+                assert procs[e].wait(10) == -signal.SIGKILL
+        finally:
+            for p in procs.values():
+                if p.poll() is None:
+                    p.send_signal(signal.SIGINT)
+            for p in procs.values():
+                try:
+                    p.wait(10)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+    assert needs_reindex(bag)
+    arrays = read_arrays(bag)                      # re-indexes
+    meas = arrays['/measurement']
+    m = len(meas)
+    assert m > 200, m                              # a few seconds of wall clock, not nothing
+    np.testing.assert_array_equal(meas['k'], np.arange(m))   # a gap-free prefix
+    cmd = arrays['/command']
+    normal = cmd.data[cmd['k'] >= 0]
+    assert len(normal) >= m - 1
+    # after the plant died the controller's watchdog sent u = 0 with k = -1
+    wd = cmd.data[cmd['k'] == -1]
+    assert len(wd) >= 1 and (wd[:, cmd.fields.index('u')] == 0).all()
+    assert (wd[:, cmd.fields.index('status')] == 2).all()
