@@ -1,0 +1,122 @@
+"""Real-time factor of E.4.1 through the node graph, and where the time goes.
+
+Runs ``scenario e41`` (the installed launcher) in several settings and prints, per setting,
+the real-time factor of the run (simulated time / wall time from step 0 to the end, taken
+from the plant's ``run_status``), and each node's spin-loop split (blocked waiting for the
+other nodes / DDS, rcl take, node callbacks incl. core step and publish, executor passes),
+parsed from the node logs (separate processes) or run.json (composed). The in-process loop
+(``mode_switch.scenarios.run_scenario``, no ROS) is the reference. Also the cost of the
+supervisor running one step behind, at contact: the (D.17) figures and the force overshoot
+with lag 0 and lag 1.
+
+    source .venv/bin/activate && source install/setup.bash
+    python benchmarks/bench_graph.py [--t-end 13] [--only processes,composed]
+
+Needs a built workspace. Numbers depend on the machine and its load: the figures in the
+report were taken on the project's 2-core VM with other jobs running.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+SETTINGS = {
+    'processes': [],
+    'composed': ['--composed'],
+    'processes, clock every 20 steps': ['--clock-every', '20'],
+    'processes, supervisor lag 1': ['--supervisor-lag', '1'],
+    'processes, executor spin': ['--spin', 'executor'],
+    'composed, executor spin': ['--composed', '--spin', 'executor'],
+}
+
+_SPIN = re.compile(r'\[(\w+)\]: spin \((\w+)\): ([\d.]+) s total, wait ([\d.]+) s, take '
+                   r'([\d.]+) s, callbacks ([\d.]+) s, executor ([\d.]+) s, (\d+) messages')
+
+
+def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
+    bag = out / 'bag'
+    env = os.environ.copy()
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    wall = time.monotonic()
+    p = subprocess.run([scenario, 'e41', '--bag', str(bag), '--t-end', str(t_end), *args],
+                       capture_output=True, text=True, env=env)
+    wall = time.monotonic() - wall
+    if p.returncode != 0:
+        raise RuntimeError(f'scenario failed ({p.returncode}): {p.stderr[-2000:]}')
+    run = json.loads((bag / 'run.json').read_text())
+    run['launcher_wall_s'] = wall
+    nodes = {}
+    for log in bag.glob('*.log'):
+        for m in _SPIN.finditer(log.read_text()):
+            node, _mode, total, wait, take, cbs, exe, msgs = m.groups()
+            nodes[node] = dict(total=float(total), wait=float(wait), take=float(take),
+                               callbacks=float(cbs), executor=float(exe), messages=int(msgs))
+    if 'spin' in run:
+        s = run['spin']
+        nodes['(all, one loop)'] = {k: s[k] for k in ('total', 'wait', 'take', 'callbacks',
+                                                      'executor', 'messages')}
+    run['spin_by_node'] = nodes
+    from pwa_bringup.analyze import analyze_bag
+
+    res = analyze_bag(bag)
+    run['indicators'] = res['indicators']
+    run['overshoot_n'] = res.get('details', {}).get('overshoot_at_contact_n')
+    run['switches'] = res['switches']
+    return run
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser()
+    ap.add_argument('--t-end', type=float, default=13.0, help='simulated seconds per run')
+    ap.add_argument('--only', default='', help='comma-separated setting names (substrings)')
+    ap.add_argument('--json', type=Path, default=None)
+    a = ap.parse_args(argv)
+    from mode_switch.scenarios import run_scenario
+    from pwa_bringup.launcher import find_executable
+
+    scenario = find_executable('pwa_bringup', 'scenario')
+    results = {}
+    ref = run_scenario('e41', t_end=a.t_end)
+    results['in-process loop (no ROS)'] = {
+        'real_time_factor': a.t_end / ref.loop.seconds,
+        'indicators': {m: {q: ref.indicators[f'{q}_{m}'] for q in ('sse', 'ise', 'mse')}
+                       for m in ('position', 'force')},
+        'overshoot_n': ref.indicators['overshoot_at_contact_n']}
+    print(f'in-process loop: RTF {results["in-process loop (no ROS)"]["real_time_factor"]:.2f}',
+          flush=True)
+    wanted = [w.strip() for w in a.only.split(',') if w.strip()]
+    for name, args in SETTINGS.items():
+        if wanted and not any(w in name for w in wanted):
+            continue
+        with tempfile.TemporaryDirectory() as tmp:
+            print(f'{name} ...', flush=True)
+            r = _run(scenario, args, a.t_end, Path(tmp))
+        results[name] = r
+        steps = r['steps']
+        print(f'  RTF {r["real_time_factor"]:.3f} ({steps} steps, {r["wall_time_s"]:.1f} s '
+              f'run, {r["launcher_wall_s"]:.1f} s with start-up), complete: {r["complete"]}')
+        for node, s in sorted(r['spin_by_node'].items()):
+            per = 1e6 / max(steps, 1)
+            print(f'    {node:>18}: per step {s["total"] * per:7.0f} us = wait '
+                  f'{s["wait"] * per:6.0f} + take {s["take"] * per:5.0f} + callbacks '
+                  f'{s["callbacks"] * per:5.0f} + executor {s["executor"] * per:4.0f} '
+                  f'({s["messages"]} messages)')
+        if r.get('overshoot_n') is not None:
+            f = r['indicators'].get('force', {})
+            print(f'    contact: overshoot {r["overshoot_n"]:.1f} N, force MSE '
+                  f'{f.get("mse", float("nan")):.6g} N^2')
+    if a.json is not None:
+        a.json.write_text(json.dumps(results, indent=2, default=str))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
