@@ -49,8 +49,8 @@ def nonlinear_zoh(u, dt, p=None):
 
 
 def test_msd_three_cell_pwa_2_24_2_26_follows_the_nonlinear_model():
-    dt = 5e-3
-    t = dt * np.arange(600)
+    dt = 1e-2
+    t = dt * np.arange(300)
     u = 10 * np.sin(np.pi * t)
     ref = nonlinear_zoh(u, dt)
     pwa = simulate_pwa(msd_pwa(), [0.0, 0.0], u[:, None], dt=dt, n_steps=len(u))

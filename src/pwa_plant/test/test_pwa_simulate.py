@@ -189,3 +189,20 @@ def test_non_finite_input_is_refused():
         st.step([np.inf], 0.1)
     with pytest.raises(ValueError, match='dt must be > 0'):
         st.step([0.0], 0.0)
+
+
+def test_expm_small_agrees_with_scipy():
+    from pwa_plant.pwa.simulate import expm_small
+
+    rng = np.random.default_rng(0)
+    for scale in (1e-3, 0.3, 3.0, 20.0):
+        M = rng.normal(size=(4, 4)) * scale
+        E = expm(M)
+        assert_allclose(expm_small(M), E, rtol=0, atol=1e-12 * np.abs(E).max())
+    # an augmented matrix of a stiff cell (tunnel-diode loop, circuit V.3) over one sample
+    C, L, R = 47e-6, 1e-3, 1.5e3
+    M = np.zeros((4, 4))
+    M[:3, :3] = [[-0.1026 / C, 1 / C, 0], [-11 / L, -(R + 5) / L, -3e4 / L], [1, 0, 0]]
+    M[:3, 3] = [0.0, 0.0, -0.2]
+    E = expm(M * 5e-4)
+    assert_allclose(expm_small(M * 5e-4), E, rtol=0, atol=1e-10 * np.abs(E).max())

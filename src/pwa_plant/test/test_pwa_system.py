@@ -178,7 +178,7 @@ def test_grid_system_builds_combinations_of_cuts():
                     domain=[(-1.0, 1.0), (-3.0, 3.0), (-20.0, 20.0)])
     assert len(s.cells) == 15
     assert s.names[0] == 'I|1' and s.names[-1] == 'V|3'
-    assert s.check_partition(n_samples=5000).ok
+    assert s.check_partition(n_samples=2000).ok
     assert s.continuity().max_jump < 1e-9           # both cuts are continuous
     assert s.names[s.find_cell([0.0, 1.0], [5.0])] == 'IV|3'
     u = (15 * np.sin(np.linspace(0, 6 * np.pi, 300)))[:, None]

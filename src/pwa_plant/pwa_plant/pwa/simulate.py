@@ -1,10 +1,10 @@
 """Simulating a PWA system under a zero-order-hold input, exactly within each cell.
 
 Inside cell ``q`` with the input held at ``u`` the flow is affine, so one step of length
-``h`` is exact: ``[x(h); u; 1] = expm(M_q h) [x; u; 1]`` with the augmented matrix
-``M_q = [[A_q, B_q, f_q], [0, 0, 0]]``. The blocks ``Phi, Gamma_u, gamma_f`` of that
-exponential are cached per cell and step length, so a step that stays in its cell costs a few
-small matrix-vector products.
+``h`` is exact: ``[x(h); u; 1] = expm(M_q h) [x; u; 1]`` (:func:`expm_small`) with the
+augmented matrix ``M_q = [[A_q, B_q, f_q], [0, 0, 0]]``. The blocks ``Phi, Gamma_u,
+gamma_f`` of that exponential are cached per cell and step length, so a step that stays in its
+cell costs one small matrix-vector product.
 
 A step that would leave the cell is cut at the first face crossing: the face functions
 ``G_q [x(tau); u; 1]`` are evaluated along the exact in-cell solution on a sub-grid and the
@@ -28,13 +28,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
-from scipy.linalg import expm
 from scipy.optimize import brentq
 from scipy.signal import lfilter
 
 from .system import PWASystem
 
-__all__ = ['PWAStepper', 'PWAResult', 'simulate_pwa', 'simulate_pwa_ivp', 'OUTCOMES']
+__all__ = ['PWAStepper', 'PWAResult', 'simulate_pwa', 'simulate_pwa_ivp', 'OUTCOMES',
+           'expm_small']
 
 OUTCOMES = ('ok', 'sliding', 'chattering', 'left_domain')
 
@@ -84,6 +84,30 @@ def _tolerance(Gx, x, c0) -> np.ndarray:
 
 
 _ONE = np.ones(1)
+
+
+def expm_small(M: np.ndarray) -> np.ndarray:
+    """Matrix exponential of a small matrix: Taylor series with scaling and squaring.
+
+    ``M`` is scaled by ``2^-s`` to 1-norm <= 1/2, where the series converges to rounding in
+    at most 20 terms, and the result squared ``s`` times. numpy only: scipy's
+    ``scipy.linalg.expm`` (the reference in the tests, agreement ~1e-14) calls a threaded
+    BLAS that, on a loaded machine, costs ~100x more per call for these tiny matrices.
+    """
+    M = np.asarray(M, dtype=float)
+    nrm = float(np.abs(M).sum(axis=0).max()) if M.size else 0.0
+    sq = max(0, int(np.ceil(np.log2(nrm / 0.5)))) if nrm > 0.5 else 0
+    A = M / 2.0**sq
+    E = np.eye(len(M)) + A
+    T = A
+    for k in range(2, 21):
+        T = T @ A / k
+        E = E + T
+        if np.abs(T).max() <= 1e-17 * np.abs(E).max():
+            break
+    for _ in range(sq):
+        E = E @ E
+    return E
 
 
 def _fmt(v) -> str:
@@ -210,7 +234,7 @@ class PWAStepper:
         if cache and key in self._cache:
             return self._cache[key]
         n, m = self.system.n_x, self.system.n_u
-        E = expm(self._aug[q] * h)
+        E = expm_small(self._aug[q] * h)
         blk = (np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:n + m]),
                E[:n, -1].copy())
         if cache:

@@ -50,14 +50,15 @@ def _plt():
 def run_fig_1_5(out_dir: Path, quick: bool = False) -> StudyResult:
     """Fig. 1.5: stable subsystems, unstable switched system, converging reversed system."""
     T, x0 = 0.5, np.array([1.0, 0.0])
+    dt = 5e-4 if quick else 1e-4     # the steps are exact: dt only sets the plot resolution
     ev = np.linalg.eigvals(A1_SWITCHED)
     ev2 = np.linalg.eigvals(A2_SWITCHED)
     i = int(np.argmax(ev.imag))
     runs = {
-        'mode1': simulate_pwa(switched_system(mode=1), x0, dt=1e-4, t_end=T),
-        'mode2': simulate_pwa(switched_system(mode=2), x0, dt=1e-4, t_end=T),
-        'switched': simulate_pwa(switched_system(), x0, dt=1e-4, t_end=T),
-        'reversed': simulate_pwa(switched_system(reverse=True), x0, dt=1e-4, t_end=T),
+        'mode1': simulate_pwa(switched_system(mode=1), x0, dt=dt, t_end=T),
+        'mode2': simulate_pwa(switched_system(mode=2), x0, dt=dt, t_end=T),
+        'switched': simulate_pwa(switched_system(), x0, dt=dt, t_end=T),
+        'reversed': simulate_pwa(switched_system(reverse=True), x0, dt=dt, t_end=T),
     }
     growth = {k: float(np.linalg.norm(r.x[-1]) / np.linalg.norm(x0)) for k, r in runs.items()}
     # a quarter turn is exact: sqrt(10) e^{-t_q}, t_q = pi / (2 sqrt(1000))
@@ -107,11 +108,12 @@ def run_fig_1_5(out_dir: Path, quick: bool = False) -> StudyResult:
     plt.close(fig)
     return StudyResult(
         ours=ours, thesis={'eig_real': -1.0, 'eig_imag': 31.62},
-        notes=('Exact per-cell simulation (four quadrant cells, dt 1e-4 s) from x0 = (1, 0) over '
-               '0.5 s. The thesis prints only the eigenvalues (-1 +- 31.62j) and the finding: '
-               'both subsystems decay, the switched system diverges, the time-reversed one '
-               'converges. Growths are |x(T)|/|x(0)|; a quarter turn multiplies |x| by exactly '
-               'sqrt(10) e^{-t_q}, which the simulation reproduces (growth_per_quarter).'),
+        notes=('Exact per-cell simulation (four quadrant cells, dt 1e-4 s; 5e-4 quick) '
+               'from x0 = (1, 0) over 0.5 s. The thesis prints only the eigenvalues '
+               '(-1 +- 31.62j) and the finding: both subsystems decay, the switched system '
+               'diverges, the time-reversed one converges. Growths are |x(T)|/|x(0)|; a quarter '
+               'turn multiplies |x| by exactly sqrt(10) e^{-t_q}, which the simulation '
+               'reproduces (growth_per_quarter).'),
         plots=[name, name2])
 
 
@@ -127,7 +129,7 @@ def run_fig_2_9(out_dir: Path, quick: bool = False) -> StudyResult:
     auto_tenth = secant_breakpoints(lambda v: msd_damper(v, p), lo, hi, max_error=max_err / 10)
     # trajectories under F = 10 sin(pi t) N, held at 5 ms
     dt = 5e-3
-    t_end = 3.0 if quick else 10.0
+    t_end = 2.0 if quick else 10.0
     t = dt * np.arange(int(round(t_end / dt)))
     u = 10.0 * np.sin(np.pi * t)[:, None]
     ref = nonlinear_zoh(lambda tt, x, uk: msd_rhs(tt, x, uk[0], p), [0.0, 0.0], u, dt,
