@@ -155,7 +155,7 @@ def study_table_a5(out_dir: Path, quick: bool) -> StudyResult:
     corners = {(w, a): pulse_switching(p, h, 5.0, a, w) for w in (0.32, 0.18)
                for a in (5.0, 3.4)}
     ours = {'min_width_pct_5v': 100 * w_min, 'min_amplitude_v_32pct': a_min,
-            'pulse_period_s': PULSE_PERIOD}
+            'pulse_period_s': PULSE_PERIOD, 'min_pulse_ms_5v': 1e3 * w_min * PULSE_PERIOD}
     for (w, a), r in corners.items():
         ours[f'switches_{int(100 * w)}pct_{str(a).replace(".", "v")}'] = \
             'yes' if r.success else 'no'
@@ -217,13 +217,15 @@ def study_fig_b10_b12(out_dir: Path, quick: bool) -> StudyResult:
     pos = run_closed_loop(p, h, 0.2, t_end=min(t_end, 0.1), positive_only=True)
     v_pos = classify(pos)
     ours = {f'outcome_{k}': v.outcome for k, v in verdicts.items()}
+    t_on = runs['0200'].meta['t_on']
+    cycle = (runs['0200'].t >= 0.6 * t_on) & (runs['0200'].t < t_on)   # the settled cycle
     ours.update({
         'amplitude_0200_v': verdicts['0200'].amplitude,
         'period_0200_s': verdicts['0200'].period,
         'overshoot_0500_v': verdicts['0500'].overshoot,
         'overshoot_0025_v': verdicts['0025'].overshoot,
-        'u_max_0200_v': float(np.nanmax(runs['0200'].u)),
-        'u_min_0200_v': float(np.nanmin(runs['0200'].u)),
+        'u_max_0200_v': float(np.nanmax(runs['0200'].u[cycle])),
+        'u_min_0200_v': float(np.nanmin(runs['0200'].u[cycle])),
         'outcome_0200_positive_only': v_pos.outcome,
         'amplitude_0200_positive_only_v': v_pos.amplitude,
         'period_0200_positive_only_s': v_pos.period,
@@ -261,8 +263,9 @@ def study_fig_b10_b12(out_dir: Path, quick: bool) -> StudyResult:
              'pwa_controller.IntegralStateFeedback at 2 kHz, reference pulses of 50 % width '
              f'and period {REF_PERIOD} s (not printed). The thesis prints no amplitude, '
              'period or overshoot; it reports u between about 12 V and -6 V in the limit '
-             'cycle (read from its figure). Outcomes are classified on the last 40 % of the '
-             'first pulse.' + (' Quick: 0.1 s.' if quick else ''))
+             'cycle (its text); u_max/u_min here are taken over the settled cycle. Outcomes '
+             'and amplitudes are classified on the last 40 % of the first pulse.'
+             + (' Quick: 0.1 s.' if quick else ''))
     return StudyResult(ours, thesis, notes, [name])
 
 
