@@ -206,3 +206,16 @@ def test_expm_small_agrees_with_scipy():
     M[:3, 3] = [0.0, 0.0, -0.2]
     E = expm(M * 5e-4)
     assert_allclose(expm_small(M * 5e-4), E, rtol=0, atol=1e-10 * np.abs(E).max())
+
+
+def test_trace_of_active_cells_with_times():
+    s = line_system([('L', None, 0.5, 1.0), ('T', 0.5, 0.5001, 0.01), ('R', 0.5001, None, 1.0)])
+    r = simulate_pwa(s, [0.0], dt=0.3, n_steps=3)
+    tr = r.trace(s)
+    assert [n for *_, n in tr] == ['L', 'T', 'R']
+    assert_allclose([(a, b) for a, b, _ in tr], [(0.0, 0.5), (0.5, 0.51), (0.51, 0.9)],
+                    rtol=1e-12)
+    st = PWAStepper(s, [0.0])
+    assert st.cell is None
+    st.step(None, 0.6)
+    assert st.cell == 'R'

@@ -61,7 +61,24 @@ class PWAResult:
     x_stop: np.ndarray | None = None
 
     def cell_names(self, system: PWASystem) -> list[str]:
+        """Name of the active cell at each sample instant."""
         return [system.names[q] for q in self.cell]
+
+    def trace(self, system: PWASystem) -> list[tuple[float, float, str]]:
+        """Active cells with times: ``(t_enter, t_leave, cell_name)`` segments in order,
+        from the exact switch times (the last segment ends where the run ended)."""
+        if not len(self.cell):
+            return []
+        t_end = float(self.t_stop) if np.isfinite(self.t_stop) else float(self.t[-1])
+        out = []
+        t0, name = float(self.t[0]), system.names[self.cell[0]]
+        for ts, a, b in self.switches:
+            if a != name:      # defensive: the switch list is authoritative
+                name = a
+            out.append((t0, float(ts), name))
+            t0, name = float(ts), b
+        out.append((t0, t_end, name))
+        return out
 
 
 def _scaled_faces(system: PWASystem):
@@ -467,6 +484,11 @@ class PWAStepper:
         else:
             self.message = (f'the state left every cell at t = {t:.6g} s, x = '
                             f'{_fmt(x)} (last cell {names[q]!r})')
+
+    @property
+    def cell(self) -> str | None:
+        """Name of the active cell (None before the first step)."""
+        return None if self.q is None else self.system.names[self.q]
 
     def _xtol(self, h: float) -> float:
         return max(4 * np.finfo(float).eps * max(1.0, abs(self.t)), 1e-13 * h)
