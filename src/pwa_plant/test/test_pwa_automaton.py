@@ -74,3 +74,17 @@ def test_bad_automata_are_refused():
         HybridAutomaton([m], []).simulate('z', [1.0], 1.0)
     with pytest.raises(ValueError, match='not finite'):
         HybridAutomaton([m], []).simulate('a', [np.nan], 1.0)
+
+
+def test_invariant_without_enabled_guard_blocks():
+    # heater on, invariant T <= 22, but the off-guard was forgotten: blocked at T = 22
+    on = Mode('on', lambda t, x: -0.1 * (x - 30.0), invariant=lambda t, x: 22.0 - x[0])
+    r = HybridAutomaton([on], []).simulate('on', [20.0], 100.0)
+    assert r.outcome == 'blocked'
+    assert_allclose(r.t_end, np.log(10 / 8) / 0.1, rtol=1e-7)
+    # with the guard the invariant is never hit
+    off = Mode('off', lambda t, x: -0.1 * x, invariant=lambda t, x: x[0] - 18.0)
+    h = HybridAutomaton([on, off], [Edge('on', 'off', lambda t, x: x[0] - 21.0, +1),
+                                    Edge('off', 'on', lambda t, x: x[0] - 19.0, -1)])
+    r = h.simulate('on', [20.0], 30.0)
+    assert r.outcome == 'ok' and r.n_jumps >= 8

@@ -13,7 +13,8 @@ the outgoing guards being terminal events. It ends with a clear outcome:
 - ``'ok'``: reached ``t_end``;
 - ``'zeno'``: more than ``zeno_jumps`` jumps within any window of ``zeno_window`` seconds,
   or two jumps closer than ``min_dwell`` (the bouncing ball, Fig. 1.6);
-- ``'max_jumps'``: more than ``max_jumps`` jumps in total.
+- ``'max_jumps'``: more than ``max_jumps`` jumps in total;
+- ``'blocked'``: the flow leaves the mode's invariant with no guard firing.
 """
 
 from __future__ import annotations
@@ -29,10 +30,16 @@ __all__ = ['Mode', 'Edge', 'HybridAutomaton', 'HybridResult']
 
 @dataclass(frozen=True)
 class Mode:
-    """A discrete state ``q`` with its flow ``x_dot = flow(t, x)``."""
+    """A discrete state ``q`` with its flow ``x_dot = flow(t, x)``.
+
+    ``invariant(t, x) >= 0`` (optional) is ``Inv(q)`` of (1.3): if the flow reaches its
+    boundary before any outgoing guard fires, no transition is enabled where one must be
+    taken, and the run ends with outcome ``'blocked'``.
+    """
 
     name: Hashable
     flow: Callable[[float, np.ndarray], np.ndarray]
+    invariant: Callable[[float, np.ndarray], float] | None = None
 
 
 @dataclass(frozen=True)
@@ -56,7 +63,8 @@ class HybridResult:
 
     ``t``, ``x`` (N, n), ``mode`` (N,): the dense samples (both the pre- and post-jump
     points appear at a jump time); ``jumps`` lists ``(time, from_mode, to_mode)``;
-    ``outcome`` is ``'ok'``, ``'zeno'`` or ``'max_jumps'``; ``t_end`` where the run ended.
+    ``outcome`` is ``'ok'``, ``'zeno'``, ``'max_jumps'`` or ``'blocked'``; ``t_end`` where
+    the run ended.
     """
 
     t: np.ndarray
@@ -135,6 +143,18 @@ class HybridAutomaton:
                 ev.terminal = True
                 ev.direction = e.direction
                 events.append(ev)
+            inv = self.modes[q].invariant
+            if inv is not None:
+                if inv(t, x) < -1e-12:
+                    outcome = 'blocked'
+                    message = f'the state at t = {t:.9g} s lies outside Inv({q!r})'
+                    break
+
+                def ev_inv(tt, y, g=inv):
+                    return g(tt, y)
+                ev_inv.terminal = True
+                ev_inv.direction = -1
+                events.append(ev_inv)
             t_eval = None
             if t_eval_dt:
                 t_eval = np.arange(np.ceil(t / t_eval_dt) * t_eval_dt, t_end, t_eval_dt)
@@ -152,6 +172,13 @@ class HybridAutomaton:
                 break
             hits = [(te[0], ye[0], e) for te, ye, e in zip(sol.t_events, sol.y_events, out)
                     if len(te)]
+            if inv is not None and len(sol.t_events[-1]) and \
+                    (not hits or sol.t_events[-1][0] < min(h[0] for h in hits)):
+                t, x = float(sol.t_events[-1][0]), sol.y_events[-1][0].copy()
+                outcome = 'blocked'
+                message = (f'the flow of mode {q!r} leaves its invariant at t = {t:.9g} s '
+                           'with no enabled transition')
+                break
             te, ye, e = min(hits, key=lambda h: h[0])
             xn = np.asarray(e.reset(ye), dtype=float).reshape(-1) if e.reset else ye.copy()
             jumps.append((float(te), q, e.target))
