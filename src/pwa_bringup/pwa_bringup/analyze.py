@@ -120,7 +120,7 @@ def analyze_bag(bag: str | Path) -> dict[str, Any]:
     out['steps'] = steps
     out['samples_joined'] = int(s['k'].size)
     expected = [t for t in counts if t.rsplit('/', 1)[-1] in ('measurement', 'setpoint',
-                                                              'command')]
+                                                              'command') and counts[t]]
     out['complete'] = all(counts[t] >= steps for t in expected) and s['k'].size == steps
     faults: dict[str, Any] = {}
     if ts and len(arrays[ts]):

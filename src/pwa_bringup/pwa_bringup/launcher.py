@@ -102,13 +102,16 @@ def scenario_parameters(name: str, model: str = 'full_order', seed: int | None =
 
 
 def _tables() -> dict[str, Any]:
-    from mode_switch.node import PARAMS as SUP
-    from pwa_controller.node import PARAMS as CTL
-    from pwa_plant.node import PARAMS as PLANT
+    import importlib
 
-    from .recorder import PARAMS as REC
-
-    return {t.node: t for t in (PLANT, SUP, CTL, REC)}
+    out = {}
+    for mod, _cls in PARTICIPANTS.values():
+        try:
+            t = importlib.import_module(mod).PARAMS
+        except ImportError:
+            continue
+        out[t.node] = t
+    return out
 
 
 def _hydraulic_run(name: str) -> ScenarioRun:
@@ -119,8 +122,43 @@ def _hydraulic_run(name: str) -> ScenarioRun:
                        '(mode_switch.scenarios)')
 
 
+def _diode_runs() -> dict[str, ScenarioRun]:
+    """The diode engineer's runs (``diode_circuit.scenarios``), if that package is there."""
+    try:
+        from diode_circuit.scenarios import DIODE_SCENARIOS, scenario_nodes
+        from diode_circuit.scenarios import scenario_parameters as diode_parameters
+    except ImportError:
+        return {}
+
+    def make(name: str) -> ScenarioRun:
+        def parameters(**kw: Any) -> dict[str, dict[str, Any]]:
+            return diode_parameters(name, **kw)
+
+        return ScenarioRun(name, parameters, scenario_nodes(name),
+                           DIODE_SCENARIOS[name].description)
+
+    return {n: make(n) for n in DIODE_SCENARIOS}
+
+
 SCENARIO_RUNS: dict[str, ScenarioRun] = {
     n: _hydraulic_run(n) for n in ('paper-d-003', 'paper-d-007', 'e41', 'e42')}
+SCENARIO_RUNS.update(_diode_runs())
+
+#: executable -> (module, class) of its participant, for --composed
+PARTICIPANTS = {
+    'recorder': ('pwa_bringup.recorder', 'RecorderNode'),
+    'supervisor': ('mode_switch.node', 'SupervisorNode'),
+    'controller': ('pwa_controller.node', 'ControllerNode'),
+    'hydraulic_plant': ('pwa_plant.node', 'PlantNode'),
+    'diode_rig': ('diode_circuit.node', 'DiodeRigNode'),
+}
+
+
+def recorder_expect(run: ScenarioRun) -> list[str]:
+    """Lockstep topics the recorder must hear before the run may start (its gate)."""
+    exes = {exe for _pkg, exe, _node in run.nodes}
+    return (['measurement'] + (['setpoint'] if 'supervisor' in exes else [])
+            + (['command'] if 'controller' in exes else []))
 
 
 def check_parameters(params: dict[str, dict[str, Any]],
@@ -236,14 +274,13 @@ def run_composed(run: ScenarioRun, params_file: Path, bag: Path,
         if run.composed is not None:
             parts = run.composed(ctx, cli, bag)
         else:
-            from mode_switch.node import SupervisorNode
-            from pwa_controller.node import ControllerNode
-            from pwa_plant.node import PlantNode
+            import importlib
 
-            from .recorder import RecorderNode
-
-            parts = [RecorderNode(ctx, cli, bag=str(bag)), SupervisorNode(ctx, cli),
-                     ControllerNode(ctx, cli), PlantNode(ctx, cli)]
+            for _pkg, exe, _node in run.nodes:
+                mod, cls = PARTICIPANTS[exe]
+                factory = getattr(importlib.import_module(mod), cls)
+                parts.append(factory(ctx, cli, bag=str(bag)) if exe == 'recorder'
+                             else factory(ctx, cli))
         mode = parts[-1].p.get('spin', 'fast')
         spin_stats = spin(parts, mode=mode, stop=stop, context=ctx).as_dict()
         for p in parts:
@@ -289,9 +326,9 @@ def _run_facts(bag: Path, params: dict, wall: float, result: dict) -> dict[str, 
     facts['wall_time_s'] = run_wall          # step 0 to the end of the run
     facts['wall_time_total_s'] = wall        # launcher start to end, start-up included
     facts['real_time_factor'] = steps * dt / run_wall if run_wall > 0 else float('nan')
+    expect = params.get('recorder', {}).get('expect', ['measurement'])
     facts['complete'] = bool(steps) and all(
-        counts.get(t, steps) >= steps for t in counts
-        if t.rsplit('/', 1)[-1] in ('measurement', 'setpoint', 'command'))
+        counts.get(t, 0) >= steps for t in counts if t.rsplit('/', 1)[-1] in expect)
     return facts
 
 
@@ -323,6 +360,8 @@ def main(argv: list[str] | None = None) -> int:
                                 supervisor_lag=a.supervisor_lag,
                                 real_time_factor=a.real_time_factor, storage=a.storage,
                                 spin=a.spin, clock_every=a.clock_every)
+        if 'recorder' in params:
+            params['recorder'].setdefault('expect', recorder_expect(run))
         check_parameters(params)
     except ValueError as exc:
         print(f'error: {exc}', file=sys.stderr)

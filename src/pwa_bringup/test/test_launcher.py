@@ -57,9 +57,17 @@ def test_generated_configs_and_docs_are_current():
         'run: python -m pwa_bringup.params --write'
 
 
-def test_every_registered_run_lists_its_executables():
+def test_every_registered_run_has_checked_parameters_and_a_recorder_gate():
+    from pwa_bringup.launcher import recorder_expect
+
+    assert set(HYDRAULIC) <= set(SCENARIO_RUNS)
     for name, run in SCENARIO_RUNS.items():
-        assert run.nodes[-1][2] in run.parameters(), name
+        params = run.parameters()
+        assert run.nodes[-1][2] in params, name          # the stepper starts last
+        params['recorder']['expect'] = recorder_expect(run)
+        check_parameters(params)
+        exes = {e for _p, e, _n in run.nodes}
+        assert ('setpoint' in params['recorder']['expect']) == ('supervisor' in exes)
 
 
 def test_short_composed_run_writes_a_complete_bag_and_run_json(tmp_path):
