@@ -385,6 +385,10 @@ def optimisation_study(out_dir: Path, quick: bool):
                 '; primary keys with the rig force noise (500 N std, seed 0, the same in '
                 'every run); *_noise_free_from_*: no noise, start points D.3.5, x0.5, x2, '
                 'Table D.1.'))
+    for label, r in (('position', pos), ('force', force)):
+        notes += (f' {label}: S {r.cost_start:.4g} -> {r.cost:.4g} '
+                  f'({100 * (1 - r.cost / r.cost_start):.3g} % lower) in {r.iterations} '
+                  f'iterations; Table D.1 gains give {r.cost_table_d1:.4g}.')
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 
 
