@@ -190,3 +190,18 @@ def test_antagonist_prv_pulse_loads_the_rod():
     f_low, f_high = y[300, IX['f_l']], y[-1, IX['f_l']]
     assert f_low == pytest.approx(P.prv_low * P.A_C, abs=300)
     assert f_high > 3500                  # above the switching threshold of (E.24)
+
+
+def test_sensor_ranges_saturate_and_are_counted():
+    cfg = SensorConfig()
+    rng = np.random.default_rng(0)
+    y, sat = cfg.sample([0.3, 0.0, 1e7, 2e6, 8e6, 25e3, 0.5], rng)
+    assert sat == 2                                   # x beyond 0.25 m, f_l beyond 20 kN
+    assert y[0] == 0.25 and y[5] == 20e3
+    assert y[4] == y[2] - y[3]                         # p_l from the two pressure sensors
+    q = 250e5 / 2 ** 16
+    assert abs(y[2] - 1e7) <= q / 2 and (y[2] / q) == pytest.approx(round(y[2] / q))
+    with pytest.raises(ValueError, match='range of p_a'):
+        SensorConfig(ranges=((0, 1), (0, 1), (1, 0), (0, 1), (0, 1), (0, 1), (0, 1)))
+    with pytest.raises(ValueError, match='unknown channel'):
+        SensorConfig.rig(pressure=1.0)

@@ -321,26 +321,28 @@ class HydraulicPlant:
             self._f_l = (self._c_stop * pen if pen > 0.0 else 0.0) + self.load_force
         self._check_range(s)
 
-    def true_output(self) -> np.ndarray:
-        """The measurement vector without noise or quantisation (MEASUREMENT_FIELDS order)."""
+    def _true_list(self) -> list[float]:
         s = self._s
-        p = self.params
         if self.model == 'full_order':
-            nu, _, p_a, p_b, x, v = s[:6]
-            spool = nu
-        else:
-            x, v, p_l = s[:3]
-            p_a = 0.5 * (p.P_S + p_l)
-            p_b = 0.5 * (p.P_S - p_l)
-            spool = self._u
-        return np.array([x, v, p_a, p_b, p_a - p_b, self._f_l, spool])
+            p_a = s[2]
+            p_b = s[3]
+            return [s[4], s[5], p_a, p_b, p_a - p_b, self._f_l, s[0]]
+        p_l = s[2]
+        p_s = self.params.P_S
+        return [s[0], s[1], 0.5 * (p_s + p_l), 0.5 * (p_s - p_l), p_l, self._f_l, self._u]
+
+    def true_output(self) -> np.ndarray:
+        """The measurement vector without noise or quantisation (MEASUREMENT_FIELDS order).
+
+        Reduced and PWA models: ``P_A, P_B`` from (C.13), ``spool = u`` (no valve dynamics).
+        """
+        return np.array(self._true_list())
 
     def measure(self) -> np.ndarray:
         """The measurement vector through the sensor models (MEASUREMENT_FIELDS order)."""
-        y = self.true_output()
         if self.sensors is None:
-            return y
-        y, sat = self.sensors.sample(y, self.rng)
+            return np.array(self._true_list())
+        y, sat = self.sensors.sample(self._true_list(), self.rng)
         self.sensor_saturations += sat
         return y
 

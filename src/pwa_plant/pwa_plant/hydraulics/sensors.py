@@ -66,6 +66,10 @@ class SensorConfig:
                 raise ValueError(f'SensorConfig: noise of {name} must be >= 0, got {s}')
         if not isinstance(self.bits, int) or not 0 <= self.bits <= 32:
             raise ValueError(f'SensorConfig: bits must be an int in [0, 32], got {self.bits}')
+        object.__setattr__(self, '_lo', tuple(r[0] for r in ranges))
+        object.__setattr__(self, '_hi', tuple(r[1] for r in ranges))
+        object.__setattr__(self, '_q', self.quanta)
+        object.__setattr__(self, '_noisy', any(s > 0 for s in noise))
 
     @classmethod
     def ideal(cls) -> SensorConfig:
@@ -93,22 +97,29 @@ class SensorConfig:
             return (0.0,) * len(MEASUREMENT_FIELDS)
         return tuple((hi - lo) / (2 ** self.bits) for lo, hi in self.ranges)
 
-    def sample(self, true: np.ndarray, rng: np.random.Generator) -> tuple[np.ndarray, int]:
+    def sample(self, true, rng: np.random.Generator) -> tuple[np.ndarray, int]:
         """Measured vector for the true one; returns ``(y, n_saturated)``.
 
-        Noise is drawn for every channel with non-zero noise (in channel order), so a seeded
-        generator repeats a run exactly. ``p_l`` is recomputed as ``p_a - p_b``.
+        Noise is drawn for all channels at once whenever any channel has noise (one call of
+        ``rng.standard_normal(7)`` per sample), so a seeded generator repeats a run exactly.
+        ``p_l`` is recomputed as ``p_a - p_b``. Scalar code: this runs every control period.
         """
-        y = np.array(true, dtype=float)
-        noise = self.noise
-        if any(noise):
-            y += rng.standard_normal(len(y)) * np.asarray(noise)
-        lo = np.array([r[0] for r in self.ranges])
-        hi = np.array([r[1] for r in self.ranges])
-        sat = int(np.count_nonzero((y < lo) | (y > hi)))
-        y = np.minimum(np.maximum(y, lo), hi)
-        if self.bits:
-            q = np.asarray(self.quanta)
-            y = lo + np.round((y - lo) / q) * q
-        y[4] = y[2] - y[3]
-        return y, sat
+        lo, hi, q, noise = self._lo, self._hi, self._q, self.noise
+        vals = true if isinstance(true, list) else [float(v) for v in true]
+        if self._noisy:
+            z = rng.standard_normal(len(vals)).tolist()
+            vals = [v + s * w for v, s, w in zip(vals, noise, z)]
+        sat = 0
+        out = []
+        for v, a, b, d in zip(vals, lo, hi, q):
+            if v < a:
+                v = a
+                sat += 1
+            elif v > b:
+                v = b
+                sat += 1
+            if d:
+                v = a + math.floor((v - a) / d + 0.5) * d
+            out.append(v)
+        out[4] = out[2] - out[3]
+        return np.array(out), sat
