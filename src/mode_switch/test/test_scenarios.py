@@ -85,14 +85,14 @@ def test_without_ff_force_to_position_switch_limit_cycles():
     # Paper D structure (Table D.1 gains, no FF) in E.4.1: the force phase works, the switch
     # back does not (Chapter 3.1): -K1 x on the displaced rod, the reset integrator and the
     # new gains saturate the valve, the rod swings back into the stop: mode limit cycle
-    res = run_scenario('e41', seed=0, gains='paper_d')
+    res = run_scenario('e41', seed=0, gains='paper_d', t_end=10.5)
     ind = res.indicators
     tf, tp = ind['t_switch_force_s'], ind['t_switch_position_s']
     assert ind['switches_to_force'] >= 5 and ind['switches_to_position'] >= 5
     assert ind['switch_times_s'][1] == tp and tp - tf > 3.0    # the force hold itself works
-    assert res.loop.true('x')[-1] > 0.05                        # never gets home
+    assert np.mean(res.loop.true('x')[res.loop.t > 9.5]) > 0.05  # not on its way home
     # the same run with FF = K1 (the Paper E structure) switches once each way
-    ff = run_scenario('e41', seed=0, gains='paper_d', feed_forward=True)
+    ff = run_scenario('e41', seed=0, gains='paper_d', feed_forward=True, t_end=10.5)
     assert ff.indicators['switches_to_force'] == 1
     assert ff.indicators['switches_to_position'] == 1
 
@@ -114,3 +114,21 @@ def test_e42_switches_to_force_when_the_prv_rises():
     assert ind['switches_to_force'] == 1 and ind['switches_to_position'] == 0
     assert 4.0 < ind['t_switch_force_s'] < 4.3            # PRV high from 4 s (E.4.2)
     assert _ramp_error(res).max() < 2e-3
+
+
+def test_e41_on_the_pwa_model_switches_once_each_way():
+    # the same controller and supervisor on the PWA model (C.16)-(C.28) of the plant
+    res = run_scenario('e41', model='pwa', seed=0)
+    ind = res.indicators
+    assert ind['switches_to_force'] == 1 and ind['switches_to_position'] == 1
+    assert 3.67 < ind['t_switch_force_s'] < 3.75
+    assert _ramp_error(res).max() < 2e-3
+    assert abs(res.loop.true('x')[-1]) < 1e-3
+
+
+def test_delayed_relay_does_not_chatter_at_contact():
+    res = run_scenario('e41', seed=0, t_end=5.0, relay=RelaySpec('delayed', delay_samples=40))
+    ind = res.indicators
+    assert ind['switches_to_force'] == 1 and ind['switches_to_position'] == 0
+    # it needs F_L - xi >= 0 for 40 samples in a row: switches >= 20 ms after contact
+    assert ind['t_switch_force_s'] > 0.11 / 0.03 + 0.02
