@@ -3,7 +3,8 @@
 The workload is what the closed-loop scenarios do per control period: ``plant.step(u, DT)``
 then ``plant.measure()``, here under an open-loop sinusoid (40 % at 2 Hz, C.7) in free
 motion and into the hard stop. The figure reported is the real-time factor
-``simulated seconds / wall seconds`` (best of ``repeats``, since the machine is shared).
+``simulated seconds / wall seconds`` (best of ``repeats``, since the machine is shared), and
+the same over process CPU seconds (``*_cpu``).
 """
 
 from __future__ import annotations
@@ -18,20 +19,26 @@ __all__ = ['real_time_factor', 'benchmark']
 
 
 def real_time_factor(params: HydraulicParams, model: str, environment: str = 'free',
-                     seconds: float = 1.0, repeats: int = 3, **plant_kw) -> float:
-    """Best real-time factor of ``repeats`` runs of ``seconds`` simulated time."""
+                     seconds: float = 1.0, repeats: int = 3, cpu: bool = False,
+                     **plant_kw) -> float:
+    """Best real-time factor of ``repeats`` runs of ``seconds`` simulated time.
+
+    ``cpu=True`` divides by the process CPU time instead of the wall time (less disturbed
+    by other load on a shared machine).
+    """
     n = int(round(seconds / DT))
     best = 0.0
+    clock = time.process_time if cpu else time.perf_counter
     for _ in range(repeats):
         plant = HydraulicPlant(params, model=model, environment=environment,
                                x0={'x': 0.1}, **plant_kw)
         step, measure = plant.step, plant.measure
-        t0 = time.perf_counter()
+        t0 = clock()
         for k in range(n):
             step(0.4 * math.sin(2.0 * math.pi * 2.0 * k * DT), DT)
             measure()
-        wall = time.perf_counter() - t0
-        best = max(best, n * DT / wall)
+        spent = max(clock() - t0, 1e-9)
+        best = max(best, n * DT / spent)
     return best
 
 
@@ -44,7 +51,11 @@ def benchmark(seconds: float = 1.0, repeats: int = 3, params: HydraulicParams | 
         for model in MODELS:
             key = f'rtf_{model}' + ('' if env == 'free' else f'_{env}')
             out[key] = real_time_factor(params, model, env, seconds, repeats)
+            out[key + '_cpu'] = real_time_factor(params, model, env, seconds, repeats,
+                                                 cpu=True)
             if verbose:
-                print(f'{key:28s} {out[key]:8.1f} x real time', flush=True)
+                print(f'{key:28s} {out[key]:8.1f} x real time (wall), '
+                      f'{out[key + "_cpu"]:8.1f} (CPU time)', flush=True)
     out['pwa_cheaper_than_full_order'] = out['rtf_pwa'] / out['rtf_full_order']
+    out['pwa_cheaper_than_full_order_cpu'] = out['rtf_pwa_cpu'] / out['rtf_full_order_cpu']
     return out
