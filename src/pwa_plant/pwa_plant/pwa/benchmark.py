@@ -260,7 +260,8 @@ def msd_benchmark(quick: bool = False, repeats: int | None = None,
     """Mass-spring-damper (2.5) against its 3-cell PWA (2.25), at the project's 2 kHz.
 
     Input ``F = 10 sin(pi t) + 4 sin(7 t)`` N (the velocity visits all three cells), held at
-    ``DT = 5e-4`` s over 10 s (``quick``: 2 s). Returns the :func:`compare_at_equal_error`
+    ``DT = 5e-4`` s over 10 s (``quick``: 1 s, fewer free-run steps tried). Returns the
+    :func:`compare_at_equal_error`
     figures with the key ``speedup_msd`` (sampled stepping, solve_ivp at equal error) and
     the free-run comparison under ``free_*`` keys (``speedup_msd_free``).
     """
@@ -268,7 +269,7 @@ def msd_benchmark(quick: bool = False, repeats: int | None = None,
 
     p = MSDParams()
     dt = 5e-4
-    t_end = 2.0 if quick else 10.0
+    t_end = 1.0 if quick else 10.0
     reps = repeats or (1 if quick else 3)
 
     def force(t):
@@ -282,8 +283,10 @@ def msd_benchmark(quick: bool = False, repeats: int | None = None,
 
     sampled = compare_at_equal_error(msd_pwa(p), rhs, [0.0, 0.0], u, dt, repeats=reps,
                                      progress=progress)
+    dts = [t_end / m for m in ((2000, 200, 50) if quick else
+                               (20000, 5000, 2000, 1000, 500, 200, 100))]
     free = compare_free_run(msd_pwa(p), rhs, [0.0, 0.0], force, t_end, repeats=reps,
-                            progress=progress)
+                            progress=progress, pwa_dts=dts)
     out = dict(sampled)
     out['speedup_msd'] = sampled['speedup']
     out.update({f'free_{k}': v for k, v in free.items()})
