@@ -93,7 +93,7 @@ def switching_study(seed: int = 0, delay_samples: int = 40, **signal_kw) -> dict
 
 
 def run_fig36(out_dir: Path, quick: bool) -> StudyResult:
-    seeds = range(3) if quick else range(20)
+    seeds = range(2) if quick else range(20)
     runs = [switching_study(s) for s in seeds]
     r0 = runs[0]
     plt = _plt()
@@ -348,10 +348,12 @@ FF_VARIANTS = (
 
 def run_ff_limit_cycle(out_dir: Path, quick: bool) -> StudyResult:
     seeds = [0] if quick else [0, 1, 2, 3, 4]
+    t_end = 10.5 if quick else None   # quick: 2 s past the switch back, not the way home
     ours: dict = {}
     runs = {}
     for suffix, changes, label in FF_VARIANTS:
-        res = repeat_scenario('e41', seeds, label=f'ff-limit-cycle {label}', **changes)
+        res = repeat_scenario('e41', seeds, t_end=t_end, label=f'ff-limit-cycle {label}',
+                              **changes)
         runs[suffix] = res
         ind = [r.indicators for r in res]
         ours[f'switches_to_force{suffix}'] = int(max(i['switches_to_force'] for i in ind))
