@@ -332,7 +332,12 @@ def run_fig_e10_e13(out_dir: Path, quick: bool) -> StudyResult:
              '(PRV high 4-10 s); quick: 1 seed, 11 s. The position reference after the '
              'switch back is recomputed from the measured position (offset fading over 2 s). '
              'Ramp amplitude, sinusoid and force-step timing are chosen (not printed). The '
-             'thesis reports a switch to force after 4 s and back after 10 s.')
+             'thesis reports a switch to force after 4 s and back after 10 s. Known '
+             'difference: with the plant\'s fully open BDCV the rod retracts at ~0.06 m/s '
+             'against the 3.6 kN antagonist and reaches the stroke end x = 0 within ~1.5 s '
+             'of the 3375 N step, so force_settle_error_pct (window 1.5-2.0 s after the '
+             'switch) measures the end-stop contact (~4.5 %), not the force loop; E.4.2 says '
+             'the steps kept the rod off the ends. See mode_switch.scenarios.')
     thesis = {'switches_to_force': 1, 'switches_to_position': 1}
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 
