@@ -219,3 +219,18 @@ def test_trace_of_active_cells_with_times():
     assert st.cell is None
     st.step(None, 0.6)
     assert st.cell == 'R'
+
+
+def test_stiff_excursion_within_one_step_is_caught():
+    # face value g = y1 - y2 + 0.1 = e^{-1000 t} - e^{-10 t} + 0.1: positive at both ends of
+    # a 1 s step, negative in between (||A|| h = 1000: no cubic shortcut, sub-grid walk)
+    from scipy.optimize import brentq
+
+    a = Cell('A', [[1.0, -1.0, 0.1]], np.diag([-1000.0, -10.0]), None, [0.0, 0.0])
+    b = Cell('B', [[-1.0, 1.0, -0.1]], np.zeros((2, 2)), None, [0.0, 0.0])
+    st = PWAStepper(PWASystem([a, b], 2, 0), [1.0, 1.0])
+    st.step(None, 1.0)
+    t_cross = brentq(lambda t: np.exp(-1000 * t) - np.exp(-10 * t) + 0.1, 0.0, 0.01)
+    assert [(p, q) for _, p, q in st.switches] == [('A', 'B')]
+    assert_allclose(st.switches[0][0], t_cross, rtol=1e-9)
+    assert_allclose(st.x, [np.exp(-1000 * t_cross), np.exp(-10 * t_cross)], rtol=1e-8)

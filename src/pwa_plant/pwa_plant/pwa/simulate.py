@@ -137,7 +137,11 @@ _H = np.hstack([2 * _S**3 - 3 * _S**2 + 1, _S**3 - 2 * _S**2 + _S, -2 * _S**3 + 
 
 
 def _hermite_low(g0, g1, d0, d1) -> np.ndarray:
-    """Rows whose cubic Hermite interpolant dips below a tenth of its end values."""
+    """Rows whose cubic Hermite interpolant dips below a tenth of its end values.
+
+    A cheap pre-filter for the excursion check, used only on steps with ``||A|| h <= 1``
+    where the cubic follows the face function closely; on stiffer steps every face that
+    heads out and comes back is checked on the sub-grid."""
     cubic = _H @ np.vstack([g0, d0, g1, d1])
     return np.min(cubic, axis=0) < 0.1 * np.minimum(g0, g1)
 
@@ -366,7 +370,8 @@ class PWAStepper:
                 d1 = r[nx + 2 * m:nx + 3 * m]
                 sus = (d0 < 0) & (d1 > 0)
                 if sus.any():
-                    sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
+                    if self._anorm[q] * h <= 1.0:   # cubic model trusted on non-stiff steps
+                        sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
                     ok = not np.any(sus)
             hit = None if ok else self._first_exit(q, u, h)
             if hit is None:          # stays (or flagged, but no crossing on the sub-grid)
@@ -459,9 +464,11 @@ class PWAStepper:
             d1 = X @ GA.T + rb
             sus = (d0 < 0) & (d1 > 0)
             if sus.any():
-                v0 = Xp @ Gx.T + c0
-                cubic = np.einsum('sj,jkm->skm', _H, np.stack([v0, d0 * h, vals, d1 * h]))
-                sus &= cubic.min(axis=0) < 0.1 * np.minimum(v0, vals)
+                if self._anorm[q] * h <= 1.0:       # cubic model trusted on non-stiff steps
+                    v0 = Xp @ Gx.T + c0
+                    cubic = np.einsum('sj,jkm->skm', _H,
+                                      np.stack([v0, d0 * h, vals, d1 * h]))
+                    sus &= cubic.min(axis=0) < 0.1 * np.minimum(v0, vals)
                 bad |= np.any(sus, axis=1)
             if bad.any():
                 X = X[:int(np.argmax(bad))]
