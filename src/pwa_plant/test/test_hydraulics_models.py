@@ -211,3 +211,17 @@ def test_valve_update_is_the_exact_second_order_response():
     ref = expm(a * h) @ np.array([0.1, -20.0, u])
     np.testing.assert_allclose(step(0.1, -20.0, u, h, w0), ref[:2], rtol=1e-12, atol=1e-12)
     assert valve_exact(1.0) is None
+
+
+def test_kernel_friction_matches_c11_and_its_slope():
+    from pwa_plant.hydraulics.kernels import make_friction
+    fric, jslope = make_friction(P)
+    v = np.concatenate([-np.geomspace(0.3, 1e-4, 40), [0.0], np.geomspace(1e-4, 0.3, 40)])
+    np.testing.assert_allclose([fric(w) for w in v], stribeck(v, P.stribeck), rtol=1e-12,
+                               atol=1e-12)
+    # outside the band the J slope is the derivative of (C.11); inside it the maximum
+    s = P.stribeck
+    for w in (0.08, -0.12, 0.25):
+        num = (float(stribeck(w + 1e-7, s)) - float(stribeck(w - 1e-7, s))) / 2e-7
+        assert jslope(w) == pytest.approx(num, rel=1e-5)
+    assert jslope(0.001) == pytest.approx(s.gamma * s.f_s + s.sigma)

@@ -20,7 +20,7 @@ Sensors: ``sensors=None`` is ideal (true values); ``SensorConfig()`` is 16-bit q
 noise-free; ``SensorConfig.rig()`` adds the force noise of D.3.4 (std 500 N).
 """
 
-from .friction import StribeckParams, stribeck, table_c5
+from .friction import StribeckParams, stribeck
 from .params import DT, PARAM_SETS, DeadZone, HydraulicParams, load_params
 from .plant import ENVIRONMENTS, MODELS, HydraulicPlant, RangeViolation
 from .pwa_model import PWAFlow
@@ -28,4 +28,4 @@ from .sensors import MEASUREMENT_FIELDS, MEASUREMENT_UNITS, SensorConfig
 
 __all__ = ['DT', 'PARAM_SETS', 'DeadZone', 'HydraulicParams', 'load_params', 'HydraulicPlant',
            'MODELS', 'ENVIRONMENTS', 'RangeViolation', 'MEASUREMENT_FIELDS', 'MEASUREMENT_UNITS',
-           'SensorConfig', 'StribeckParams', 'stribeck', 'table_c5', 'PWAFlow']
+           'SensorConfig', 'StribeckParams', 'stribeck', 'PWAFlow']

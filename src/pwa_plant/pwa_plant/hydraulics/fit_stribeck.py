@@ -3,7 +3,7 @@
 The thesis fitted (C.11) by nonlinear least squares to 46 retracting and 45 extending
 steady-state velocity/force points (Fig. C.7, C.8) and printed only the seven-cell
 linearisation (Table C.5). We do not have the measurements, so we regenerate them from the
-printed linearisation (with the cell IV slope fixed, see :func:`friction.table_c5`) at as
+printed linearisation (``stribeck_linearised`` of the ``paper_c`` set, cell IV slope fixed) at as
 many velocities as the thesis had points, and fit (C.11) to them with
 ``scipy.optimize.least_squares``. The fitted values are stored in the YAML files with this
 module as their source; ``test_hydraulics_friction`` re-runs the fit and compares.
@@ -16,7 +16,7 @@ from scipy.optimize import least_squares
 
 from pwa_plant.pwa import PiecewiseAffine1D
 
-from .friction import StribeckParams, stribeck, table_c5
+from .friction import StribeckParams, stribeck
 
 __all__ = ['regenerate_measurements', 'fit_stribeck', 'FitResult']
 
@@ -47,7 +47,7 @@ def regenerate_measurements(linear: PiecewiseAffine1D | None = None,
     Parameters
     ----------
     linear : PiecewiseAffine1D, optional
-        The linearised friction; Table C.5 (fixed) by default.
+        The linearised friction; Table C.5 (fixed) from ``paper_c`` by default.
     v_min, v_max : float
         Range of |velocity| [m/s], log-spaced (the sweep's slow runs crowd near zero).
     noise : float
@@ -62,7 +62,9 @@ def regenerate_measurements(linear: PiecewiseAffine1D | None = None,
     """
     if not 0 < v_min < v_max:
         raise ValueError(f'regenerate_measurements: need 0 < v_min < v_max, got {v_min}, {v_max}')
-    linear = linear or table_c5()
+    if linear is None:
+        from .params import load_params
+        linear = load_params('paper_c').stribeck_linearised
     v = np.concatenate([-np.geomspace(v_max, v_min, N_RETRACT),
                         np.geomspace(v_min, v_max, N_EXTEND)])
     f = np.asarray(linear(v), float)

@@ -1,4 +1,7 @@
-"""Stribeck friction of the piston (C.11)/(E.11) and its linearisation (Table C.5, C.22).
+"""Stribeck friction of the piston (C.11)/(E.11).
+
+Its linearisation (Table C.5, (C.22)) lives in the parameter YAML (``stribeck_k_w``,
+``stribeck_d_w``) and is read as ``HydraulicParams.stribeck_linearised``.
 
 ``f(v) = tanh(gamma v) (F_c + (F_s - F_c) exp(-|v/chi|**delta)) + sigma v``, positive with
 the velocity, opposing the motion in ``m x_dd = ... - f(x_dot)``.
@@ -11,10 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pwa_plant.pwa import PiecewiseAffine1D
-
-__all__ = ['StribeckParams', 'stribeck', 'stribeck_scalar', 'stribeck_slope_scalar',
-           'TABLE_C5_NAMES', 'table_c5']
+__all__ = ['StribeckParams', 'stribeck', 'TABLE_C5_NAMES']
 
 TABLE_C5_NAMES = ('I', 'II', 'III', 'IV', 'V', 'VI', 'VII')
 
@@ -74,43 +74,3 @@ def stribeck(v, p: StribeckParams):
     v = np.asarray(v, float)
     g = p.f_c + (p.f_s - p.f_c) * np.exp(-np.abs(v / p.chi) ** p.delta)
     return np.tanh(p.gamma * v) * g + p.sigma * v
-
-
-def stribeck_scalar(v: float, f_c: float, f_s: float, sigma: float, chi: float,
-                    delta: float, gamma: float) -> float:
-    """Scalar (C.11) for the integrators' inner loop (no numpy)."""
-    a = abs(v / chi)
-    e = math.exp(-(a ** delta)) if a > 0.0 else (1.0 if delta > 0 else 0.0)
-    return math.tanh(gamma * v) * (f_c + (f_s - f_c) * e) + sigma * v
-
-
-def stribeck_slope_scalar(v: float, f_c: float, f_s: float, sigma: float, chi: float,
-                          delta: float, gamma: float) -> float:
-    """``df/dv`` of (C.11) [N s/m] at ``v`` (scalar), for the integrators' Jacobian."""
-    th = math.tanh(gamma * v)
-    a = abs(v / chi)
-    if a > 0.0:
-        ad = a ** delta
-        e = math.exp(-ad)
-        # d/dv exp(-|v/chi|^delta) = -e * delta * |v/chi|^delta / v
-        de = -e * delta * ad / v
-    else:
-        e = 1.0 if delta > 0 else 0.0
-        de = 0.0
-    g = f_c + (f_s - f_c) * e
-    return gamma * (1.0 - th * th) * g + th * (f_s - f_c) * de + sigma
-
-
-def table_c5(k_iv: float = 1.833e4) -> PiecewiseAffine1D:
-    """The linearised Stribeck friction of Table C.5, breaks where neighbouring lines meet.
-
-    Parameters
-    ----------
-    k_iv : float
-        Slope of cell IV [N s/m]. Printed as 1.833e3, which gives cells III and V negative
-        width (see PARAMETERS.md); the default 1.833e4 assumes a dropped digit and yields
-        ordered breaks at +-0.0066, +-0.0146, +-0.0543 m/s and a friction peak of ~121 N.
-    """
-    slopes = (1105.0, -0.254, -3867.0, k_iv, -3867.0, -0.819, 1105.0)
-    offsets = (-30.7, -90.8, -147.0, 0.0, 147.0, 90.7, 30.7)
-    return PiecewiseAffine1D.from_cells(slopes, offsets, TABLE_C5_NAMES)
