@@ -10,8 +10,10 @@ from pwa_plant.reproduce_api import check_flat
 KEYS = {
     'fig-b6': ('kappa', 'max_error_ma', 'peak_v', 'peak_ma', 'valley_v', 'valley_ma'),
     'fig-a10': ('switch_up_v', 'switch_down_v', 'low_v', 'high_v'),
-    'table-a5': ('min_width_pct_5v', 'min_amplitude_v_32pct'),
 }
+# table-a5, fig-b10-b12, fig-b17-b20 and the benchmarks run quick in the workspace-wide
+# reproduce test; their numbers are asserted in test_experiments, test_closed_loop and
+# test_pwa_model.
 
 
 def test_entry_names():

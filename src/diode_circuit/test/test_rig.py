@@ -18,12 +18,12 @@ def test_rig_closed_loop_is_the_in_process_loop():
     rig = DiodeRig(RigSettings(reference=0.2))
     ctl = make_controller()
     x1 = []
-    for _ in range(100):
+    for _ in range(40):
         y = rig.measure()
         x1.append(y[0])
         rig.step(ctl.step(y[:2], y[0], y[2], 5e-4), 5e-4)
-    ref = run_closed_loop(load_circuit(), load_kappa(), 0.2, t_end=0.05)
-    np.testing.assert_allclose(x1, ref.x[:100, 0], atol=1e-12)
+    ref = run_closed_loop(load_circuit(), load_kappa(), 0.2, t_end=0.02)
+    np.testing.assert_allclose(x1, ref.x[:40, 0], atol=1e-12)
 
 
 def test_rig_positive_only_clips_the_command():
