@@ -15,6 +15,7 @@ bookkeeping :class:`pwa_plant.lockstep.Stepper`.
 
 from __future__ import annotations
 
+import struct
 import sys
 import time
 from collections.abc import Sequence
@@ -33,6 +34,8 @@ from .topics_base import (
 
 __all__ = ['PARAMS', 'PlantNode', 'build_plant', 'main']
 
+_CDR_HEADER = b'\x00\x01\x00\x00'
+_CLOCK = struct.Struct('<iI')
 _DEFAULT_NOISE = [0.0, 0.0, 0.0, 0.0, 0.0, 500.0, 0.0]
 
 PARAMS = ParamTable('hydraulic_plant', (
@@ -106,7 +109,6 @@ class PlantNode:
         self.reader = FieldReader('command', COMMAND_FIELDS_READ)
         self._info = publish_run_info(self.node, dict(p, steps=steps))
         self.fast = [(self.sub_cmd, self.on_command)]
-        self._clock = Clock()
         self.state = 'waiting'
         self.finished = False
         self.exit_code = 0
@@ -128,10 +130,9 @@ class PlantNode:
     def _publish_step(self) -> None:
         s = self.stepper
         k = s.k
-        if k % self.p['clock_every'] == 0:
-            ns = int(round(s.t * 1e9))
-            self._clock.clock.sec, self._clock.clock.nanosec = divmod(ns, 1_000_000_000)
-            self.pub_clock.publish(self._clock)
+        if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
+            sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
+            self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))
         self.pub_meas.publish(encode_cdr(MEASUREMENT, s.measurement()))
 
     def _finish(self, state: RunState, reason: str) -> None:

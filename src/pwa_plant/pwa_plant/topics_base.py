@@ -449,7 +449,7 @@ class FieldReader:
 # both skip building Python message objects (tens of microseconds per message in rclpy).
 _U32 = struct.Struct('<I')
 _PREFIX_CACHE: dict[str, bytes] = {}
-_CHECK_CACHE: dict[str, tuple[int, int, int, bytes]] = {}
+_CHECK_CACHE: dict[str, tuple[int, int, int, bytes, struct.Struct]] = {}
 
 
 def _pad(pos: int, align: int) -> int:
@@ -471,18 +471,21 @@ def _prefix(spec: TopicSpec) -> bytes:
         # header + label, and the integers after the label's padding
         end_label = 12 + len(lab)
         start_ints = end_label + _pad(end_label, 4)
-        _CHECK_CACHE[spec.label] = (end_label, start_ints, start_ints + 16, pre)
+        _CHECK_CACHE[spec.label] = (end_label, start_ints, start_ints + 16, pre,
+                                    struct.Struct(f'<{spec.size}d'))
     return pre
 
 
 def encode_cdr(spec: TopicSpec, values: Sequence[float] | np.ndarray) -> bytes:
     """Serialised Float64MultiArray of ``spec`` (what ``serialize_message(to_msg(...))``
     gives), for ``Publisher.publish(bytes)``."""
-    arr = np.ascontiguousarray(values, dtype='<f8').reshape(-1)
-    if arr.size != spec.size:
+    pre = _prefix(spec)
+    try:
+        return pre + _CHECK_CACHE[spec.label][4].pack(*values)
+    except struct.error:
+        n = len(np.asarray(values).reshape(-1))
         raise TopicError(f'topic {spec.name!r}: expected {spec.size} values ({spec.label}), '
-                         f'got {arr.size}')
-    return _prefix(spec) + arr.tobytes()
+                         f'got {n}') from None
 
 
 def cdr_layout(raw: bytes | memoryview) -> tuple[tuple[str, ...], int, int]:
@@ -530,10 +533,13 @@ def decode_cdr(spec: TopicSpec, raw: bytes | memoryview, *,
     """
     pre = _prefix(spec)
     n = len(pre)
-    e_lab, s_int, e_int, _ = _CHECK_CACHE[spec.label]
+    e_lab, s_int, e_int, _, unpack = _CHECK_CACHE[spec.label]
     if (len(raw) == n + 8 * spec.size and raw[:e_lab] == pre[:e_lab]
             and raw[s_int:e_int] == pre[s_int:e_int]):
-        arr = np.frombuffer(raw, dtype='<f8', count=spec.size, offset=n).astype(np.float64)
+        vals = unpack.unpack_from(raw, n)
+        if allow_nonfinite or all(map(math.isfinite, vals)):
+            return np.array(vals)
+        arr = np.array(vals)
     else:
         try:
             labels, count, pos = cdr_layout(raw)
@@ -541,10 +547,8 @@ def decode_cdr(spec: TopicSpec, raw: bytes | memoryview, *,
             raise TopicError(f'topic {spec.name!r}: {exc}') from None
         data = np.frombuffer(raw, dtype='<f8', count=count, offset=pos)
         return spec.validate(','.join(labels), data, allow_nonfinite=allow_nonfinite)
-    if not allow_nonfinite and not np.isfinite(arr).all():
-        i = int(np.flatnonzero(~np.isfinite(arr))[0])
-        raise TopicError(f'topic {spec.name!r}: field {spec.fields[i]!r} is {float(arr[i])!r}')
-    return arr
+    i = int(np.flatnonzero(~np.isfinite(arr))[0])
+    raise TopicError(f'topic {spec.name!r}: field {spec.fields[i]!r} is {float(arr[i])!r}')
 
 
 def step_index(spec: TopicSpec, data: Sequence[float] | np.ndarray) -> int:
