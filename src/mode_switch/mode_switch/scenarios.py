@@ -337,13 +337,19 @@ def make_plant(spec: ScenarioSpec | str, model: str = 'full_order', seed: int | 
 
 @dataclass
 class ScenarioResult:
-    """One run: the spec, the time series and the (D.17) indicators."""
+    """One run: the spec, the time series and the (D.17) indicators.
+
+    ``indicators`` are computed from the measured (noisy) signals, as the thesis and the bag
+    analysis do; ``indicators_true`` from the noise-free outputs (same mode and reference
+    series), e.g. for the true force overshoot at contact.
+    """
 
     spec: ScenarioSpec
     model: str
     seed: int
     loop: LoopResult
     indicators: dict = field(default_factory=dict)
+    indicators_true: dict = field(default_factory=dict)
 
 
 def run_scenario(name: str | ScenarioSpec, model: str = 'full_order', seed: int | None = None,
@@ -377,4 +383,7 @@ def run_scenario(name: str | ScenarioSpec, model: str = 'full_order', seed: int 
     res = run_loop(plant, ctl, sup, spec.t_end if t_end is None else t_end, dt=DT,
                    record_true=record_true, progress=progress)
     ind = indicators(res.t, res.mode, res.ref, res['x'], res['f_l'])
-    return ScenarioResult(spec=spec, model=model, seed=seed, loop=res, indicators=ind)
+    ind_true = indicators(res.t, res.mode, res.ref, res.true('x'), res.true('f_l')) \
+        if record_true else {}
+    return ScenarioResult(spec=spec, model=model, seed=seed, loop=res, indicators=ind,
+                          indicators_true=ind_true)

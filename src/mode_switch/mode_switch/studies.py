@@ -232,6 +232,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     out['force_settle_error_true_pct'] = float(np.mean(errs_true)) if errs_true else \
         float('nan')
     out['final_position_mm'] = float(np.mean([r.loop.true('x')[-1] for r in results]) * 1e3)
+    out['overshoot_at_contact_true_n'] = float(np.mean(
+        [r.indicators_true['overshoot_at_contact_n'] for r in results]))
     out['_t'] = t
     out['_ep'] = ep
     out['_ef'] = ef
@@ -442,6 +444,7 @@ def run_table_d2(out_dir: Path, quick: bool) -> StudyResult:
         ours[f't_switch_force_s_{tag}'] = ind['t_switch_force_s']
         ours[f'switches_{tag}'] = len(ind['switch_times_s'])
         ours[f'overshoot_at_contact_n_{tag}'] = ind['overshoot_at_contact_n']
+        ours[f'overshoot_at_contact_true_n_{tag}'] = res.indicators_true['overshoot_at_contact_n']
         axes[0, col].plot(L.t, L.ref_position * 1e3, 'k--', lw=0.8, label='r(-1)')
         axes[0, col].plot(L.t, L['x'] * 1e3, lw=0.8, label='x')
         axes[0, col].set_title(spec.description, fontsize=8)
