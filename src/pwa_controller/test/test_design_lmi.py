@@ -132,3 +132,12 @@ def test_common_quadratic_certificate_in_original_coordinates():
     # negative definite (relative to its size: the entries span many decades)
     d = 1 / np.sqrt(np.abs(np.diag(M)))
     assert np.max(np.linalg.eigvalsh(d[:, None] * M * d[None, :])) < 0
+
+
+def test_lmi_study_keys(tmp_path):
+    res = lmi.lmi_study(tmp_path, True)
+    assert res.ours['feasible_diode_0025'] == 1 and res.ours['feasible_diode_0200'] == 0
+    poles = res.ours['diode_cell_max_real_pole']
+    # only cell II (k = -0.0135 A/V) has eigenvalues in the right half plane (~ +66 rad/s)
+    assert [p > 0 for p in poles] == [False, True, False, False]
+    assert 50 < poles[1] < 80

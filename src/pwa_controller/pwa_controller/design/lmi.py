@@ -443,7 +443,14 @@ def lmi_study(out_dir: Path, quick: bool):
                    (0.5, 'feasible_diode_0500')):
         name = next(n for n in res if n.startswith(f'diode loop r = {r} V'))
         ours[key] = int(res[name].feasible)
+    ch = dm.TABLE_B6_CELLS
+    ours['diode_cell_max_real_pole'] = [
+        float(np.max(np.linalg.eigvals(dm.diode_cell_model(k, d).A).real))
+        for k, d in zip(ch.slopes, ch.offsets)]
     notes = '; '.join(f'{n}: {r.summary()}' for n, r in res.items())
+    notes += ('; diode_cell_max_real_pole: largest real part of the closed-loop eigenvalues '
+              'in cells I-IV (rad/s): cell II (negative slope) is unstable on its own, which '
+              'is why the equilibrium at 0.2 V has no certificate and the loop cycles there')
     thesis = {'feasible_switched_1_14': 0, 'feasible_common_quadratic_1_14': 0,
               'feasible_paper_e_position': 1, 'feasible_paper_e_force': 1,
               'feasible_diode_0025': 1, 'feasible_diode_0500': 1, 'feasible_diode_0200': 0}
