@@ -6,16 +6,28 @@ augmented matrix ``M_q = [[A_q, B_q, f_q], [0, 0, 0]]``. The blocks ``Phi, Gamma
 gamma_f`` of that exponential are cached per cell and step length, so a step that stays in its
 cell costs one small matrix-vector product.
 
-A step that would leave the cell is cut at the first face crossing: the face functions
-``G_q [x(tau); u; 1]`` are evaluated along the exact in-cell solution on a sub-grid and the
-crossing is bracketed and found with ``brentq``, so a crossing is never missed even when the
-end of the step is back inside the cell (a thin cell is never stepped over: an excursion is
-flagged by the face derivatives at both ends of every step and then checked on the
-sub-grid). At a crossing the next cell is the one that holds the point and whose vector
-field points into it. If the field of every neighbour points back (both
-sides point into the face: sliding, Fig. 1.7) the run ends with outcome ``'sliding'``; more
-than ``max_switches`` switches within one step ends it with ``'chattering'``; a point in
-no cell ends it with ``'left_domain'``.
+A step that would leave the cell is cut at the first face crossing. A step is suspect when
+its end point lies outside the cell, or when a face heads out at the start and back in at
+the end (an out-and-back excursion; on non-stiff steps, ``||A|| h <= 1``, a cubic Hermite
+model of the face function must also come near zero). A suspect step is walked on a
+sub-grid of the exact solution (one cached exponential, ``||A|| s <= 1/2``); in the first
+sub-interval where a face goes negative the exact solution is a Taylor polynomial, and the
+crossing is its root (``brentq``). So a thin cell is never stepped over (leaving the current
+cell is found first). Steps are split so that ``omega h <= 1`` for the cell's fastest
+oscillation. Known limit: a face function with more than one extremum within one step
+(possible only on stiff steps with several fast modes) can hide an excursion whose end
+derivatives look harmless; use a shorter ``dt`` for such cells.
+
+At a crossing the next cell is the one that holds the point and whose vector field points
+into it. When the held input changes and the cell depends on ``u``, the cell is re-selected
+(an input-driven switch at the sample instant). If the field of every neighbour points back
+(both sides point into the face: sliding, Fig. 1.7) the run ends with outcome
+``'sliding'``; more than ``max_switches`` switches within one step ends it with
+``'chattering'``; a point in no cell ends it with ``'left_domain'``.
+
+For an input known in advance, :func:`simulate_pwa` advances runs of samples that stay in
+one cell in bulk (the sampled flow is a linear recurrence, solved in modal form by
+``scipy.signal.lfilter``), with the same checks, vectorised.
 
 :func:`simulate_pwa_ivp` is an independent reference: scipy's ``solve_ivp`` per cell with
 the faces as terminal events (``direction=-1``).
