@@ -45,10 +45,11 @@ def minimal_poles(model: AffineModel, input_index: int = 0, output_index: int = 
                   rtol: float = 1e-9) -> tuple[np.ndarray, np.ndarray]:
     """Eigenvalues of ``A`` split into (kept, dropped) by the PBH test.
 
-    An eigenvalue ``lam`` of multiplicity ``q`` is dropped ``q - (n - rank[A - lam I, B])``...
-    precisely: ``n - rank([A - lam I, B])`` copies are uncontrollable and
-    ``n - rank([A - lam I; C])`` unobservable; the larger of the two is dropped (for the
-    models here the uncontrollable and unobservable sets do not overlap within one cluster).
+    For an eigenvalue ``lam`` (a cluster of equal eigenvalues), ``n - rank([A - lam I, B])``
+    copies are uncontrollable and ``n - rank([A - lam I; C])`` unobservable; the larger of
+    the two counts is dropped (for the models here the uncontrollable and unobservable
+    directions of one cluster do not overlap). Ranks are taken on the balanced realisation
+    with the relative tolerance ``rtol``.
     """
     A, B, C, _ = balanced(model.A, model.B[:, [input_index]], model.C[[output_index], :])
     n = A.shape[0]
