@@ -64,12 +64,11 @@ class SecondOrderLowPass:
     def reset(self, value: float = 0.0) -> None:
         """Clear the state so that a constant input ``value`` gives output ``value`` at once."""
         v = float(value)
-        b0, b1, b2 = self.b
+        _, b1, b2 = self.b
         _, a1, a2 = self.a
-        # steady state of the DF2T recursion with input = output = v
+        # steady state of the DF2T recursion with input = output = v (unity DC gain)
         self._z2 = (b2 - a2) * v
         self._z1 = (b1 - a1) * v + self._z2
-        _ = b0
 
     def step(self, value: float) -> float:
         """Filter one sample and return the output."""
