@@ -16,8 +16,8 @@ import yaml
 
 from pwa_plant.pwa import PiecewiseAffine1D
 
-__all__ = ['DIODE_RANGE', 'Datasheet', 'DiodePolynomial', 'PeakValley', 'load_datasheet',
-           'load_kappa', 'load_pwa_diode', 'peak_valley', 'diode_model']
+__all__ = ['DIODE_MODELS', 'DIODE_RANGE', 'Datasheet', 'DiodePolynomial', 'PeakValley',
+           'load_datasheet', 'load_kappa', 'load_pwa_diode', 'peak_valley', 'diode_model']
 
 DIODE_RANGE = (0.0, 0.5)   # V: the range the characteristic was identified on (A.4, B.4)
 
@@ -66,17 +66,29 @@ class DiodePolynomial:
         return np.polyval(self._dp, v)
 
 
-def load_pwa_diode(printed: bool = False) -> PiecewiseAffine1D:
+def load_pwa_diode(printed: bool = False, continuous: bool = False) -> PiecewiseAffine1D:
     """The four-cell PWA characteristic of Table B.6 (``data/diode_pwa_table_b6.yaml``).
 
     Parameters
     ----------
     printed : bool
-        ``False`` (default): with the cell II offset fixed to 0.0048 A (continuous).
-        ``True``: exactly as printed (d_II = 0.048 A, jumps by 43 mA at W1).
+        ``False`` (default): with the cell II offset fixed to 0.0048 A (cells meet within
+        0.06 mA). ``True``: exactly as printed (d_II = 0.048 A, jumps by 43 mA at W1).
+    continuous : bool
+        ``True``: the fixed cells with the breaks moved to where neighbouring lines meet
+        (``PiecewiseAffine1D.from_cells``: 0.0413, 0.3259, 0.4352 V, within 1 mV of the
+        printed W1..W3), so the characteristic is exactly continuous. On the fast circuits
+        (reference, V.1) the small jumps of Table B.6 can make the closed-loop flow slide
+        along a face, which the exact PWA simulation stops at; this variant cannot.
     """
     d = _load_yaml('diode_pwa_table_b6.yaml')
     offsets = d['printed_offsets'] if printed else d['offsets']
+    if continuous:
+        if printed:
+            raise ValueError('load_pwa_diode: the printed table has no continuous variant '
+                             '(cell II offset 0.048 A puts its break beyond W2)')
+        return PiecewiseAffine1D.from_cells(tuple(d['slopes']), tuple(offsets),
+                                            tuple(d['names']))
     return PiecewiseAffine1D(tuple(d['breaks']), tuple(d['slopes']), tuple(offsets),
                              tuple(d['names']))
 
@@ -89,13 +101,19 @@ def load_kappa(name: str = 'identified') -> DiodePolynomial:
     return DiodePolynomial(tuple(d[name]['kappa']))
 
 
+DIODE_MODELS = ('polynomial', 'pwa', 'pwa_continuous')
+
+
 def diode_model(kind: str = 'polynomial'):
-    """``'polynomial'`` (the identified (2.7), the default full-order model) or ``'pwa'``."""
+    """``'polynomial'`` (the identified (2.7), the default full-order model), ``'pwa'``
+    (Table B.6, d_II fixed) or ``'pwa_continuous'`` (:func:`load_pwa_diode` ``continuous``)."""
     if kind == 'polynomial':
         return load_kappa()
     if kind == 'pwa':
         return load_pwa_diode()
-    raise ValueError(f"diode_model: kind must be 'polynomial' or 'pwa', got {kind!r}")
+    if kind == 'pwa_continuous':
+        return load_pwa_diode(continuous=True)
+    raise ValueError(f'diode_model: kind must be one of {DIODE_MODELS}, got {kind!r}')
 
 
 @dataclass(frozen=True)

@@ -29,6 +29,7 @@ from pwa_plant.node import PlantNode
 from pwa_plant.node_params import Param, ParamTable
 from pwa_plant.topics_base import RunState, encode_cdr
 
+from .diode import DIODE_MODELS
 from .rig import RIG_SOURCES, DiodeRig, RigSettings
 from .topics import CLOCK_TOPIC, COMMAND_FIELDS_READ, MEASUREMENT, RUN_STATUS
 
@@ -40,8 +41,8 @@ PARAMS = ParamTable('diode_rig', (
     Param('circuit', _D.circuit, '', 'component set (data/components.yaml)',
           choices=('reference', 'experimental', 'V.1', 'V.2', 'V.3'),
           source='Tables A.1, A.4'),
-    Param('model', _D.model, '', 'diode model: identified polynomial (2.7) or PWA Table B.6',
-          choices=('polynomial', 'pwa')),
+    Param('model', _D.model, '', 'diode model: identified polynomial (2.7), PWA Table B.6 '
+          '(pwa), or its exactly continuous variant (pwa_continuous)', choices=DIODE_MODELS),
     Param('source', _D.source, '', "input: 'command' (closed loop with the controller node), "
           "'pulse' or 'sine' (open loop)", choices=RIG_SOURCES),
     Param('reference', _D.reference, 'V', 'closed loop: pulse amplitude of r',
@@ -151,18 +152,29 @@ class DiodeRigNode(PlantNode):
             self.pub_clock.publish(self._clock)
         self.pub_meas.publish(encode_cdr(MEASUREMENT, s.measurement()))
 
+    def _model_failed(self, exc: Exception) -> None:
+        self._finish(RunState.ABORTED, f'the circuit model failed at step {self.stepper.k} '
+                                       f'(t = {self.stepper.t:g} s): {exc}')
+
     def on_command(self, msg: bytes) -> None:
         """Command of step k (closed loop only; open loop has no command input)."""
         if not self.rig.closed_loop:
             if self.state == 'running':
                 self.faults('unexpected', 'command received while running open loop')
             return
-        super().on_command(msg)
+        try:
+            super().on_command(msg)
+        except (RuntimeError, ValueError) as exc:   # solver failure, PWA sliding, bad u
+            self._model_failed(exc)
 
     def _open_loop_burst(self, now: float) -> None:
         s = self.stepper
         for _ in range(self.p['open_loop_burst']):
-            s.on_command(s.k, 0.0)       # the rig applies its own source, u is ignored
+            try:
+                s.on_command(s.k, 0.0)   # the rig applies its own source, u is ignored
+            except (RuntimeError, ValueError) as exc:
+                self._model_failed(exc)
+                return
             self._t_progress = now
             if s.done:
                 self._finish(RunState.DONE, '')

@@ -109,7 +109,12 @@ class PWAPlant:
 
     def __init__(self, circuit: CircuitParams, diode: PiecewiseAffine1D | None = None,
                  x0=(0.0, 0.0)):
+        self.circuit = circuit
         self.system = diode_pwa_circuit(circuit, diode)
+        # fastest growth of any cell (cell II's negative resistance): exp(rate * dt) must
+        # stay representable for the exact step
+        self.max_growth = max(float(np.max(np.linalg.eigvals(c.A).real))
+                              for c in self.system.cells)
         self.reset(x0)
 
     def reset(self, x0=(0.0, 0.0)) -> None:
@@ -123,6 +128,12 @@ class PWAPlant:
     def step(self, u: float, dt: float) -> np.ndarray:
         if not np.isfinite(u):
             raise ValueError(f'PWAPlant.step: input u = {u!r} V is not finite')
+        if self.max_growth * dt > 300.0:
+            raise ValueError(
+                f'PWAPlant.step: circuit {self.circuit.name or "(unnamed)"} has a cell growing '
+                f'like exp({self.max_growth:.3g} t); an exact step of dt = {dt:g} s overflows. '
+                'Use a slower circuit (V.2, V.3) or the polynomial model for the nanosecond '
+                'circuits')
         x = self._st.step(np.array([u]), dt)
         if self._st.outcome != 'ok':
             raise RuntimeError(f'PWAPlant.step: {self._st.message}')

@@ -27,7 +27,7 @@ import numpy as np
 
 from .circuit import CircuitPlant, load_circuit
 from .closed_loop import reference_pulse
-from .diode import diode_model
+from .diode import DIODE_MODELS, diode_model
 from .experiments import pulse_train
 
 __all__ = ['RIG_SOURCES', 'DiodeRig', 'RigSettings']
@@ -40,7 +40,7 @@ class RigSettings:
     """Settings of :class:`DiodeRig` (the node's parameters, same names)."""
 
     circuit: str = 'V.3'            # component set, data/components.yaml
-    model: str = 'polynomial'       # 'polynomial' (identified, (2.7)) or 'pwa' (Table B.6)
+    model: str = 'polynomial'       # diode.DIODE_MODELS: identified (2.7), Table B.6, continuous
     source: str = 'command'         # one of RIG_SOURCES
     reference: float = 0.2          # V, pulse amplitude of r (Table B.5: 0.025, 0.2, 0.5)
     reference_width: float = 0.5    # 1, Table B.5
@@ -75,13 +75,13 @@ class DiodeRig:
         s = settings
         self.settings = s
         circuit = load_circuit(s.circuit)
-        if s.model == 'pwa':
-            from .pwa_model import PWAPlant
-            self.plant = PWAPlant(circuit)
-        elif s.model == 'polynomial':
+        if s.model not in DIODE_MODELS:
+            raise ValueError(f'DiodeRig: model = {s.model!r}; one of {DIODE_MODELS}')
+        if s.model == 'polynomial':
             self.plant = CircuitPlant(circuit, diode_model('polynomial'))
         else:
-            raise ValueError(f"DiodeRig: model = {s.model!r}; 'polynomial' or 'pwa'")
+            from .pwa_model import PWAPlant
+            self.plant = PWAPlant(circuit, diode_model(s.model))
         self.circuit = circuit
         self._ref = reference_pulse(s.reference, s.reference_width, s.reference_period)
         if s.source == 'pulse':

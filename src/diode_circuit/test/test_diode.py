@@ -68,3 +68,13 @@ def test_polynomial_not_through_origin_refused():
         DiodePolynomial((0.1, -1.0))
     with pytest.raises(ValueError, match='kind'):
         diode_model('spline')
+
+
+def test_continuous_variant_meets_exactly_near_the_printed_breaks():
+    h = load_pwa_diode(continuous=True)
+    assert h.max_jump()[0] < 1e-15
+    np.testing.assert_allclose(h.breaks, (0.0411, 0.3252, 0.4342), atol=1.1e-3)
+    v = np.linspace(0.0, 0.5, 1001)
+    assert np.max(np.abs(h(v) - load_pwa_diode()(v))) < 0.1e-3
+    with pytest.raises(ValueError, match='printed'):
+        load_pwa_diode(printed=True, continuous=True)

@@ -106,3 +106,9 @@ def test_shifted_system_is_the_one_of_issue_6():
         np.testing.assert_allclose(a.G, b.G, atol=1e-12)
     with pytest.raises(ValueError, match='x_star has 2'):
         shift_to_equilibrium(s, [0.1, 0.2])
+
+
+def test_pwa_plant_refuses_the_nanosecond_circuits():
+    plant = PWAPlant(load_circuit('V.1'))
+    with pytest.raises(ValueError, match=r'circuit V.1 has a cell growing like exp\(1.11e\+09'):
+        plant.step(1.0, 5e-4)
