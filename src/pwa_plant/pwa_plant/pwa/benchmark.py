@@ -144,15 +144,13 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
     scale = np.max(np.abs(reference), axis=0) if atol_scale is None else \
         np.asarray(atol_scale, float)
     scale = np.where(scale > 0, scale, 1.0)
-    pwa_t, pwa = _timed(lambda: simulate_pwa(system, x0, u, dt=dt, n_steps=n), repeats)
+    pwa = simulate_pwa(system, x0, u, dt=dt, n_steps=n)
     if pwa.outcome != 'ok':
         raise RuntimeError(f'compare_at_equal_error: PWA run ended early: {pwa.message}')
     e_pwa = trajectory_error(pwa.x, reference, components)
-    say(f'  PWA (bulk): error {e_pwa:.4g}, {pwa_t / t_sim * 1e3:.3g} ms per simulated s')
-    step_t, pwa_s = _timed(lambda: simulate_pwa(system, x0, u, dt=dt, n_steps=n, bulk=False),
-                           repeats)
-    say(f'  PWA (one step at a time): {step_t / t_sim * 1e3:.3g} ms per simulated s, '
-        f'max difference to bulk {np.max(np.abs(pwa_s.x - pwa.x)):.2g}')
+    pwa_s = simulate_pwa(system, x0, u, dt=dt, n_steps=n, bulk=False)
+    say(f'  PWA: error {e_pwa:.4g}; bulk and one-step-at-a-time runs differ by '
+        f'{np.max(np.abs(pwa_s.x - pwa.x)):.2g}')
     rtols = list(rtols) if rtols is not None else [10.0**-k for k in range(1, 12)]
     ladder = []
     chosen = None
@@ -167,10 +165,25 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
     if chosen is None:
         raise RuntimeError('compare_at_equal_error: no tolerance on the ladder reached the '
                            f'PWA error {e_pwa:.3g}')
-    nl_t, x_nl = _timed(lambda: nonlinear_zoh(rhs, x0, u, dt, rtol=chosen,
-                                              atol=chosen * scale, method=method), repeats)
+    runs = {
+        'pwa': lambda: simulate_pwa(system, x0, u, dt=dt, n_steps=n),
+        'step': lambda: simulate_pwa(system, x0, u, dt=dt, n_steps=n, bulk=False),
+        'nl': lambda: nonlinear_zoh(rhs, x0, u, dt, rtol=chosen, atol=chosen * scale,
+                                    method=method),
+        'rk4': lambda: rk4_zoh(rhs, x0, u, dt),
+    }
+    # timings interleaved (every method once per round, best round each), so a change of
+    # machine load between the methods does not bias the ratios
+    best = {k: np.inf for k in runs}
+    results = {}
+    for _ in range(max(1, repeats)):
+        for k, fn in runs.items():
+            t0 = time.perf_counter()
+            results[k] = fn()
+            best[k] = min(best[k], time.perf_counter() - t0)
+    pwa_t, step_t, nl_t, rk_t = best['pwa'], best['step'], best['nl'], best['rk4']
+    x_nl, x_rk = results['nl'], results['rk4']
     ladder[-1].append(nl_t / t_sim)
-    rk_t, x_rk = _timed(lambda: rk4_zoh(rhs, x0, u, dt), repeats)
     out = {
         'n_steps': n, 't_sim': t_sim, 'dt': dt,
         'pwa_cost': pwa_t / t_sim, 'pwa_cost_per_step': pwa_t / n,
@@ -185,9 +198,10 @@ def compare_at_equal_error(system: PWASystem, rhs: Callable, x0, u, dt: float, *
         'speedup_stepwise': nl_t / step_t, 'speedup_stepwise_vs_rk4': rk_t / step_t,
         'ladder': ladder,
     }
-    say(f'  solve_ivp at equal error: rtol {chosen:g}, {out["nl_cost"] * 1e3:.3g} ms per '
-        f'simulated s; speedup {out["speedup"]:.3g}; RK4 (1 step/sample) error '
-        f'{out["rk4_error"]:.3g}, {out["rk4_cost"] * 1e3:.3g} ms/s')
+    say(f'  ms per simulated s: PWA bulk {out["pwa_cost"] * 1e3:.3g}, PWA stepwise '
+        f'{out["pwa_step_cost"] * 1e3:.3g}, solve_ivp (rtol {chosen:g}) '
+        f'{out["nl_cost"] * 1e3:.3g}, RK4 {out["rk4_cost"] * 1e3:.3g} (error '
+        f'{out["rk4_error"]:.3g}); speedup {out["speedup"]:.3g}')
     return out
 
 
@@ -235,9 +249,9 @@ def compare_free_run(system: PWASystem, rhs: Callable, x0, u_of_t: Callable, t_e
     costs = {h: _timed(lambda h=h: pwa_run(h), repeats)[0] for h in pwa_dts
              if errs[h] <= 1.1 * floor}
     h_best = min(costs, key=costs.get)
-    pwa_t, xp = _timed(lambda: pwa_run(h_best), repeats)
+    xp = pwa_run(h_best)
     e_pwa = trajectory_error(xp, ref, components)
-    say(f'  free run PWA: dt {h_best:g} s, error {e_pwa:.4g}, {pwa_t / t_end * 1e3:.3g} ms/s')
+    say(f'  free run PWA: dt {h_best:g} s, error {e_pwa:.4g}')
     chosen = None
     for rt in (rtols or [10.0**-k for k in range(1, 12)]):
         if trajectory_error(nl(rt, rt * scale), ref, components) <= e_pwa:
@@ -245,13 +259,18 @@ def compare_free_run(system: PWASystem, rhs: Callable, x0, u_of_t: Callable, t_e
             break
     if chosen is None:
         raise RuntimeError('compare_free_run: no tolerance reached the PWA error')
-    nl_t, xn = _timed(lambda: nl(chosen, chosen * scale), repeats)
+    pwa_t = nl_t = np.inf
+    for _ in range(max(1, repeats)):      # interleaved, as in compare_at_equal_error
+        pwa_t = min(pwa_t, _timed(lambda: pwa_run(h_best), 1)[0])
+        t_nl, xn = _timed(lambda: nl(chosen, chosen * scale), 1)
+        nl_t = min(nl_t, t_nl)
     out = {'pwa_dt': h_best, 'pwa_cost': pwa_t / t_end, 'pwa_error': e_pwa,
            'nl_rtol': chosen, 'nl_cost': nl_t / t_end,
            'nl_error': trajectory_error(xn, ref, components),
            'speedup': nl_t / pwa_t}
-    say(f'  free run solve_ivp: rtol {chosen:g}, error {out["nl_error"]:.4g}, '
-        f'{out["nl_cost"] * 1e3:.3g} ms/s; speedup {out["speedup"]:.3g}')
+    say(f'  free run solve_ivp: rtol {chosen:g}, error {out["nl_error"]:.4g}; ms per '
+        f'simulated s: PWA {out["pwa_cost"] * 1e3:.3g}, solve_ivp {out["nl_cost"] * 1e3:.3g}; '
+        f'speedup {out["speedup"]:.3g}')
     return out
 
 
