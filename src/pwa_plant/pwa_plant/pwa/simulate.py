@@ -532,7 +532,7 @@ class PWAStepper:
             return 0.0, x
         n_sub = max(self.n_sub, int(np.ceil(2.0 * h * self._anorm[q])))
         s = h / n_sub
-        P, Gam, gam = self._blocks(q, s, cache=False)
+        P, Gam, gam = self._blocks(q, s)      # cached: s repeats for full-length steps
         b = cell.B @ u + cell.f
         t_prev = 0.0
         for k in range(1, n_sub + 1):
