@@ -234,3 +234,35 @@ def test_stiff_excursion_within_one_step_is_caught():
     assert [(p, q) for _, p, q in st.switches] == [('A', 'B')]
     assert_allclose(st.switches[0][0], t_cross, rtol=1e-9)
     assert_allclose(st.x, [np.exp(-1000 * t_cross), np.exp(-10 * t_cross)], rtol=1e-8)
+
+
+def test_badly_scaled_states_give_the_same_trajectory():
+    # the MSD with its velocity in units 1e7 times smaller (as pressures in Pa sit next to
+    # positions in m): same trajectory, same switches; ||A||_1 grows 1e7-fold, the balanced
+    # norm used for the sub-steps does not
+    from pwa_plant.pwa.simulate import expm_small
+
+    base = msd_pwa()
+    T = np.diag([1.0, 1e7])
+    Ti = np.linalg.inv(T)
+    cells = []
+    for c in base.cells:
+        G = c.G.copy()
+        G[:, :2] = G[:, :2] @ Ti
+        cells.append(Cell(c.name, G, T @ c.A @ Ti, T @ c.B, T @ c.f))
+    scaled = PWASystem(cells, 2, 1)
+    t = 5e-4 * np.arange(4000)
+    u = (25 * np.sin(2 * np.pi * 0.8 * t))[:, None]
+    for bulk in (True, False):
+        a = simulate_pwa(base, [0.0, 0.0], u, dt=5e-4, n_steps=len(u), bulk=bulk)
+        b = simulate_pwa(scaled, [0.0, 0.0], u, dt=5e-4, n_steps=len(u), bulk=bulk)
+        assert len(a.switches) >= 4
+        assert_allclose(b.x @ Ti.T, a.x, rtol=0, atol=1e-10)
+        assert_allclose([s for s, *_ in b.switches], [s for s, *_ in a.switches], atol=1e-11)
+    M = np.zeros((4, 4))
+    M[:2, :2] = cells[2].A
+    M[:2, 2] = cells[2].B[:, 0]
+    M[:2, 3] = cells[2].f
+    E, E_ref = expm_small(M * 5e-4), expm(M * 5e-4)
+    row = np.abs(E_ref).max(axis=1)
+    assert np.all(np.abs(E - E_ref).max(axis=1) <= 1e-13 * row)

@@ -8,7 +8,8 @@ cell costs one small matrix-vector product.
 
 A step that would leave the cell is cut at the first face crossing. A step is suspect when
 its end point lies outside the cell, or when a face heads out at the start and back in at
-the end (an out-and-back excursion; on non-stiff steps, ``||A|| h <= 1``, a cubic Hermite
+the end (an out-and-back excursion; on non-stiff steps, ``||A|| h <= 1`` with ``A``
+diagonally balanced so the measure is free of units, a cubic Hermite
 model of the face function must also come near zero). A suspect step is walked on a
 sub-grid of the exact solution (one cached exponential, ``||A|| s <= 1/2``); in the first
 sub-interval where a face goes negative the exact solution is a Taylor polynomial, and the
@@ -40,6 +41,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.linalg import matrix_balance
 from scipy.optimize import brentq
 from scipy.signal import lfilter
 
@@ -116,27 +118,41 @@ _ONE = np.ones(1)
 
 
 def expm_small(M: np.ndarray) -> np.ndarray:
-    """Matrix exponential of a small matrix: Taylor series with scaling and squaring.
+    """Matrix exponential of a small matrix: balancing, Taylor series, scaling and squaring.
 
-    ``M`` is scaled by ``2^-s`` to 1-norm <= 1/2, where the series converges to rounding in
-    at most 20 terms, and the result squared ``s`` times. numpy only: scipy's
-    ``scipy.linalg.expm`` (the reference in the tests, agreement ~1e-14) calls a threaded
-    BLAS that, on a loaded machine, costs ~100x more per call for these tiny matrices.
+    ``M`` is first balanced by a diagonal similarity ``D^-1 M D`` (LAPACK ``gebal`` via
+    ``scipy.linalg.matrix_balance``; the models here mix pressures of 1e7 Pa with
+    positions of 0.1 m), scaled by ``2^-s`` to 1-norm <= 1/2, where the series converges to
+    rounding in at most 20 terms, squared ``s`` times and transformed back. numpy only
+    otherwise: ``scipy.linalg.expm`` (the reference in the tests, agreement ~1e-15) calls a
+    threaded BLAS that, on a loaded machine, costs ~100x more per call for these tiny
+    matrices.
     """
     M = np.asarray(M, dtype=float)
-    nrm = float(np.abs(M).sum(axis=0).max()) if M.size else 0.0
+    if not M.size:
+        return np.eye(len(M))
+    Bm, T = matrix_balance(M, permute=False)
+    d = np.diag(T)
+    nrm = float(np.abs(Bm).sum(axis=0).max())
     sq = max(0, int(np.ceil(np.log2(nrm / 0.5)))) if nrm > 0.5 else 0
-    A = M / 2.0**sq
+    A = Bm / 2.0**sq
     E = np.eye(len(M)) + A
-    T = A
+    P = A
     for k in range(2, 21):
-        T = T @ A / k
-        E = E + T
-        if np.abs(T).max() <= 1e-17 * np.abs(E).max():
+        P = P @ A / k
+        E = E + P
+        if np.abs(P).max() <= 1e-17 * np.abs(E).max():
             break
     for _ in range(sq):
         E = E @ E
-    return E
+    return E * d[:, None] / d[None, :]
+
+
+def _balanced_norm(A: np.ndarray) -> float:
+    """1-norm of ``A`` after diagonal balancing: the scale-free size of the dynamics."""
+    if not A.size:
+        return 0.0
+    return float(np.abs(matrix_balance(A, permute=False)[0]).sum(axis=0).max())
 
 
 def _fmt(v) -> str:
@@ -255,7 +271,7 @@ class PWAStepper:
         # the end-point derivative test for excursions stays meaningful
         self._omega = [float(np.max(np.abs(np.linalg.eigvals(c.A).imag), initial=0.0))
                        for c in system.cells]
-        self._anorm = [float(np.linalg.norm(c.A, 1)) for c in system.cells]
+        self._anorm = [_balanced_norm(c.A) for c in system.cells]
         self._udep = [bool(np.any(c.G[:, system.n_x:-1])) for c in system.cells]
         # face rates: d/dt (Gx x) = GA x + GB u + Gf inside the cell
         self._rates = [(Gx @ c.A, Gx @ c.B, Gx @ c.f)
@@ -517,9 +533,9 @@ class PWAStepper:
         ``q``; ``None`` if it stays.
 
         The exact in-cell solution is walked on a sub-grid (one cached exponential of the
-        sub-step, ``||A|| s <= 1/2``, at least ``n_sub`` points). In the first sub-interval
-        where a face goes negative the solution is its Taylor series about the left point,
-        ``x(s) = sum_j c_j s^j`` with ``c_0 = x``, ``c_1 = A x + B u + f``,
+        sub-step, ``||A|| s <= 1/2`` with ``A`` balanced, at least ``n_sub`` points). In the
+        first sub-interval where a face goes negative the solution is its Taylor series about
+        the left point, ``x(s) = sum_j c_j s^j`` with ``c_0 = x``, ``c_1 = A x + B u + f``,
         ``c_j = A c_{j-1} / j`` (to machine precision, as ``||A|| s <= 1/2``), and the crossing
         of each face is the root of a polynomial, found by brentq.
         """
@@ -540,14 +556,10 @@ class PWAStepper:
             vn = Gx @ xn + c0
             out = np.flatnonzero(vn < -_tolerance(Gx, xn, c0))
             if out.size:
+                # ||A|| s <= 1/2 in the balanced basis: 25 terms are exact to rounding
                 coef = [x, cell.A @ x + b]
-                j = 2
-                while j < 40:
-                    nxt = cell.A @ coef[-1] / j
-                    coef.append(nxt)
-                    if np.max(np.abs(nxt)) * s**j <= 1e-18 * (np.max(np.abs(x)) + 1e-300):
-                        break
-                    j += 1
+                for j in range(2, 26):
+                    coef.append(cell.A @ coef[-1] / j)
                 C = np.array(coef[::-1])          # highest power first, for polyval
                 roots = []
                 for i in out:
