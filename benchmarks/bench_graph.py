@@ -12,6 +12,11 @@ with lag 0 and lag 1.
     source .venv/bin/activate && source install/setup.bash
     python benchmarks/bench_graph.py [--t-end 13] [--only processes,composed]
 
+Settings: processes (the default graph, recorder on), composed (one process, one loop),
+processes-clock20 (/clock every 20th step), processes-lag1 (supervisor one step behind),
+processes-executor / composed-executor (rclpy's SingleThreadedExecutor instead of the
+wait-set loop).
+
 Needs a built workspace. Numbers depend on the machine and its load: the figures in the
 report were taken on the project's 2-core VM with other jobs running.
 """
@@ -28,13 +33,13 @@ import tempfile
 import time
 from pathlib import Path
 
-SETTINGS = {
+SETTINGS = {   # id: launcher options
     'processes': [],
     'composed': ['--composed'],
-    'processes, clock every 20 steps': ['--clock-every', '20'],
-    'processes, supervisor lag 1': ['--supervisor-lag', '1'],
-    'processes, executor spin': ['--spin', 'executor'],
-    'composed, executor spin': ['--composed', '--spin', 'executor'],
+    'processes-clock20': ['--clock-every', '20'],
+    'processes-lag1': ['--supervisor-lag', '1'],
+    'processes-executor': ['--spin', 'executor'],
+    'composed-executor': ['--composed', '--spin', 'executor'],
 }
 
 _SPIN = re.compile(r'\[(\w+)\]: spin \((\w+)\): ([\d.]+) s total, wait ([\d.]+) s, take '
@@ -76,7 +81,7 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--t-end', type=float, default=13.0, help='simulated seconds per run')
-    ap.add_argument('--only', default='', help='comma-separated setting names (substrings)')
+    ap.add_argument('--only', default='', help=f'comma-separated setting ids of {list(SETTINGS)}')
     ap.add_argument('--json', type=Path, default=None)
     a = ap.parse_args(argv)
     from mode_switch.scenarios import run_scenario
@@ -93,8 +98,11 @@ def main(argv: list[str] | None = None) -> int:
     print(f'in-process loop: RTF {results["in-process loop (no ROS)"]["real_time_factor"]:.2f}',
           flush=True)
     wanted = [w.strip() for w in a.only.split(',') if w.strip()]
+    unknown = set(wanted) - set(SETTINGS)
+    if unknown:
+        ap.error(f'unknown settings {sorted(unknown)}; known: {list(SETTINGS)}')
     for name, args in SETTINGS.items():
-        if wanted and not any(w in name for w in wanted):
+        if wanted and name not in wanted:
             continue
         with tempfile.TemporaryDirectory() as tmp:
             print(f'{name} ...', flush=True)
