@@ -178,8 +178,10 @@ def test_stribeck_fit_provenance_and_sweep():
     assert fit.rms < 8.0
     sweep = stribeck_sweep(PC, [0.11, 0.12, 0.14, 0.2, 0.3, 0.5], max_time=1.0)
     assert np.all(sweep.v[:6] > 0) and np.all(sweep.v[6:] < 0)
-    # the measured friction is the model's (C.11) at the measured velocities ...
-    np.testing.assert_allclose(sweep.f, stribeck(sweep.v, PC.stribeck), atol=6.0)
+    # the measured friction is the model's (C.11) at the measured velocities (in the
+    # Stribeck dip, |v| ~ 0.02 m/s, the negative slope makes the rod judder: less exact) ...
+    err_pts = np.abs(sweep.f - stribeck(sweep.v, PC.stribeck))
+    assert np.median(err_pts) < 1.0 and err_pts.max() < 15.0
     # ... and the fitted curve follows it over the measured range
     v = np.linspace(np.abs(sweep.v).min(), np.abs(sweep.v).max(), 50)
     err = np.abs(stribeck(v, sweep.fit.params) - stribeck(v, PC.stribeck))
@@ -214,14 +216,18 @@ def test_valve_update_is_the_exact_second_order_response():
 
 
 def test_kernel_friction_matches_c11_and_its_slope():
-    from pwa_plant.hydraulics.kernels import make_friction
-    fric, jslope = make_friction(P)
+    from pwa_plant.hydraulics.kernels import make_friction, make_jslope, make_pwa_jslope
+    fric, jslope = make_friction(P), make_jslope(P)
     v = np.concatenate([-np.geomspace(0.3, 1e-4, 40), [0.0], np.geomspace(1e-4, 0.3, 40)])
     np.testing.assert_allclose([fric(w) for w in v], stribeck(v, P.stribeck), rtol=1e-12,
                                atol=1e-12)
-    # outside the band the J slope is the derivative of (C.11); inside it the maximum
+    # without a reversal the J slope is the steeper exact slope of (C.11) at either end
     s = P.stribeck
-    for w in (0.08, -0.12, 0.25):
-        num = (float(stribeck(w + 1e-7, s)) - float(stribeck(w - 1e-7, s))) / 2e-7
-        assert jslope(w) == pytest.approx(num, rel=1e-5)
-    assert jslope(0.001) == pytest.approx(s.gamma * s.f_s + s.sigma)
+    for w in (0.08, -0.12, 0.25, 0.003):
+        num = (float(stribeck(w + 1e-8, s)) - float(stribeck(w - 1e-8, s))) / 2e-8
+        assert jslope(w, w) == pytest.approx(num, rel=1e-5)
+    assert jslope(0.003, 0.08) == pytest.approx(jslope(0.003, 0.003))
+    # a predicted reversal: the maximum slope, at v = 0
+    assert jslope(0.01, -0.01) == pytest.approx(s.gamma * s.f_s + s.sigma)
+    pj = make_pwa_jslope(P)
+    assert pj(0.1, 0.1) == 1105.0 and pj(0.01, -0.01) == max(P.stribeck_k_w)

@@ -205,3 +205,59 @@ def test_sensor_ranges_saturate_and_are_counted():
         SensorConfig(ranges=((0, 1), (0, 1), (1, 0), (0, 1), (0, 1), (0, 1), (0, 1)))
     with pytest.raises(ValueError, match='unknown channel'):
         SensorConfig.rig(pressure=1.0)
+
+
+def _reference_full_order(p, u, w0):
+    """(C.1)-(C.11) written out again, independently of the kernels, for solve_ivp."""
+    from pwa_plant.hydraulics import stribeck
+    reg2 = p.dp_reg ** 2
+
+    def sroot(d):
+        return d / (d * d + reg2) ** 0.25
+
+    def f(t, s):
+        nu, nud, p_a, p_b, x, v = s
+        z = p.deadzone(nu)
+        if z > 0:
+            q_a, q_b = z * p.K * sroot(p.P_S - p_a), z * p.K * sroot(p_b - p.P_T)
+        else:
+            q_a, q_b = z * p.K * sroot(p_a - p.P_T), z * p.K * sroot(p.P_S - p_b)
+        dp_a = p.E / (p.V_A + p.A_A * x) * (q_a - p.A_A * v)
+        dp_b = p.E / (p.V_B + p.A_B * (p.stroke - x)) * (-q_b + p.A_B * v)
+        f_l = p.c_stop * max(x - p.x_s, 0.0)
+        acc = (p_a * p.A_A - p_b * p.A_B - float(stribeck(v, p.stribeck)) - f_l) / p.m
+        return [nud, w0 ** 2 * (u - nu) - 2 * p.valve_zeta * w0 * nud, dp_a, dp_b, v, acc]
+
+    return f
+
+
+def test_full_order_matches_a_radau_reference_through_contact():
+    from scipy.integrate import solve_ivp
+    u = 0.2
+    plant = HydraulicPlant(P, model='full_order', environment='hard_stop', x0={'x': 0.105})
+    s = plant.state
+    f = _reference_full_order(P, u, P.omega0(u))
+    n = 200
+    ref = np.empty((n, 6))
+    ours = np.empty((n, 6))
+    for k in range(n):
+        plant.step(u, DT)
+        ours[k] = plant.state
+        sol = solve_ivp(f, (0.0, DT), s, method='Radau', rtol=1e-9,
+                        atol=[1e-9, 1e-6, 1.0, 1.0, 1e-11, 1e-8])
+        s = sol.y[:, -1]
+        ref[k] = s
+    f_ours = P.c_stop * np.maximum(ours[:, 4] - P.x_s, 0)
+    f_ref = P.c_stop * np.maximum(ref[:, 4] - P.x_s, 0)
+    k0 = int(np.argmax(f_ref > 0))
+    assert f_ref[-1] > 1000                            # well into contact
+    # the rod bounces off the undamped stop (D.14) in both: a zero-force sample after impact
+    assert f_ours[k0] > 300 and f_ours[k0 + 1] == 0.0 and f_ref[k0 + 1] == 0.0
+    # a 2 um lag from the start-up shifts the impact by ~30 us, so the sampled impact forces
+    # differ by up to c v 30 us ~ 200 N; from 3 ms after the impact on they agree to 1 %
+    late = slice(k0 + 6, None)
+    assert np.max(np.abs(f_ours[late] - f_ref[late])) < 0.01 * f_ref[-1]
+    dp = np.abs(ours[:, 2:4] - ref[:, 2:4]).max(axis=1)
+    print(dp[:30].round(), dp[30:].max(), np.abs(ours[:, 4] - ref[:, 4]).max())
+    np.testing.assert_allclose(ours[:, 2:4], ref[:, 2:4], atol=2e4)   # 0.2 bar
+    np.testing.assert_allclose(ours[:, 4], ref[:, 4], atol=1e-5)      # 10 um (start-up)

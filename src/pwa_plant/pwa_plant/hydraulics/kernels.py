@@ -12,8 +12,8 @@ the opening inside the step.
 Jacobian choices (the W of the Rosenbrock-W method; any W keeps ROS2 second order, the
 stiff parts must be in it for stability): the contact springs enter when the rod is within
 ``2 h |x_dot|`` of a stop (so a stage that enters contact is already treated implicitly), and
-the friction slope is its maximum (at zero velocity) while ``|x_dot|`` is below
-``friction_band`` (so a velocity reversal inside a step is treated implicitly).
+the friction slope is that of :func:`make_jslope`: its maximum (at zero velocity) when the
+velocity is predicted to reverse within the step, else the steeper end of the step.
 """
 
 from __future__ import annotations
@@ -22,10 +22,10 @@ import math
 
 from .params import HydraulicParams
 
-__all__ = ['valve_exact', 'make_full_order', 'make_full_order_fast',
-           'make_full_order_antagonist_fast', 'make_reduced_antagonist_fast',
-           'make_reduced', 'make_reduced_fast', 'make_pwa', 'make_pwa_fast', 'make_friction',
-           'GAMMA']
+__all__ = ['valve_exact', 'make_jslope', 'make_pwa_jslope', 'make_friction',
+           'make_full_order', 'make_full_order_fast', 'make_full_order_antagonist_fast',
+           'make_reduced', 'make_reduced_fast', 'make_reduced_antagonist_fast', 'make_pwa',
+           'make_pwa_fast', 'GAMMA']
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2 (Verwer et al. 1999)
 
@@ -55,15 +55,8 @@ def valve_exact(zeta: float):
 
 
 def make_friction(p: HydraulicParams):
-    """``(f(v), J-slope(v))`` of (C.11) as fast closures.
-
-    The J slope is the maximum of ``f'`` (at ``v = 0``: ``gamma F_s + sigma``) inside the
-    band ``|v| < 1.5 chi + 3 / gamma`` where the tanh and the Stribeck dip live, the local
-    slope outside it.
-    """
+    """``f(v)`` of (C.11) as a fast scalar closure."""
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-    slope0 = gamma * fs + sigma
-    band = 1.5 * chi + 3.0 / gamma
     dfs = fs - fc
     inv_chi = 1.0 / chi
     tanh = math.tanh
@@ -75,23 +68,74 @@ def make_friction(p: HydraulicParams):
             a = -a
         return tanh(gamma * v) * (fc + dfs * exp(-(a ** delta))) + sigma * v
 
-    def jslope(v: float) -> float:
-        if -band < v < band:
-            return slope0
-        th = tanh(gamma * v)
-        a = v * inv_chi
+    return friction
+
+
+def make_pwa_jslope(p: HydraulicParams):
+    """The Table C.5 analogue of :func:`make_jslope`: the steepest cell on a reversal, else
+    the steeper of the cells holding ``v`` and ``v_pred``."""
+    lin = p.stribeck_linearised
+    wb, wk = lin.breaks, lin.slopes
+    k_max = max(wk)
+
+    def cell(v):
+        i = 0
+        for b in wb:
+            if v < b:
+                break
+            i += 1
+        return i
+
+    def jslope(v, v_pred):
+        if v * v_pred <= 0.0:
+            return k_max
+        a = wk[cell(v)]
+        b = wk[cell(v_pred)]
+        return a if a > b else b
+
+    return jslope
+
+
+def make_jslope(p: HydraulicParams):
+    """The friction slope for the Jacobian: ``jslope(v, v_pred)``.
+
+    ``v_pred = v + 2 h a`` is where the velocity heads within the step. If it changes sign
+    (a reversal through the steep tanh region), the maximum slope ``gamma F_s + sigma``;
+    otherwise the larger of the exact slopes of (C.11) at both ends (the tanh slope falls
+    monotonically with |v|, so this bounds it along the way).
+    """
+    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
+    dfs = fs - fc
+    inv_chi = 1.0 / chi
+    slope0 = gamma * fs + sigma
+    tanh = math.tanh
+    exp = math.exp
+
+    def exact(w):
+        th = tanh(gamma * w)
+        a = w * inv_chi
         if a < 0.0:
             a = -a
+        if a == 0.0:
+            return slope0
         ad = a ** delta
         e = exp(-ad)
-        return gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
+        return gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / w + sigma
 
-    return friction, jslope
+    def jslope(v, v_pred):
+        if v * v_pred <= 0.0:
+            return slope0
+        a = exact(v)
+        b = exact(v_pred)
+        return a if a > b else b
+
+    return jslope
 
 
 def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """ROS2 substep of the full-order model (C.1)-(C.11) in ``environment``."""
-    friction, jslope = make_friction(p)
+    friction = make_friction(p)
+    jslope = make_jslope(p)
     A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
     V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
     zeta = p.valve_zeta
@@ -180,7 +224,7 @@ def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
         azk = zk if zk >= 0.0 else -zk
         j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
         j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
-        j_vv = -jslope(v) * inv_m
+        j_vv = -jslope(v, v + 2.0 * h * force * inv_m) * inv_m
         jj = [j_aa, -c_a * A_A, j_bb, c_b * A_B, A_A * inv_m, -A_B * inv_m, -k_x * inv_m, j_vv]
         if ant:
             jj[7] = 2.0 * j_vv
@@ -289,7 +333,7 @@ def _reduced_core(p: HydraulicParams, environment: str, flow, dflow, fric, fslop
             f = [v, force * inv_m, f_p]
         if not jac:
             return f, None
-        j_vv = -fslope(v) * inv_m
+        j_vv = -fslope(v, v + 2.0 * h * force * inv_m) * inv_m
         jj = [c4 * (dflow(z, p_l) - C_L), -c4 * A, A * inv_m, -k_x * inv_m,
               2.0 * j_vv if ant else j_vv]
         if ant:
@@ -334,7 +378,7 @@ def make_reduced(p: HydraulicParams, environment: str, f_load: float = 0.0):
         az = z if z >= 0.0 else -z
         return -0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * sqrt(sqrt(q2)))
 
-    fric, fslope = make_friction(p)
+    fric, fslope = make_friction(p), make_jslope(p)
     rhs, solve, dz = _reduced_core(p, environment, flow, dflow, fric, fslope, f_load)
     g0 = GAMMA
 
@@ -355,9 +399,7 @@ def make_pwa(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0
     """Linearly-implicit trapezoidal substep of the PWA model (C.16)-(C.28)."""
     lin = p.stribeck_linearised
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
-    k_max = max(wk)
-    # the J slope near zero velocity: the steepest cell (IV), as make_friction does
-    band = 2.0 * max(abs(wb[2]), abs(wb[3]))
+    fslope = make_pwa_jslope(p)
 
     def fric(v):
         i = 0
@@ -367,24 +409,20 @@ def make_pwa(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0
             i += 1
         return wk[i] * v + wd[i]
 
-    def fslope(v):
-        if -band < v < band:
-            return k_max
-        i = 0
-        for b in wb:
-            if v < b:
-                break
-            i += 1
-        return wk[i]
-
     rhs, solve, dz = _reduced_core(p, environment, pwa_flow.flow, pwa_flow.dq_dp, fric, fslope,
                                    f_load)
 
     def substep(s, u, h):
         z = dz(u)
         f0, j = rhs(s, z, h, True)
-        d = solve(j, f0, 0.5 * h)
-        return [a + h * b for a, b in zip(s, d)]
+        if j[3] == 0.0:      # no contact spring in J: one trapezoidal stage
+            d = solve(j, f0, 0.5 * h)
+            return [a + h * b for a, b in zip(s, d)]
+        g = GAMMA * h        # contact: ROS2 (L-stable), as make_pwa_fast
+        k1 = solve(j, f0, g)
+        f1, _ = rhs([a + h * b for a, b in zip(s, k1)], z, h, False)
+        k2 = solve(j, [a - 2.0 * b for a, b in zip(f1, k1)], g)
+        return [a + h * (1.5 * b + 0.5 * c) for a, b, c in zip(s, k1, k2)]
 
     return substep
 def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
@@ -393,8 +431,6 @@ def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    band = 1.5 * chi + 3.0 / gamma
     A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
     V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
     VBL = V_B + A_B * L
@@ -411,6 +447,7 @@ def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0
     tanh = math.tanh
     exp = math.exp
     vexact = valve_exact(zeta)
+    jslope = make_jslope(p)
 
     def substep(s, u, h, w0):
         nu, nud, p_a, p_b, x, v = s
@@ -424,17 +461,6 @@ def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0
         k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
         if x < ah or x > L - ah:
             k_x += c_end
-        if -band < v < band:
-            fsl = slope0
-        else:
-            th = tanh(gamma * v)
-            a = v * inv_chi
-            if a < 0.0:
-                a = -a
-            ad = a ** delta
-            e = exp(-ad)
-            fsl = gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
-        j_vv = -fsl * inv_m
         j_vx = -k_x * inv_m
         j_va = A_A * inv_m
         j_vb = -A_B * inv_m
@@ -490,6 +516,7 @@ def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0
                 j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
                 j_av = -c_a * A_A
                 j_bv = c_b * A_B
+                j_vv = -jslope(v, v + 2.0 * h * r5) * inv_m
                 da_ = 1.0 - g * j_aa
                 db_ = 1.0 - g * j_bb
                 ia = g * j_va / da_
@@ -525,14 +552,18 @@ def _stops(p: HydraulicParams, environment: str):
 
 
 def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
-    """Flat trapezoidal substep of the PWA model, free or hard stop, ``Q_L = C_q z``."""
+    """Flat substep of the PWA model, free or hard stop, ``Q_L = C_q z``.
+
+    Away from the stops one linearly-implicit trapezoidal stage (exact trapezoid inside a
+    cell); while a contact spring is in the Jacobian, ROS2 with the same Jacobian, since the
+    trapezoid does not damp the under-resolved contact oscillation (its R(inf) = -1).
+    """
     if pwa_flow.include_cqp or not pwa_flow.signed:
         raise ValueError('make_pwa_fast: include_cqp or signed=False need make_pwa')
     lin = p.stribeck_linearised
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
     w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    k_max = max(wk)
-    band = 2.0 * max(abs(wb[2]), abs(wb[3]))
+    jslope = make_pwa_jslope(p)
     cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
     if len(cb) != 4:
         raise ValueError('make_pwa_fast: needs five C_q cells')
@@ -546,6 +577,22 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
     inv_m = 1.0 / p.m
     j_pv = -c4 * A
     j_vp = A * inv_m
+    g0 = GAMMA
+
+    def rhs(x, v, p_l, z):
+        pt = p_l if z > 0.0 else -p_l
+        i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
+        f_p = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+        j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
+             4 if v < w4_ else 5 if v < w5_ else 6)
+        force = p_l * A - wk[j] * v - wd[j] - f_load
+        if stop and x > x_s:
+            force -= c_stop * (x - x_s)
+        if x < 0.0:
+            force -= c_end * x
+        elif x > L:
+            force -= c_end * (x - L)
+        return force * inv_m, f_p, i
 
     def substep(s, u, h):
         x, v, p_l = s
@@ -556,38 +603,31 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
             z = u - beta if u > 0.0 else u + beta
         else:
             z = alpha if u > 0.0 else -alpha
-        if z > 0.0:
-            pt = p_l
-            az = z
-        else:
-            pt = -p_l
-            az = -z
-        i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
-        f_p = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+        az = z if z >= 0.0 else -z
+        r1, r2, i = rhs(x, v, p_l, z)
         j_pp = c4 * (az * ck[i] - C_L)
-        j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
-             4 if v < w4_ else 5 if v < w5_ else 6)
-        force = p_l * A - wk[j] * v - wd[j] - f_load
         ah = 2.0 * h * (v if v >= 0.0 else -v)
-        k_x = 0.0
-        if stop:
-            if x > x_s:
-                force -= c_stop * (x - x_s)
-            if x - x_s + ah > 0.0:
-                k_x = c_stop
-        if x < 0.0:
-            force -= c_end * x
-        elif x > L:
-            force -= c_end * (x - L)
+        k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
         if x < ah or x > L - ah:
             k_x += c_end
-        j_vv = -(k_max if -band < v < band else wk[j]) * inv_m
-        g = 0.5 * h
+        j_vv = -jslope(v, v + 2.0 * h * r1) * inv_m
+        j_vx = -k_x * inv_m
+        g = g0 * h if k_x else 0.5 * h
         dp_ = 1.0 - g * j_pp
-        r1 = force * inv_m
-        dv = (r1 + g * (j_vp * f_p / dp_ - k_x * inv_m * v)) / (
-            1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ - k_x * inv_m))
-        return [x + h * (v + g * dv), v + h * dv, p_l + h * (f_p + g * j_pv * dv) / dp_]
+        lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
+        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
+        k0, k1_, k2 = v + g * dv, dv, (r2 + g * j_pv * dv) / dp_
+        if not k_x:
+            return [x + h * k0, v + h * k1_, p_l + h * k2]
+        # ROS2 second stage
+        a1, a2, _ = rhs(x + h * k0, v + h * k1_, p_l + h * k2, z)
+        q0 = v + h * k1_ - 2.0 * k0
+        q1 = a1 - 2.0 * k1_
+        q2 = a2 - 2.0 * k2
+        dv = (q1 + g * (j_vp * q2 / dp_ + j_vx * q0)) / lhs
+        m0, m1, m2 = q0 + g * dv, dv, (q2 + g * j_pv * dv) / dp_
+        return [x + h * (1.5 * k0 + 0.5 * m0), v + h * (1.5 * k1_ + 0.5 * m1),
+                p_l + h * (1.5 * k2 + 0.5 * m2)]
 
     return substep
 
@@ -597,8 +637,7 @@ def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0)
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    band = 1.5 * chi + 3.0 / gamma
+    jslope = make_jslope(p)
     A, E, V_t, C_L, K, P_S = p.A_bar, p.E, p.V_t, p.C_L, p.K, p.P_S
     c4 = 4.0 * E / V_t
     dz = p.deadzone
@@ -622,17 +661,6 @@ def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0)
         k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
         if x < ah or x > L - ah:
             k_x += c_end
-        if -band < v < band:
-            fsl = slope0
-        else:
-            th = tanh(gamma * v)
-            a = v * inv_chi
-            if a < 0.0:
-                a = -a
-            ad = a ** delta
-            e = exp(-ad)
-            fsl = gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
-        j_vv = -fsl * inv_m
         j_vx = -k_x * inv_m
         k1 = None
         for stage in (0, 1):
@@ -660,6 +688,7 @@ def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0)
             if stage == 0:
                 azk = zk if zk >= 0.0 else -zk
                 j_pp = -c4 * (0.5 * azk * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+                j_vv = -jslope(v, v + 2.0 * h * r1) * inv_m
                 dp_ = 1.0 - g * j_pp
                 lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
             else:
@@ -685,8 +714,7 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    band = 1.5 * chi + 3.0 / gamma
+    jslope = make_jslope(p)
     A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
     V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
     VBL = V_B + A_B * L
@@ -717,17 +745,6 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
         k_x = c_stop if x - x_s + ah > 0.0 else 0.0
         if x < ah or x > L - ah:
             k_x += c_end
-        if -band < v < band:
-            fsl = slope0
-        else:
-            th = tanh(gamma * v)
-            a = v * inv_chi
-            if a < 0.0:
-                a = -a
-            ad = a ** delta
-            e = exp(-ad)
-            fsl = gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
-        j_vv = -2.0 * fsl * inv_m          # both cylinders' friction
         j_vx = -k_x * inv_m
         j_va = A_A * inv_m
         j_vb = -A_B * inv_m
@@ -803,6 +820,7 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
                 j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
                 j_av = -c_a * A_A
                 j_bv = c_b * A_B
+                j_vv = -2.0 * jslope(v, v + 2.0 * h * r5) * inv_m   # both cylinders' friction
                 j_cv = c_c * A_C
                 j_dv = -c_d * A_D
                 da_ = 1.0 - g * j_aa
@@ -846,9 +864,9 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
 
 
 def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: float = 0.0):
-    """Flat substep of the reduced (``pwa_flow=None``, ROS2) or PWA (trapezoid) model coupled
-    to the antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``. Same equations and
-    Jacobian as :func:`make_reduced` / :func:`make_pwa` with ``environment='antagonist'``.
+    """Flat substep of the reduced (``pwa_flow=None``, ROS2) or PWA (trapezoid, ROS2 near a
+    stop) model coupled to the antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``. Same
+    equations and Jacobian as :func:`make_reduced` / :func:`make_pwa` (antagonist).
     """
     pwa = pwa_flow is not None
     if pwa and (pwa_flow.include_cqp or not pwa_flow.signed or len(pwa_flow.cq.breaks) != 4):
@@ -856,13 +874,10 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    band = 1.5 * chi + 3.0 / gamma
+    jslope = make_pwa_jslope(p) if pwa else make_jslope(p)
     lin = p.stribeck_linearised
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
     w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    k_max = max(wk)
-    band_w = 2.0 * max(abs(wb[2]), abs(wb[3]))
     if pwa:
         b0, b1, b2, b3 = pwa_flow.cq.breaks
         ck, cd = pwa_flow.cq.slopes, pwa_flow.cq.offsets
@@ -879,7 +894,7 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
     j_vp = A * inv_m
     j_vc = -A_C * inv_m
     j_vd = A_D * inv_m
-    g0 = 0.5 if pwa else GAMMA
+    g0 = GAMMA
     sqrt = math.sqrt
     tanh = math.tanh
     exp = math.exp
@@ -890,29 +905,16 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
         zk = z * K
         sg = 1.0 if z > 0.0 else -1.0
         az = z if z >= 0.0 else -z
-        g = g0 * h
         ah = 2.0 * h * (v if v >= 0.0 else -v)
         k_x = c_stop if x - x_s + ah > 0.0 else 0.0
         if x < ah or x > L - ah:
             k_x += c_end
-        if pwa:
-            fsl = k_max if -band_w < v < band_w else wk[
-                0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
-                4 if v < w4_ else 5 if v < w5_ else 6]
-        elif -band < v < band:
-            fsl = slope0
-        else:
-            th = tanh(gamma * v)
-            a = v * inv_chi
-            if a < 0.0:
-                a = -a
-            ad = a ** delta
-            e = exp(-ad)
-            fsl = gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / v + sigma
-        j_vv = -2.0 * fsl * inv_m
+        # PWA away from the stops: one trapezoidal stage; otherwise ROS2 (see make_pwa_fast)
+        trap = pwa and not k_x
+        g = 0.5 * h if trap else g0 * h
         j_vx = -k_x * inv_m
         k1 = None
-        for stage in ((0,) if pwa else (0, 1)):
+        for stage in ((0,) if trap else (0, 1)):
             if stage:
                 x_ = x + h * k1[0]
                 v_ = v + h * k1[1]
@@ -961,6 +963,7 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
                     j_pp = c4 * (az * ck[i] - C_L)
                 else:
                     j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+                j_vv = -2.0 * jslope(v, v + 2.0 * h * r1) * inv_m
                 j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
                 j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
                 j_cv = c_c * A_C
@@ -981,7 +984,7 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
                   (r4 + g * j_dv * dv) / dd_)
             if stage == 0:
                 k1 = kk
-        if pwa:
+        if trap:
             return [x + h * k1[0], v + h * k1[1], p_l + h * k1[2], p_c + h * k1[3],
                     p_d + h * k1[4], p_prv]
         return [x + h * (1.5 * k1[0] + 0.5 * kk[0]), v + h * (1.5 * k1[1] + 0.5 * kk[1]),

@@ -125,6 +125,10 @@ class HydraulicPlant:
         ``P_L = 0`` (reduced, PWA); antagonist chambers at the PRV low level and tank.
     substeps : int, optional
         Integration substeps per :meth:`step` (default :data:`DEFAULT_SUBSTEPS`).
+    contact_substeps : int
+        Substeps used instead while the rod moves faster than ``v_impact`` [m/s] within
+        reach of a stop (hard stop, end stops): the contact spring rings at
+        ``sqrt(c / m) ~ 8e3 rad/s``, which the default step would damp numerically.
     load_force : float
         A constant external force [N] against extension, added to the environment's (the
         counter-force of the Stribeck sweep, C.6.3); the force gauge reads it.
@@ -145,7 +149,7 @@ class HydraulicPlant:
                  seed: int = 0, x0: Mapping[str, float] | Sequence[float] | None = None,
                  substeps: int | None = None, on_violation: str = 'warn',
                  pwa_flow: PWAFlow | None = None, load_force: float = 0.0,
-                 prv_setpoint=None):
+                 prv_setpoint=None, contact_substeps: int = 16, v_impact: float = 2e-3):
         if not isinstance(params, HydraulicParams):
             raise ValueError(f'HydraulicPlant: params must be HydraulicParams, got '
                              f'{type(params).__name__}')
@@ -168,6 +172,11 @@ class HydraulicPlant:
         self.sensors = sensors
         self.seed = seed
         self.substeps = substeps
+        if not isinstance(contact_substeps, int) or contact_substeps < 1:
+            raise ValueError(f'HydraulicPlant: contact_substeps must be an int >= 1, got '
+                             f'{contact_substeps!r}')
+        self.contact_substeps = contact_substeps
+        self._v_impact = float(v_impact)
         self.on_violation = on_violation
         load_force = float(load_force)
         if not math.isfinite(load_force):
@@ -205,10 +214,11 @@ class HydraulicPlant:
         else:
             self._kernel = make_pwa_fast(p, env, self.pwa_flow, fl)
         self._free = env == 'free'
+        self._stroke = p.stroke
         self._ix = 4 if self.model == 'full_order' else 0
         self._x_s = p.x_s
         self._c_stop = p.c_stop
-        self._nl_friction = make_friction(p)[0]
+        self._nl_friction = make_friction(p)
         lin = p.stribeck_linearised
         self._fw_breaks = lin.breaks
         self._fw_k = lin.slopes
@@ -284,9 +294,19 @@ class HydraulicPlant:
         self._u = u
         if self._antagonist:
             self._advance_prv(dt)
-        n = self.substeps
-        h = dt / n if n > 1 else dt
         s = self._s
+        n = self.substeps
+        if self.contact_substeps > n:
+            # an impact on a stop within this step: resolve the contact oscillation
+            # (sqrt(c / m) ~ 8e3 rad/s, beyond what DT/2 resolves)
+            x = s[self._ix]
+            v = s[self._ix + 1]
+            reach = 2.0 * dt * (v if v >= 0.0 else -v)
+            if (v > self._v_impact or v < -self._v_impact) and (
+                    (not self._free and x + reach > self._x_s)
+                    or x < reach or x > self._stroke - reach):
+                n = self.contact_substeps
+        h = dt / n if n > 1 else dt
         kernel = self._kernel
         if self.model == 'full_order':
             # peak-hold envelope of |u|: held for valve_envelope_hold, then decays to |u|
