@@ -3,7 +3,14 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy.linalg import expm
 
-from pwa_plant.pwa import Cell, PWAStepper, PWASystem, simulate_pwa, simulate_pwa_ivp
+from pwa_plant.pwa import (
+    Cell,
+    PWAStepper,
+    PWASystem,
+    simulate_pwa,
+    simulate_pwa_ivp,
+    slab_cells,
+)
 from pwa_plant.pwa.examples import A1_SWITCHED, msd_pwa, switched_system
 
 
@@ -266,3 +273,17 @@ def test_badly_scaled_states_give_the_same_trajectory():
     E, E_ref = expm_small(M * 5e-4), expm(M * 5e-4)
     row = np.abs(E_ref).max(axis=1)
     assert np.all(np.abs(E - E_ref).max(axis=1) <= 1e-13 * row)
+
+
+def test_faces_in_m_per_s_next_to_a_state_in_pascal():
+    # x1 ~ 1e7 (a pressure) decays, x2 (a velocity) ramps at 1 m/s through slabs at the
+    # Table C.5 breaks: the switch times must be exact, not blurred by the large x1
+    breaks = [-0.0146, -0.0066, 0.0066, 0.0146]
+    cells = [Cell(str(i), G, [[-1.0, 0.0], [0.0, 0.0]], None, [0.0, 1.0])
+             for i, G in enumerate(slab_cells(breaks, 1, 2))]
+    s = PWASystem(cells, 2, 0)
+    for bulk in (True, False):
+        r = simulate_pwa(s, [1e7, -0.02], dt=1e-3, n_steps=40, bulk=bulk)
+        assert [(a, b) for _, a, b in r.switches] == [('0', '1'), ('1', '2'), ('2', '3'),
+                                                      ('3', '4')]
+        assert_allclose([t for t, *_ in r.switches], np.array(breaks) + 0.02, atol=1e-12)

@@ -108,10 +108,12 @@ def _scaled_faces(system: PWASystem):
     return out
 
 
-def _tolerance(Gx, x, c0) -> np.ndarray:
-    # relative to the size of the terms, so the checks are scale-free (states near 0 work)
-    # (rows have unit normals, so the state's largest entry sets the scale of a face value)
-    return 1e-9 * (np.abs(c0) + np.max(np.abs(x), initial=0.0)) + 1e-300
+def _tolerance(Gx, x, c0, rel: float = 1e-9) -> np.ndarray:
+    """Tolerance of each face value ``Gx x + c0``: ``rel`` times the size of the terms it sums
+    (so a face in m/s is not swamped by a state in Pa, and states near 0 work), plus a
+    rounding floor of ``1e-7 max|x|`` for a component computed from larger ones."""
+    ax = np.abs(x)
+    return rel * (np.abs(c0) + np.abs(Gx) @ ax + 1e-7 * np.max(ax, initial=0.0)) + 1e-300
 
 
 _ONE = np.ones(1)
@@ -203,7 +205,8 @@ def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
     GX, GU, G0, starts, sizes = _stack(system, faces)
     c0 = GU @ u + G0
     vals = GX @ x + c0
-    tol = 1e-7 * (np.abs(c0) + np.max(np.abs(x), initial=0.0)) + 1e-300
+    ax = np.abs(x)
+    tol = 1e-7 * (np.abs(c0) + np.abs(GX) @ ax + 1e-7 * np.max(ax, initial=0.0)) + 1e-300
     if v_exit is not None and slack_time:
         tol = tol + 4.0 * np.abs(GX @ v_exit) * slack_time
     ok = vals >= -tol
@@ -272,6 +275,7 @@ class PWAStepper:
         self._omega = [float(np.max(np.abs(np.linalg.eigvals(c.A).imag), initial=0.0))
                        for c in system.cells]
         self._anorm = [_balanced_norm(c.A) for c in system.cells]
+        self._absGx = [np.abs(f[0]) for f in self._faces]
         self._udep = [bool(np.any(c.G[:, system.n_x:-1])) for c in system.cells]
         # face rates: d/dt (Gx x) = GA x + GB u + Gf inside the cell
         self._rates = [(Gx @ c.A, Gx @ c.B, Gx @ c.f)
@@ -391,7 +395,9 @@ class PWAStepper:
             x1 = r[:nx]
             vals1 = r[nx:nx + m]
             c0 = r[nx + 3 * m:]
-            ok = bool((vals1 >= -1e-9 * (np.abs(c0) + np.abs(x1).max())).all())
+            ax1 = np.abs(x1)
+            tol1 = 1e-9 * (np.abs(c0) + self._absGx[q] @ ax1 + 1e-7 * ax1.max()) + 1e-300
+            ok = bool((vals1 >= -tol1).all())
             if ok and m:
                 # excursion check: a face heading out at the start and back in at the end
                 d0 = r[nx + m:nx + 2 * m]
@@ -479,13 +485,17 @@ class PWAStepper:
             GA, GB, Gf = self._rates[q]
             c0 = U @ Gu.T + g0
             vals = X @ Gx.T + c0
-            tol = 1e-9 * (np.abs(c0) + np.abs(X).max(axis=1, keepdims=True))
+            aX = np.abs(X)
+            tol = 1e-9 * (np.abs(c0) + aX @ np.abs(Gx).T
+                          + 1e-7 * aX.max(axis=1, keepdims=True)) + 1e-300
             bad = np.any(vals < -tol, axis=1)
             Xp = np.vstack([self.x[None, :], X[:-1]])
             if self._udep[q]:
                 # the new input of each sample must keep the start point in the cell
                 v_start = Xp @ Gx.T + c0
-                tol0 = 1e-9 * (np.abs(c0) + np.abs(Xp).max(axis=1, keepdims=True))
+                aXp = np.abs(Xp)
+                tol0 = 1e-9 * (np.abs(c0) + aXp @ np.abs(Gx).T
+                               + 1e-7 * aXp.max(axis=1, keepdims=True)) + 1e-300
                 bad |= np.any(v_start < -tol0, axis=1)
             rb = U @ GB.T + Gf
             d0 = Xp @ GA.T + rb
@@ -762,7 +772,9 @@ def simulate_pwa_ivp(system: PWASystem, x0, u=None, dt: float = 5e-4,
                    if len(te) and te[0] > t]
             if sol.status == 1 and hit:
                 te, ye = min(hit, key=lambda p: p[0])
-                nq, why = next_cell(system, faces, ye, uk, exclude=q)
+                # the event point carries the solver's dense-output error: loosen the faces
+                # by the distance the flow covers in 1e-9 dt
+                nq, why = next_cell(system, faces, ye, uk, exclude=q, slack_time=1e-9 * dt)
                 if nq is None:
                     outcome, t_stop, x = why, te, ye
                     message = f'{why} at t = {te:.6g} s leaving cell {system.names[q]!r}'
