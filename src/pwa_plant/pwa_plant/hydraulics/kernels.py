@@ -101,8 +101,9 @@ def make_jslope(p: HydraulicParams):
 
     ``v_pred = v + 2 h a`` is where the velocity heads within the step. If it changes sign
     (a reversal through the steep tanh region), the maximum slope ``gamma F_s + sigma``;
-    otherwise the larger of the exact slopes of (C.11) at both ends (the tanh slope falls
-    monotonically with |v|, so this bounds it along the way).
+    otherwise the exact slope of (C.11) at the end nearer to zero velocity: the stiff tanh
+    slope falls monotonically with |v|, so this bounds it along the step (elsewhere the slope
+    stays below ~sigma, which is not stiff at these steps).
     """
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
@@ -125,9 +126,9 @@ def make_jslope(p: HydraulicParams):
     def jslope(v, v_pred):
         if v * v_pred <= 0.0:
             return slope0
-        a = exact(v)
-        b = exact(v_pred)
-        return a if a > b else b
+        if v > 0.0:
+            return exact(v if v < v_pred else v_pred)
+        return exact(v if v > v_pred else v_pred)
 
     return jslope
 
@@ -563,7 +564,7 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
     lin = p.stribeck_linearised
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
     w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    jslope = make_pwa_jslope(p)
+    k_max = max(wk)
     cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
     if len(cb) != 4:
         raise ValueError('make_pwa_fast: needs five C_q cells')
@@ -603,14 +604,41 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
             z = u - beta if u > 0.0 else u + beta
         else:
             z = alpha if u > 0.0 else -alpha
-        az = z if z >= 0.0 else -z
-        r1, r2, i = rhs(x, v, p_l, z)
+        if z > 0.0:
+            pt = p_l
+            az = z
+        else:
+            pt = -p_l
+            az = -z
+        i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
+        r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
         j_pp = c4 * (az * ck[i] - C_L)
+        j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
+             4 if v < w4_ else 5 if v < w5_ else 6)
+        force = p_l * A - wk[j] * v - wd[j] - f_load
         ah = 2.0 * h * (v if v >= 0.0 else -v)
-        k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
+        k_x = 0.0
+        if stop:
+            if x > x_s:
+                force -= c_stop * (x - x_s)
+            if x - x_s + ah > 0.0:
+                k_x = c_stop
+        if x < 0.0:
+            force -= c_end * x
+        elif x > L:
+            force -= c_end * (x - L)
         if x < ah or x > L - ah:
             k_x += c_end
-        j_vv = -jslope(v, v + 2.0 * h * r1) * inv_m
+        r1 = force * inv_m
+        # friction slope for J (make_pwa_jslope, inlined)
+        vp = v + 2.0 * h * r1
+        if v * vp <= 0.0:
+            sl = k_max
+        else:
+            j2 = (0 if vp < w0_ else 1 if vp < w1_ else 2 if vp < w2_ else 3 if vp < w3_ else
+                  4 if vp < w4_ else 5 if vp < w5_ else 6)
+            sl = wk[j] if wk[j] > wk[j2] else wk[j2]
+        j_vv = -sl * inv_m
         j_vx = -k_x * inv_m
         g = g0 * h if k_x else 0.5 * h
         dp_ = 1.0 - g * j_pp
