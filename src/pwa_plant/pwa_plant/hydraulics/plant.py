@@ -87,9 +87,6 @@ STATE_NAMES = {
 ANTAGONIST_STATES = ('p_c', 'p_d', 'p_prv')
 DEFAULT_SUBSTEPS = {'full_order': 2, 'reduced': 2, 'pwa': 1}
 
-_G = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2 gamma
-
-
 class RangeViolation(RuntimeWarning):
     """A state left the physical range (reported, never clipped)."""
 
@@ -97,12 +94,6 @@ class RangeViolation(RuntimeWarning):
 def _sroot(dp: float, reg2: float) -> float:
     """Regularised signed square root ``dp / (dp^2 + reg^2)^(1/4)``."""
     return dp / math.sqrt(math.sqrt(dp * dp + reg2))
-
-
-def _sroot_slope(dp: float, reg2: float) -> float:
-    """``d/d(dp)`` of :func:`_sroot`: ``(dp^2/2 + reg^2) / (dp^2 + reg^2)^(5/4)``."""
-    q = dp * dp + reg2
-    return (0.5 * dp * dp + reg2) / (q * math.sqrt(math.sqrt(q)))
 
 
 class HydraulicPlant:
