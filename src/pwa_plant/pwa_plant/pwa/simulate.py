@@ -395,15 +395,17 @@ class PWAStepper:
             x1 = r[:nx]
             vals1 = r[nx:nx + m]
             c0 = r[nx + 3 * m:]
-            ax1 = np.abs(x1)
-            tol1 = 1e-9 * (np.abs(c0) + self._absGx[q] @ ax1 + 1e-7 * ax1.max()) + 1e-300
-            ok = bool((vals1 >= -tol1).all())
+            ok = m == 0 or vals1.min() >= 0.0      # clearly inside: no tolerance needed
+            if not ok:
+                ax1 = np.abs(x1)
+                tol1 = 1e-9 * (np.abs(c0) + self._absGx[q] @ ax1 + 1e-7 * ax1.max()) + 1e-300
+                ok = bool((vals1 >= -tol1).all())
             if ok and m:
                 # excursion check: a face heading out at the start and back in at the end
                 d0 = r[nx + m:nx + 2 * m]
                 d1 = r[nx + 2 * m:nx + 3 * m]
-                sus = (d0 < 0) & (d1 > 0)
-                if sus.any():
+                if np.maximum(d0, -d1).min() < 0.0:   # some face: d0 < 0 < d1
+                    sus = (d0 < 0) & (d1 > 0)
                     if self._anorm[q] * h <= 1.0:   # cubic model trusted on non-stiff steps
                         sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
                     ok = not np.any(sus)
