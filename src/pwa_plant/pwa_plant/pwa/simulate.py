@@ -117,6 +117,7 @@ def _tolerance(Gx, x, c0, rel: float = 1e-9) -> np.ndarray:
 
 
 _ONE = np.ones(1)
+_minr = np.minimum.reduce
 
 
 def expm_small(M: np.ndarray) -> np.ndarray:
@@ -395,7 +396,7 @@ class PWAStepper:
             x1 = r[:nx]
             vals1 = r[nx:nx + m]
             c0 = r[nx + 3 * m:]
-            ok = m == 0 or vals1.min() >= 0.0      # clearly inside: no tolerance needed
+            ok = m == 0 or _minr(vals1) >= 0.0     # clearly inside: no tolerance needed
             if not ok:
                 ax1 = np.abs(x1)
                 tol1 = 1e-9 * (np.abs(c0) + self._absGx[q] @ ax1 + 1e-7 * ax1.max()) + 1e-300
@@ -404,7 +405,7 @@ class PWAStepper:
                 # excursion check: a face heading out at the start and back in at the end
                 d0 = r[nx + m:nx + 2 * m]
                 d1 = r[nx + 2 * m:nx + 3 * m]
-                if np.maximum(d0, -d1).min() < 0.0:   # some face: d0 < 0 < d1
+                if _minr(np.maximum(d0, -d1)) < 0.0:   # some face: d0 < 0 < d1
                     sus = (d0 < 0) & (d1 > 0)
                     if self._anorm[q] * h <= 1.0:   # cubic model trusted on non-stiff steps
                         sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
