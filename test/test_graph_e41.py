@@ -112,3 +112,42 @@ def test_sigkill_of_plant_and_recorder_leaves_a_bag_that_opens(tmp_path):
     wd = cmd.data[cmd['k'] == -1]
     assert len(wd) >= 1 and (wd[:, cmd.fields.index('u')] == 0).all()
     assert (wd[:, cmd.fields.index('status')] == 2).all()
+
+
+def test_sigkill_of_the_controller_stops_the_plant_and_closes_the_bag(tmp_path):
+    params = scenario_parameters('e41')
+    params['hydraulic_plant']['command_timeout'] = 1.0
+    pfile = write_params_file(params, tmp_path / 'params.yaml')
+    bag = tmp_path / 'bag'
+    exes = [('pwa_bringup', 'recorder'), ('mode_switch', 'supervisor'),
+            ('pwa_controller', 'controller'), ('pwa_plant', 'hydraulic_plant')]
+    procs = {}
+    with isolated_ros_domain():
+        try:
+            for p, e in exes:
+                cmd = [_exe(p, e), '--ros-args', '--params-file', str(pfile)]
+                if e == 'recorder':
+                    cmd += ['-p', f'bag:={bag}']
+                with (tmp_path / f'{e}.log').open('w') as log:
+                    procs[e] = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT,
+                                                env=os.environ.copy())
+            plant_log = tmp_path / 'hydraulic_plant.log'
+            t_end = time.monotonic() + 90
+            while time.monotonic() < t_end and 'step 0' not in plant_log.read_text():
+                time.sleep(0.1)
+            time.sleep(2.0)
+            procs['controller'].send_signal(signal.SIGKILL)
+            codes = {e: procs[e].wait(30) for e in ('hydraulic_plant', 'recorder', 'supervisor')}
+        finally:
+            for p in procs.values():
+                if p.poll() is None:
+                    p.kill()
+    # the plant gives up with a clear message, everybody else leaves, the bag is closed
+    assert codes == {'hydraulic_plant': 1, 'recorder': 0, 'supervisor': 0}, codes
+    assert 'no valid command for step' in plant_log.read_text()
+    assert not needs_reindex(bag)
+    arrays = read_arrays(bag)
+    status = arrays['/run_status']
+    assert status['state'][-1] == 2                  # ABORTED
+    steps = int(status['steps'][-1])
+    assert steps > 100 and len(arrays['/measurement']) == steps + 1   # k = 0 .. steps
