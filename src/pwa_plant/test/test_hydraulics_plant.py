@@ -261,3 +261,19 @@ def test_full_order_matches_a_radau_reference_through_contact():
     print(dp[:30].round(), dp[30:].max(), np.abs(ours[:, 4] - ref[:, 4]).max())
     np.testing.assert_allclose(ours[:, 2:4], ref[:, 2:4], atol=2e4)   # 0.2 bar
     np.testing.assert_allclose(ours[:, 4], ref[:, 4], atol=1e-5)      # 10 um (start-up)
+
+
+@pytest.mark.parametrize('model', ['full_order', 'reduced', 'pwa'])
+@pytest.mark.parametrize('env', ['free', 'hard_stop'])
+def test_bound_fast_step_equals_the_step_method(model, env):
+    a = HydraulicPlant(P, model=model, environment=env, x0={'x': 0.1}, load_force=200.0)
+    b = HydraulicPlant(P, model=model, environment=env, x0={'x': 0.1}, load_force=200.0)
+    assert a.step is not HydraulicPlant.step
+    for k in range(600):
+        u = 0.6 * math.sin(2 * math.pi * 3 * k * DT)
+        a.step(u, DT)
+        HydraulicPlant.step(b, u, DT)
+    np.testing.assert_array_equal(a.state, b.state)
+    np.testing.assert_array_equal(a.true_output(), b.true_output())
+    np.testing.assert_allclose(a.measure(), HydraulicPlant.measure(b), rtol=1e-15)
+    assert a.t == pytest.approx(b.t)

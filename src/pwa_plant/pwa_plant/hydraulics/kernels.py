@@ -565,6 +565,8 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
     w0_, w1_, w2_, w3_, w4_, w5_ = wb
     k_max = max(wk)
+    lo_b = (-math.inf, *wb)
+    hi_b = (*wb, math.inf)
     cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
     if len(cb) != 4:
         raise ValueError('make_pwa_fast: needs five C_q cells')
@@ -634,6 +636,8 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
         vp = v + 2.0 * h * r1
         if v * vp <= 0.0:
             sl = k_max
+        elif lo_b[j] <= vp < hi_b[j]:
+            sl = wk[j]
         else:
             j2 = (0 if vp < w0_ else 1 if vp < w1_ else 2 if vp < w2_ else 3 if vp < w3_ else
                   4 if vp < w4_ else 5 if vp < w5_ else 6)

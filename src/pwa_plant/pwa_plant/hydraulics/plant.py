@@ -140,7 +140,7 @@ class HydraulicPlant:
                  seed: int = 0, x0: Mapping[str, float] | Sequence[float] | None = None,
                  substeps: int | None = None, on_violation: str = 'warn',
                  pwa_flow: PWAFlow | None = None, load_force: float = 0.0,
-                 prv_setpoint=None, contact_substeps: int = 16, v_impact: float = 2e-3):
+                 prv_setpoint=None, contact_substeps: int = 16, v_impact: float = 0.01):
         if not isinstance(params, HydraulicParams):
             raise ValueError(f'HydraulicPlant: params must be HydraulicParams, got '
                              f'{type(params).__name__}')
@@ -185,6 +185,11 @@ class HydraulicPlant:
         self._x0_arg = x0
         self._unpack_params()
         self.reset(x0)
+        if not self._antagonist:
+            # same computation as the step method, with the configuration bound once
+            self.step = self._build_fast_step()
+        if sensors is None:
+            self.measure = self._build_ideal_measure()
 
     # ------------------------------------------------------------------ set-up
     def _unpack_params(self) -> None:
@@ -266,7 +271,6 @@ class HydraulicPlant:
         self._out_prev: set[str] = set()
         self._warned: set[str] = set()
         self.sensor_saturations = 0
-        self.n_steps = 0
         self._check_range(s)
 
     # ------------------------------------------------------------------ public API
@@ -322,7 +326,6 @@ class HydraulicPlant:
                 s = kernel(s, u, h)
         self._s = s
         self.t += dt
-        self.n_steps += 1
         if self._free:
             self._f_l = self.load_force
         elif self._antagonist:
@@ -331,6 +334,104 @@ class HydraulicPlant:
             pen = s[self._ix] - self._x_s
             self._f_l = (self._c_stop * pen if pen > 0.0 else 0.0) + self.load_force
         self._check_range(s)
+
+    def _build_fast_step(self):
+        """:meth:`step` for the free and hard-stop environments as a closure (the hot loop)."""
+        plant = self
+        p = self.params
+        kernel = self._kernel
+        n0, nc = self.substeps, self.contact_substeps
+        v_imp = self._v_impact
+        free = self._free
+        full = self.model == 'full_order'
+        ix = self._ix
+        x_s, c_stop, stroke = p.x_s, p.c_stop, p.stroke
+        load = self.load_force
+        lo_p = -p.p_min_report
+        pl_max = self._pl_max
+        x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
+        hold, tau = p.valve_envelope_hold, p.valve_envelope_tau
+        omega0 = p.omega0
+        exp = math.exp
+        cache = {'dt': -1.0, 'decay': 1.0, 'env': -1.0, 'w0': 0.0}
+
+        def step(u: float, dt: float) -> None:
+            u = float(u)
+            if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
+                raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], '
+                                 f'got {u}')
+            if not 0.0 < dt < 1e3:
+                raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+            plant._u = u
+            s = plant._s
+            n = n0
+            if nc > n:
+                x = s[ix]
+                v = s[ix + 1]
+                reach = 2.0 * dt * (v if v >= 0.0 else -v)
+                if (v > v_imp or v < -v_imp) and (
+                        (not free and x + reach > x_s) or x < reach or x > stroke - reach):
+                    n = nc
+            h = dt / n if n > 1 else dt
+            if full:
+                au = u if u >= 0.0 else -u
+                env = plant._env
+                if au >= env:
+                    env = au
+                    plant._t_peak = plant.t
+                elif plant.t - plant._t_peak > hold:
+                    if dt != cache['dt']:
+                        cache['dt'] = dt
+                        cache['decay'] = exp(-dt / tau)
+                    env = au + (env - au) * cache['decay']
+                plant._env = env
+                if env != cache['env']:
+                    cache['env'] = env
+                    cache['w0'] = omega0(env)
+                w0 = cache['w0']
+                for _ in range(n):
+                    s = kernel(s, u, h, w0)
+            elif n == 1:
+                s = kernel(s, u, h)
+            else:
+                for _ in range(n):
+                    s = kernel(s, u, h)
+            plant._s = s
+            plant.t += dt
+            x = s[ix]
+            pen = x - x_s
+            plant._f_l = load if (free or pen <= 0.0) else c_stop * pen + load
+            if full:
+                inside = s[2] >= lo_p and s[3] >= lo_p
+            else:
+                inside = -pl_max <= s[2] <= pl_max
+            if inside and x_lo <= x <= x_hi and -1e3 < s[ix + 1] < 1e3:
+                if plant._out_now:
+                    plant._out_now = set()
+            else:
+                plant._check_range(s)
+
+        step.__doc__ = HydraulicPlant.step.__doc__
+        return step
+
+    def _build_ideal_measure(self):
+        """:meth:`measure` without sensors as a closure (true values, no list detour)."""
+        plant = self
+        array = np.array
+        if self.model == 'full_order':
+            def measure() -> np.ndarray:
+                s = plant._s
+                return array((s[4], s[5], s[2], s[3], s[2] - s[3], plant._f_l, s[0]))
+        else:
+            half_ps = 0.5 * self.params.P_S
+
+            def measure() -> np.ndarray:
+                s = plant._s
+                p_l = s[2]
+                return array((s[0], s[1], half_ps + 0.5 * p_l, half_ps - 0.5 * p_l, p_l,
+                              plant._f_l, plant._u))
+        measure.__doc__ = HydraulicPlant.measure.__doc__
+        return measure
 
     def _true_list(self) -> list[float]:
         s = self._s
