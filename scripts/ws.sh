@@ -17,6 +17,9 @@ cd "$ROOT"
 VENV=${PWA_VENV:-$ROOT/.venv}
 PYTHON=${PYTHON:-python3}
 STAMPS=$ROOT/build/.pwa_stamps
+# Small dense matrices everywhere (per-cell exponentials, 5x5 loops): threaded BLAS only costs
+# here, and on a loaded 2-core machine it costs up to 100x per call.
+export OPENBLAS_NUM_THREADS=${OPENBLAS_NUM_THREADS:-1} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1}
 
 log() { printf '[ws] %s\n' "$*" >&2; }
 
