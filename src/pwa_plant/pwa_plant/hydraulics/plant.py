@@ -125,6 +125,13 @@ class HydraulicPlant:
         counter-force of the Stribeck sweep, C.6.3); the force gauge reads it.
     prv_setpoint : callable, optional
         ``t -> Pa`` replacing the pulsed PRV set value of the antagonist.
+
+    Notes
+    -----
+    In the free and hard-stop environments :meth:`step` (and :meth:`measure` without
+    sensors) are replaced per instance by closures that bind the configuration once and do
+    the same computation (``test_bound_fast_step_equals_the_step_method``): the closed-loop
+    studies call them 10^5-10^6 times.
     on_violation : {'warn', 'raise', 'record'}
         What to do when a state leaves the physical range (negative pressure beyond
         ``p_min_report``, position beyond the stroke by more than ``x_tol_report``):
