@@ -264,11 +264,12 @@ def test_full_order_matches_a_radau_reference_through_contact():
 
 
 @pytest.mark.parametrize('model', ['full_order', 'reduced', 'pwa'])
-@pytest.mark.parametrize('env', ['free', 'hard_stop'])
+@pytest.mark.parametrize('env', ['free', 'hard_stop', 'antagonist'])
 def test_bound_fast_step_equals_the_step_method(model, env):
     a = HydraulicPlant(P, model=model, environment=env, x0={'x': 0.1}, load_force=200.0)
     b = HydraulicPlant(P, model=model, environment=env, x0={'x': 0.1}, load_force=200.0)
     assert a.step is not HydraulicPlant.step
+    a.t = b.t = 3.9           # through a PRV edge (4 s) in the antagonist
     for k in range(600):
         u = 0.6 * math.sin(2 * math.pi * 3 * k * DT)
         a.step(u, DT)

@@ -128,18 +128,10 @@ class HydraulicPlant:
 
     Notes
     -----
-    In the free and hard-stop environments :meth:`step` (and :meth:`measure` without
-    sensors) are replaced per instance by closures that bind the configuration once and do
-    the same computation (``test_bound_fast_step_equals_the_step_method``): the closed-loop
-    studies call them 10^5-10^6 times.
-    on_violation : {'warn', 'raise', 'record'}
-        What to do when a state leaves the physical range (negative pressure beyond
-        ``p_min_report``, position beyond the stroke by more than ``x_tol_report``):
-        it is always recorded in :attr:`violations`; ``'warn'`` also emits one
-        :class:`RangeViolation` warning per quantity, ``'raise'`` raises ``RuntimeError``.
-    pwa_flow : PWAFlow, optional
-        The piecewise affine flow coefficients for ``model='pwa'`` (default: built for
-        ``params.P_S`` by :meth:`PWAFlow.for_supply`).
+    :meth:`step` (and :meth:`measure` without sensors) are replaced per instance by
+    closures that bind the configuration once and do the same computation
+    (``test_bound_fast_step_equals_the_step_method``): the closed-loop studies call them
+    10^5-10^6 times.
     """
 
     def __init__(self, params: HydraulicParams, model: str = 'full_order',
@@ -192,9 +184,8 @@ class HydraulicPlant:
         self._x0_arg = x0
         self._unpack_params()
         self.reset(x0)
-        if not self._antagonist:
-            # same computation as the step method, with the configuration bound once
-            self.step = self._build_fast_step()
+        # same computation as the step method, with the configuration bound once
+        self.step = self._build_fast_step()
         if sensors is None:
             self.measure = self._build_ideal_measure()
 
@@ -343,8 +334,13 @@ class HydraulicPlant:
         self._check_range(s)
 
     def _build_fast_step(self):
-        """:meth:`step` for the free and hard-stop environments as a closure (the hot loop)."""
+        """:meth:`step` as a closure with the configuration bound (the hot loop)."""
         plant = self
+        ant = self._antagonist
+        i_prv = len(self.state_names) - 1
+        prv_override = self._prv_override
+        prv_setpoint = self.prv_setpoint
+        force_output = self._force_output
         p = self.params
         kernel = self._kernel
         n0, nc = self.substeps, self.contact_substeps
@@ -371,6 +367,10 @@ class HydraulicPlant:
                 raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
             plant._u = u
             s = plant._s
+            if ant:
+                target = prv_override(plant.t) if prv_override is not None else \
+                    prv_setpoint(plant.t)
+                s[i_prv] = target + (s[i_prv] - target) * exp(-dt / p.prv_tau)
             n = n0
             if nc > n:
                 x = s[ix]
@@ -406,12 +406,17 @@ class HydraulicPlant:
             plant._s = s
             plant.t += dt
             x = s[ix]
-            pen = x - x_s
-            plant._f_l = load if (free or pen <= 0.0) else c_stop * pen + load
-            if full:
-                inside = s[2] >= lo_p and s[3] >= lo_p
+            if ant:
+                plant._f_l = force_output(s)
+                inside = s[i_prv - 2] >= lo_p and s[i_prv - 1] >= lo_p
             else:
-                inside = -pl_max <= s[2] <= pl_max
+                pen = x - x_s
+                plant._f_l = load if (free or pen <= 0.0) else c_stop * pen + load
+                inside = True
+            if full:
+                inside = inside and s[2] >= lo_p and s[3] >= lo_p
+            else:
+                inside = inside and -pl_max <= s[2] <= pl_max
             if inside and x_lo <= x <= x_hi and -1e3 < s[ix + 1] < 1e3:
                 if plant._out_now:
                     plant._out_now = set()
