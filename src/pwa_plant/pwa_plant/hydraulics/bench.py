@@ -4,7 +4,7 @@ The workload is what the closed-loop scenarios do per control period: ``plant.st
 then ``plant.measure()``, here under an open-loop sinusoid (40 % at 2 Hz, C.7) in free
 motion and into the hard stop. The figure reported is the real-time factor
 ``simulated seconds / wall seconds`` (best of ``repeats``, since the machine is shared), and
-the same over process CPU seconds (``*_cpu``).
+the same over process CPU seconds (``*_cpu``); the rounds interleave the configurations.
 """
 
 from __future__ import annotations
@@ -44,18 +44,25 @@ def real_time_factor(params: HydraulicParams, model: str, environment: str = 'fr
 
 def benchmark(seconds: float = 1.0, repeats: int = 3, params: HydraulicParams | None = None,
               verbose: bool = False) -> dict[str, float]:
-    """``rtf_<model>`` (free motion), ``rtf_<model>_<environment>`` for the others."""
+    """``rtf_<model>`` (free motion), ``rtf_<model>_<environment>`` for the others.
+
+    Interleaved: every round measures each configuration once, the best round counts, so a
+    change of the machine's load does not bias one model against another.
+    """
     params = params or load_params('paper_e')
+    configs = [(env, model) for env in ('free', 'hard_stop', 'antagonist') for model in MODELS]
     out: dict[str, float] = {}
-    for env in ('free', 'hard_stop', 'antagonist'):
-        for model in MODELS:
+    for _ in range(repeats):
+        for env, model in configs:
             key = f'rtf_{model}' + ('' if env == 'free' else f'_{env}')
-            out[key] = real_time_factor(params, model, env, seconds, repeats)
-            out[key + '_cpu'] = real_time_factor(params, model, env, seconds, repeats,
-                                                 cpu=True)
-            if verbose:
-                print(f'{key:28s} {out[key]:8.1f} x real time (wall), '
-                      f'{out[key + "_cpu"]:8.1f} (CPU time)', flush=True)
+            for cpu, k in ((False, key), (True, key + '_cpu')):
+                r = real_time_factor(params, model, env, seconds, 1, cpu=cpu)
+                out[k] = max(out.get(k, 0.0), r)
+    if verbose:
+        for env, model in configs:
+            key = f'rtf_{model}' + ('' if env == 'free' else f'_{env}')
+            print(f'{key:28s} {out[key]:8.1f} x real time (wall), '
+                  f'{out[key + "_cpu"]:8.1f} (CPU time)', flush=True)
     out['pwa_cheaper_than_full_order'] = out['rtf_pwa'] / out['rtf_full_order']
     out['pwa_cheaper_than_full_order_cpu'] = out['rtf_pwa_cpu'] / out['rtf_full_order_cpu']
     return out
