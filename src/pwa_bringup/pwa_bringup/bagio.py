@@ -61,7 +61,7 @@ def _storage_plugin(storage: str):
     return StoragePlugin.MCAP if storage == 'mcap' else StoragePlugin.SQLITE3
 
 
-def _qos_profiles(reliable: bool = True, transient_local: bool = True, depth: int = 1000):
+def _qos_profiles(reliable: bool = True, transient_local: bool = True, depth: int = 0):
     from rosbags.interfaces import (
         Qos,
         QosDurability,
@@ -71,6 +71,9 @@ def _qos_profiles(reliable: bool = True, transient_local: bool = True, depth: in
         QosTime,
     )
 
+    from pwa_plant.topics_base import QOS_DEPTH
+
+    depth = depth or QOS_DEPTH
     zero = QosTime(0, 0)
     return [Qos(QosHistory.KEEP_LAST, depth,
                 QosReliability.RELIABLE if reliable else QosReliability.BEST_EFFORT,

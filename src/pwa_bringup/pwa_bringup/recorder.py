@@ -25,10 +25,12 @@ from pwa_plant.node_params import Param, ParamTable
 from pwa_plant.topics_base import (
     CLOCK_TOPIC,
     FLOAT64_MULTI_ARRAY,
+    QOS_DEPTH,
     RUN_INFO_TOPIC,
     RUN_STATUS,
     STRING,
     RunState,
+    clock_qos,
     lockstep_qos,
 )
 
@@ -128,7 +130,7 @@ class RecorderNode:
                       f'({p["storage"]})')
 
     def _subscribe(self, topic: str, name: str, mt: str) -> None:
-        qos = 10 if mt == CLOCK else lockstep_qos(20 if mt == STRING else 1000)
+        qos = clock_qos() if mt == CLOCK else lockstep_qos(20 if mt == STRING else QOS_DEPTH)
         cb = self._callback(name, mt)
         sub = self.node.create_subscription(self._types[mt], topic, cb, qos, raw=True)
         self._subs.append(sub)

@@ -27,6 +27,7 @@ from .topics_base import (
     FieldReader,
     RunState,
     TopicError,
+    clock_qos,
     encode_cdr,
     lockstep_qos,
     step_index,
@@ -103,7 +104,7 @@ class PlantNode:
         qos = lockstep_qos()
         self.pub_meas = self.node.create_publisher(Float64MultiArray, MEASUREMENT.name, qos)
         self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
-        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, 10)
+        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
         self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
                                                      self.on_command, qos, raw=True)
         self.reader = FieldReader('command', COMMAND_FIELDS_READ)

@@ -42,9 +42,10 @@ topic           publisher        fields (first two always ``k``, ``t``)
    s). An answer to step ``k`` carries the same ``k`` and ``t``.
    :func:`lockstep_topic` builds such a spec, :func:`step_index` reads ``k`` back.
 2. **QoS.** All lockstep topics use :func:`lockstep_qos` (reliable, transient-local,
-   keep-last 1000), publishers and subscriptions alike, so a message published before a
-   late reader matched (startup race between supervisor and controller, recorder) still
-   reaches it, and a slow recorder does not lose samples.
+   keep-last :data:`QOS_DEPTH`), publishers and subscriptions alike, so a message published
+   before a late reader matched (startup race between supervisor and controller, recorder)
+   still reaches it, and a slow recorder does not lose samples. ``/clock`` uses
+   :func:`clock_qos` (reliable, volatile, the same depth) for the same reason.
 3. **Start.** The stepper waits until ``measurement`` has at least ``min_subscribers``
    matched subscriptions and ``command`` at least one matched publisher (parameter
    ``start_timeout`` s wall-clock; on expiry it publishes ``run_status`` ABORTED and exits
@@ -128,6 +129,7 @@ __all__ = [
     'TIME_FIELD',
     'WATCHDOG_STEP',
     'RunState',
+    'clock_qos',
     'TopicError',
     'TopicSpec',
     'cdr_layout',
@@ -151,7 +153,7 @@ TIME_FIELD = 't'
 LOCKSTEP_FIELDS = (STEP_FIELD, TIME_FIELD)
 LOCKSTEP_UNITS = ('1', 's')
 WATCHDOG_STEP = -1  # k of a controller watchdog's zero command: never integrated
-QOS_DEPTH = 1000
+QOS_DEPTH = 5000   # samples kept per writer and reader: a recorder may lag this far
 
 
 class TopicError(ValueError):
@@ -579,6 +581,18 @@ def lockstep_qos(depth: int = QOS_DEPTH) -> Any:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def clock_qos(depth: int = QOS_DEPTH) -> Any:
+    """rclpy QoS of ``/clock`` between stepper and recorder: reliable, volatile, keep-last
+    ``depth`` (a shallow queue drops clock samples when the recorder lags)."""
+    if depth < 1:
+        raise ValueError(f'clock_qos: depth must be >= 1, got {depth}')
+    from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=int(depth),
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
 
 
 def markdown_table(specs: Iterable[TopicSpec], direction: Mapping[str, str] | None = None) -> str:

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from pwa_plant.topics_base import (
+    QOS_DEPTH,
     RUN_STATUS,
     RunState,
     TopicError,
@@ -110,7 +111,7 @@ def test_run_status_and_qos():
     from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
 
     q = lockstep_qos()
-    assert q.depth == 1000 and q.reliability == ReliabilityPolicy.RELIABLE
+    assert q.depth == QOS_DEPTH >= 1000 and q.reliability == ReliabilityPolicy.RELIABLE
     assert q.durability == DurabilityPolicy.TRANSIENT_LOCAL
     with pytest.raises(ValueError, match='depth'):
         lockstep_qos(0)
