@@ -278,3 +278,20 @@ def test_bound_fast_step_equals_the_step_method(model, env):
     np.testing.assert_array_equal(a.true_output(), b.true_output())
     np.testing.assert_allclose(a.measure(), HydraulicPlant.measure(b), rtol=1e-15)
     assert a.t == pytest.approx(b.t)
+
+
+def test_plant_pickles_and_copies_mid_run():
+    import copy
+    import pickle
+    a = HydraulicPlant(P, model='full_order', environment='hard_stop', x0={'x': 0.105},
+                       sensors=SensorConfig.rig(), seed=4)
+    for _ in range(100):
+        a.step(0.3, DT)
+    b = pickle.loads(pickle.dumps(a))
+    c = copy.deepcopy(a)
+    for plant in (a, b, c):
+        for _ in range(100):
+            plant.step(0.3, DT)
+    np.testing.assert_array_equal(a.state, b.state)
+    np.testing.assert_array_equal(a.measure(), b.measure())
+    np.testing.assert_array_equal(a.state, c.state)

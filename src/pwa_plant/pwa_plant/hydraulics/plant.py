@@ -189,6 +189,20 @@ class HydraulicPlant:
         if sensors is None:
             self.measure = self._build_ideal_measure()
 
+    # ------------------------------------------------------------------ pickling
+    _CLOSURES = ('_kernel', '_nl_friction', 'step', 'measure')
+
+    def __getstate__(self) -> dict:
+        """State without the closures (rebuilt on unpickling): plants can be pickled/copied."""
+        return {k: v for k, v in self.__dict__.items() if k not in self._CLOSURES}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._unpack_params()
+        self.step = self._build_fast_step()
+        if self.sensors is None:
+            self.measure = self._build_ideal_measure()
+
     # ------------------------------------------------------------------ set-up
     def _unpack_params(self) -> None:
         p = self.params
