@@ -53,7 +53,7 @@ def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
     plt = _plt()
     p = load_params('paper_c')
     amps = (0.2, 0.6) if quick else AMPLITUDES
-    freqs = (1.0, 3.0) if quick else FREQUENCIES
+    freqs = (3.0,) if quick else FREQUENCIES
     runs = drift_table(p, amps, freqs, progress=not quick)
     ours: dict = {}
     plots = []
