@@ -95,7 +95,8 @@ def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
     return StudyResult(
         ours=ours,
         thesis={'full_order_drifts_positive': 'yes'},
-        notes=('Drifts in mm/s: mean rod velocity over the last five of six periods, free '
+        notes=('Quick mode: 20 % and 60 % at 3 Hz only. '
+               'Drifts in mm/s: mean rod velocity over the last five of six periods, free '
                'motion from x0 = 5 mm, paper_c parameters at P_S = 100 bar (the thesis fed '
                'the measured, sagging supply; it prints no drift numbers, only Figs. '
                'C.10-C.13). Finding reproduced: the full-order model drifts positive '
