@@ -287,3 +287,62 @@ def test_faces_in_m_per_s_next_to_a_state_in_pascal():
         assert [(a, b) for _, a, b in r.switches] == [('0', '1'), ('1', '2'), ('2', '3'),
                                                       ('3', '4')]
         assert_allclose([t for t, *_ in r.switches], np.array(breaks) + 0.02, atol=1e-12)
+
+
+def diode_closed_loop(r=0.2):
+    """Tunnel-diode closed loop (B.13)-(B.18) at reference ``r``: circuit V.3 (R = 1500 Ohm,
+    C = 47 uF, L = 1 mH), Table B.5 gains (k1 = 10, k2 = 5, ki = 3e4), the four diode cells of
+    Table B.6 (values of ``diode_circuit.diode.load_pwa_diode``). Stiff (a -1.5e6 1/s mode),
+    real and complex modes, a limit cycle crossing the cell II/III faces."""
+    R, C, L, k1, k2, ki = 1500.0, 4.7e-5, 1e-3, 10.0, 5.0, 3e4
+    breaks = (0.0411, 0.3252, 0.4342)
+    slopes = (0.1026, -0.0135, 0.0, 0.0563)
+    offsets = (0.0, 0.0048, 0.0004, -0.0241)
+    cells = []
+    for name, G, k, d in zip(('I', 'II', 'III', 'IV'), slab_cells(breaks, 0, 3), slopes,
+                             offsets):
+        A = [[-k / C, 1.0 / C, 0.0], [-(1.0 + k1) / L, -(R + k2) / L, -ki / L],
+             [1.0, 0.0, 0.0]]
+        cells.append(Cell(name, G, A, None, [-d / C, 0.0, -r]))
+    return PWASystem(cells, 3, 0)
+
+
+def test_stiff_diode_loop_crossings_match_solve_ivp_step_by_step_and_in_bulk():
+    # cross-check of the closed-form crossing search against the solve_ivp event reference
+    s = diode_closed_loop()
+    dt, n = 5e-4, 40
+    ref = simulate_pwa_ivp(s, np.zeros(3), dt=dt, n_steps=n)
+    bulk = simulate_pwa(s, np.zeros(3), dt=dt, n_steps=n)
+    st = PWAStepper(s, np.zeros(3))
+    X = np.array([st.step(None, dt).copy() for _ in range(n)])
+    assert ref.outcome == bulk.outcome == st.outcome == 'ok'
+    assert len(ref.switches) >= 6
+    t_ref = np.array([t for t, _, _ in ref.switches])
+    for sw in (bulk.switches, st.switches):
+        assert [(a, b) for _, a, b in sw] == [(a, b) for _, a, b in ref.switches]
+        assert_allclose([t for t, _, _ in sw], t_ref, rtol=0, atol=1e-11)
+    scale = np.max(np.abs(ref.x), axis=0)
+    assert np.all(np.abs(bulk.x - ref.x) <= 1e-8 * scale)
+    assert np.all(np.abs(X - ref.x[1:]) <= 1e-8 * scale)
+
+
+def test_closed_form_search_agrees_with_the_sub_grid_walk():
+    # the modal (closed-form) first-exit search against the Taylor-polynomial walk, from
+    # states on the limit cycle, for steps that cross and steps that stay
+    s = diode_closed_loop()
+    r = simulate_pwa(s, np.zeros(3), dt=5e-4, n_steps=40)
+    st = PWAStepper(s, np.zeros(3))
+    n_hit = 0
+    near = np.flatnonzero(r.cell[1:] != r.cell[:-1])     # steps that cross, and the next
+    for k in sorted(set(near) | set(near + 1)):
+        q = int(r.cell[k])
+        st.x = r.x[k].copy()
+        for h in (5e-4, 1.7e-4):
+            a = st._first_exit(q, np.zeros(0), h)
+            b = st._first_exit_walk(q, np.zeros(0), h)
+            assert (a is None) == (b is None)
+            if a is not None:
+                n_hit += 1
+                assert a[0] == pytest.approx(b[0], abs=1e-12)
+                assert_allclose(a[1], b[1], rtol=1e-9, atol=1e-12)
+    assert n_hit >= 6

@@ -36,6 +36,8 @@ the faces as terminal events (``direction=-1``).
 
 from __future__ import annotations
 
+import cmath
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -177,6 +179,105 @@ def _hermite_low(g0, g1, d0, d1) -> np.ndarray:
     return np.min(cubic, axis=0) < 0.1 * np.minimum(g0, g1)
 
 
+
+# ---------------------------------------------------------------- modal (closed-form) search
+_EPS = float(np.finfo(float).eps)
+_MODAL_COND = 1e3          # balanced eigenvector condition number up to which the modal form
+#                            is used (its rounding is ~ cond * eps of the terms it sums)
+
+
+def _cexpm1(z: np.ndarray) -> np.ndarray:
+    """``exp(z) - 1`` for complex ``z``, accurate near 0 (no cancellation)."""
+    x, y = z.real, z.imag
+    return (np.expm1(x) * np.cos(y) - 2.0 * np.sin(0.5 * y) ** 2) + 1j * (np.exp(x) * np.sin(y))
+
+
+def _cexpm1_scalar(z: complex) -> complex:
+    x, y = z.real, z.imag
+    s = math.sin(0.5 * y)
+    return complex(math.expm1(x) * math.cos(y) - 2.0 * s * s, math.exp(x) * math.sin(y))
+
+
+def _mode_grid(lam: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``exp(lam t)`` and ``(exp(lam t) - 1) / lam`` (``t`` where ``lam = 0``), (K, r)."""
+    z = lam[None, :] * t[:, None]
+    nz = lam != 0
+    safe = np.where(nz, lam, 1.0)
+    E = np.exp(z)
+    F = np.where(nz[None, :], _cexpm1(z) / safe[None, :], t[:, None] + 0j)
+    return E, F
+
+
+@dataclass(frozen=True)
+class _CellModal:
+    """Modal form of one cell's flow with the input held.
+
+    With ``A = V diag(lam) V^-1`` (eigenvectors of the diagonally balanced ``A``, condition
+    number ``cond``) and ``y = V^-1 x``, ``beta = V^-1 (B u + f)``, the exact in-cell solution
+    is ``y_i(t) = exp(lam_i t) y_i(0) + (exp(lam_i t) - 1) / lam_i beta_i`` and
+    ``x(t) = Re(Vw y(t))``, one representative per conjugate pair (weight 2 in ``Vw``). A face
+    ``g x + c0`` is then ``c0 + sum_i Re(W_i y_i(t))`` with ``W = Gx Vw``: a sum of real
+    exponentials (each monotone in t) and damped sinusoids."""
+
+    lam: np.ndarray           # (r,) complex representatives
+    real: np.ndarray          # (r,) bool: real mode
+    Vw: np.ndarray            # (n, r) weighted eigenvectors
+    Vi: np.ndarray            # (r, n) rows of V^-1
+    Vin: np.ndarray           # (r, n_u + 1): V^-1 [B, f]
+    W: np.ndarray             # (k, r) faces on the modal basis
+    absW: np.ndarray          # (k, r)
+    lam_py: tuple             # python scalars (float for real modes, complex otherwise)
+    fast: float               # largest |lam|
+    grow: float               # largest Re(lam) > 0, else 0
+
+
+def _cell_modal(cell, Gx: np.ndarray) -> _CellModal | None:
+    """:class:`_CellModal` of ``cell`` (faces ``Gx``), or None if ``A`` is not safely
+    diagonalisable (defective or nearly so: balanced eigenvector condition > 1e3)."""
+    A = cell.A
+    try:
+        Bm, T = matrix_balance(A, permute=False)
+        d = np.diag(T)
+        lam, Vb = np.linalg.eig(Bm)
+        cond = float(np.linalg.cond(Vb))
+        if not np.isfinite(cond) or cond > _MODAL_COND:
+            return None
+        Vbi = np.linalg.inv(Vb)
+    except np.linalg.LinAlgError:
+        return None
+    V = Vb * d[:, None]
+    Vi = Vbi / d[None, :]
+    reps, real, wgt = [], [], []
+    for i, li in enumerate(lam):
+        if li.imag == 0.0:
+            reps.append(i)
+            real.append(True)
+            wgt.append(1.0)
+        elif li.imag > 0.0:
+            j = [k for k in range(len(lam)) if k not in reps and lam[k] == np.conj(li)]
+            if not j:
+                return None
+            reps.append(i)
+            real.append(False)
+            wgt.append(2.0)
+    n_cpx = sum(1 for r in real if not r)
+    if len(reps) + n_cpx != len(lam):
+        return None
+    reps = np.array(reps)
+    lr = lam[reps]
+    Vw = V[:, reps] * np.array(wgt)[None, :]
+    Vr = Vi[reps]
+    Vin = Vr @ np.hstack([cell.B, cell.f[:, None]])
+    # real modes: make the eigenvector data exactly real
+    rm = np.array(real)
+    lr = np.where(rm, lr.real + 0j, lr)
+    W = Gx @ Vw
+    lam_py = tuple(float(v.real) if r else complex(v) for v, r in zip(lr, real))
+    return _CellModal(lr, rm, Vw, Vr, Vin, W, np.abs(W), lam_py,
+                      float(np.max(np.abs(lr), initial=0.0)),
+                      float(max(0.0, np.max(lr.real, initial=0.0))))
+
+
 def _stack(system: PWASystem, faces):
     """All cells' (unit-normal) face rows stacked, cached on the system."""
     st = getattr(system, '_face_stack', None)
@@ -263,6 +364,8 @@ class PWAStepper:
         self._cache: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._fused: dict[tuple[int, float], np.ndarray] = {}
         self._modal_cache: dict[tuple[int, float], tuple | None] = {}
+        self._cm: list = [False] * len(system.cells)     # per-cell _CellModal, lazily
+        self._grids: dict[tuple[int, float], tuple] = {}
         self._aug = []
         n, m = system.n_x, system.n_u
         for c in system.cells:
@@ -288,6 +391,14 @@ class PWAStepper:
         if cache and key in self._cache:
             return self._cache[key]
         n, m = self.system.n_x, self.system.n_u
+        cm = None if cache else self._cell_modal(q)
+        if cm is not None:
+            # one-off step length (the rest of a step after a crossing): the modal form,
+            # rounding ~ cond(V) eps, at a tenth of the cost of an exponential
+            E, F = _mode_grid(cm.lam, np.array([h]))
+            P = ((cm.Vw * E[0]) @ cm.Vi).real
+            Gf = ((cm.Vw * F[0]) @ cm.Vin).real
+            return P, np.ascontiguousarray(Gf[:, :m]), Gf[:, m].copy()
         E = expm_small(self._aug[q] * h)
         blk = (np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:n + m]),
                E[:n, -1].copy())
@@ -410,7 +521,7 @@ class PWAStepper:
                     if self._anorm[q] * h <= 1.0:   # cubic model trusted on non-stiff steps
                         sus &= _hermite_low(Gx @ self.x + c0, vals1, d0 * h, d1 * h)
                     ok = not np.any(sus)
-            hit = None if ok else self._first_exit(q, u, h)
+            hit = None if ok else self._first_exit(q, u, h, cached_h)
             if hit is None:          # stays (or flagged, but no crossing on the sub-grid)
                 self.x = x1
                 if h == remaining:
@@ -541,7 +652,191 @@ class PWAStepper:
     def _xtol(self, h: float) -> float:
         return max(4 * np.finfo(float).eps * max(1.0, abs(self.t)), 1e-13 * h)
 
-    def _first_exit(self, q: int, u, h: float) -> tuple[float, np.ndarray] | None:
+    def _cell_modal(self, q: int) -> _CellModal | None:
+        cm = self._cm[q]
+        if cm is False:
+            cm = self._cm[q] = _cell_modal(self.system.cells[q], self._faces[q][0])
+        return cm
+
+    def _grid(self, q: int, h: float, cm: _CellModal, cache: bool):
+        """Bracketing grid of a step ``h`` in cell ``q``: ``n_sub`` equal intervals, plus
+        geometric points ``2^j / |lam|`` from the ends where a fast mode decays (from 0) or
+        grows (towards ``h``) faster than the equal spacing resolves; the modal factors at
+        the points. Cached per (cell, h)."""
+        key = (q, h)
+        g = self._grids.get(key) if cache else None
+        if g is not None:
+            return g
+        ts = np.linspace(0.0, h, self.n_sub + 1)
+        w = h / self.n_sub
+        extra = []
+        if cm.fast * w > 1.0:
+            extra.append(np.geomspace(1.0 / cm.fast, w, max(2, int(np.log2(cm.fast * w)) + 2)))
+        if cm.grow * w > 1.0:
+            extra.append(h - np.geomspace(1.0 / cm.grow, w, max(2, int(np.log2(cm.grow * w))
+                                                                 + 2)))
+        if extra:
+            ts = np.unique(np.concatenate([ts] + extra))
+            ts = ts[(ts >= 0.0) & (ts <= h)]
+        E, F = _mode_grid(cm.lam, ts)
+        aE = np.abs(E)
+        g = (ts, E, F, np.maximum(aE[:-1], aE[1:]), np.diff(ts))
+        if cache:
+            if len(self._grids) > 4096:
+                self._grids.clear()
+            self._grids[key] = g
+        return g
+
+    def _first_exit(self, q: int, u, h: float, cache: bool = True
+                    ) -> tuple[float, np.ndarray] | None:
+        """Earliest ``(tau, x(tau))``, ``tau`` in ``[0, h]``, at which the flow leaves cell
+        ``q``; ``None`` if it stays.
+
+        In closed form where the cell's ``A`` is safely diagonalisable (:class:`_CellModal`):
+        each face along the exact solution is ``c0 + sum_i T_i(t)``, real modes ``T_i``
+        monotone in ``t``, complex pairs with a Lipschitz bound ``|W_i (lam_i y_i + beta_i)|
+        e^{Re(lam_i) t}``. On every interval of a grid (:meth:`_grid`), all faces at once, the
+        sum of the terms' lower bounds is a certified lower bound of the face; an interval
+        whose bound stays above ``-tol/2`` cannot hold a crossing. The rest are bisected in
+        time order until certified, or until a face value is below ``-tol`` (an exit); its
+        first root is then found by brentq on the closed form once the interval is
+        certified monotone (upper bound of the derivative < 0). So no crossing is missed and
+        no thin cell stepped over, for any stiffness. Otherwise (defective ``A``) the
+        sub-grid walk :meth:`_first_exit_walk`.
+        """
+        cm = self._cell_modal(q)
+        if cm is None:
+            return self._first_exit_walk(q, u, h)
+        Gx, Gu, g0 = self._faces[q]
+        c0 = Gu @ u + g0
+        x = self.x
+        vals = Gx @ x + c0
+        if np.any(vals < -_tolerance(Gx, x, c0)):
+            return 0.0, x
+        if not len(g0):
+            return None
+        ts, E, F, aEm, wid = self._grid(q, h, cm, cache)
+        y0 = cm.Vi @ x
+        beta = cm.Vin @ np.append(u, 1.0)
+        Y = E * y0 + F * beta                               # (K+1, r)
+        T = (Y[:, None, :] * cm.W[None, :, :]).real         # (K+1, k, r) face terms
+        X = (Y @ cm.Vw.T).real                              # (K+1, n)
+        aX = np.abs(X)
+        tol = 1e-9 * (np.abs(c0) + aX @ self._absGx[q].T
+                      + 1e-7 * aX.max(axis=1, keepdims=True)) + 1e-300
+        tol_f = tol.min(axis=0)                             # (k,) one tolerance per face
+        lo = np.minimum(T[:-1], T[1:])
+        if not cm.real.all():
+            dA = cm.absW * np.abs(cm.lam * y0 + beta)       # (k, r): |d/dt| / e^{Re lam t}
+            lip = 0.5 * (T[:-1] + T[1:]) - 0.5 * (aEm * wid[:, None])[:, None, :] * dA
+            lo = np.where(cm.real, lo, lip)
+        L = c0 + lo.sum(axis=2)                             # (K, k) certified lower bounds
+        flag = L <= -0.5 * tol_f
+        if not flag.any():
+            return None
+        best = None
+        for j in np.flatnonzero(flag.any(axis=0)):
+            r = self._face_root(cm, j, float(c0[j]), float(tol_f[j]), y0, beta, ts,
+                                np.flatnonzero(flag[:, j]), h,
+                                np.inf if best is None else best)
+            if r is not None and (best is None or r < best):
+                best = r
+        if best is None:
+            return None
+        if best == 0.0:
+            return 0.0, x
+        Eb, Fb = _mode_grid(cm.lam, np.array([best]))
+        return best, ((Eb[0] * y0 + Fb[0] * beta) @ cm.Vw.T).real
+
+    def _face_root(self, cm: _CellModal, j: int, c0: float, tol: float, y0, beta, ts,
+                   intervals, h: float, t_max: float) -> float | None:
+        """First root of face ``j`` in the flagged grid ``intervals`` (before ``t_max``),
+        or None if bisection certifies the face stays above ``-tol``; scalar closed form."""
+        lam = cm.lam_py
+        rows = []      # per mode: (real, a, b, da, |da|, Re lam) with T = Re(a e + b p)
+        for i, li in enumerate(lam):
+            a = complex(cm.W[j, i] * y0[i])
+            b = complex(cm.W[j, i] * beta[i])
+            if cm.real[i]:
+                a, b = a.real, b.real
+                da = a * li + b
+                rows.append((True, a, b, da, abs(da), li))
+            else:
+                da = a * li + b
+                rows.append((False, a, b, da, abs(da), li.real))
+        xt = self._xtol(h)
+        memo: dict[float, tuple] = {}
+
+        def ev(t: float):
+            v = memo.get(t)
+            if v is not None:
+                return v
+            terms, dterms, mags = [], [], []
+            for (isr, a, b, da, _, sig), li in zip(rows, lam):
+                if isr:
+                    lt = li * t
+                    e = math.exp(lt)
+                    p = math.expm1(lt) / li if li else t
+                    terms.append(a * e + b * p)
+                    dterms.append(da * e)
+                    mags.append(e)
+                else:
+                    e = cmath.exp(li * t)
+                    p = _cexpm1_scalar(li * t) / li
+                    terms.append((a * e + b * p).real)
+                    dterms.append((da * e).real)
+                    mags.append(math.exp(sig * t))
+            v = (c0 + math.fsum(terms), terms, dterms, mags)
+            memo[t] = v
+            return v
+
+        def hfun(t: float) -> float:
+            return ev(t)[0]
+
+        def bounds(a: float, b: float):
+            _, Ta, Da, Ma = ev(a)
+            _, Tb, Db, Mb = ev(b)
+            w = b - a
+            low, dlo, dhi = c0, 0.0, 0.0
+            for k, (isr, _, _, _, ada, _) in enumerate(rows):
+                if isr:
+                    low += min(Ta[k], Tb[k])
+                    dlo += min(Da[k], Db[k])
+                    dhi += max(Da[k], Db[k])
+                else:
+                    m = max(Ma[k], Mb[k]) * ada
+                    low += 0.5 * (Ta[k] + Tb[k]) - 0.5 * w * m
+                    dm = 0.5 * w * m * abs(lam[k])
+                    dlo += 0.5 * (Da[k] + Db[k]) - dm
+                    dhi += 0.5 * (Da[k] + Db[k]) + dm
+            return low, dlo, dhi
+
+        stack = [(float(ts[k]), float(ts[k + 1])) for k in intervals[::-1]]
+        n_eval = 0
+        while stack:
+            a, b = stack.pop()
+            if a >= t_max:
+                return None
+            low, dlo, dhi = bounds(a, b)
+            n_eval += 1
+            if low > -0.5 * tol:
+                continue
+            ha, hb = hfun(a), hfun(b)
+            if (dlo >= 0.0 and ha >= -tol) or (dhi <= 0.0 and hb >= -tol):
+                continue                         # monotone and above -tol at its low end
+            if hb < -tol:                        # an exit within (a, b]
+                if ha <= 0.0:
+                    return a
+                if dhi < 0.0 or b - a <= xt or n_eval > 4000:
+                    return brentq(hfun, a, b, xtol=xt, rtol=4 * _EPS)
+            elif b - a <= max(xt, 1e-12 * h) or n_eval > 4000:
+                continue                         # grazes within the tolerance
+            m = 0.5 * (a + b)
+            stack.append((m, b))
+            stack.append((a, m))
+        return None
+
+    def _first_exit_walk(self, q: int, u, h: float) -> tuple[float, np.ndarray] | None:
         """Earliest ``(tau, x(tau))``, ``tau`` in ``[0, h]``, at which the flow leaves cell
         ``q``; ``None`` if it stays.
 
