@@ -47,7 +47,7 @@ def main() -> None:
         ('pole placement + linear check', lambda: place_mode(consts, op, kept)),
         ('Fig. E.5 study (4 periods)', lambda: periodic_switching_study(periods=4)),
     ]
-    for name in ('linear', 'switched', 'diode', 'hydraulic'):
+    for name in ('linear', 'switched', 'hydraulic'):
         rows.append((f'SDPs: {name}', lambda name=name: lmi.project_cases(name)))
     pd = load_plant_params('paper_d')
     for mode in (dm.POSITION, dm.FORCE):

@@ -14,12 +14,16 @@ slabs of (B.21)-(B.26) along ``x1`` (``pwa_plant.pwa.slab_cells``).
 loop's equilibrium for ``r`` lies at ``x1 = r``, in exactly one cell, whose eigenvalues
 decide its local stability; all-cells-unstable (``k_i < 0``) leaves no stable equilibrium.
 :func:`lyapunov_certificate` goes further with the piecewise-quadratic Lyapunov SDP of
-issue 6 (``pwa_controller.design.lmi.pwq_lyapunov``, (1.27)-(1.29)) on the loop shifted to
-its equilibrium, over the operating box ``pwa_controller.design.lmi.DIODE_DOMAIN``.
+issue 6 (``pwa_controller.design.lmi.pwq_lyapunov``, (1.27)-(1.29), the project's generic SDP
+tool) on the loop shifted to its equilibrium, over the operating box :data:`DIODE_DOMAIN`.
+This module is the project's only implementation of the diode loop (B.13)-(B.18);
+:func:`lmi_cases` are its known answers, run by the ``lmi-pwa`` reproduce entry and by
+``python -m diode_circuit.pwa_model --lmi``.
 """
 
 from __future__ import annotations
 
+import sys
 from dataclasses import dataclass
 
 import numpy as np
@@ -32,13 +36,23 @@ from .circuit import CircuitParams
 from .closed_loop import TABLE_B5, LoopGains, check_reference
 from .diode import load_pwa_diode
 
-__all__ = ['CellEquilibrium', 'PWAPlant', 'closed_loop_matrices', 'diode_pwa_circuit',
-           'diode_pwa_system', 'equilibrium_analysis', 'lyapunov_certificate',
-           'shift_to_equilibrium']
+__all__ = ['DIODE_DOMAIN', 'LMI_CASES', 'CellEquilibrium', 'PWAPlant', 'closed_loop_matrices',
+           'diode_pwa_circuit', 'diode_pwa_system', 'equilibrium_analysis', 'lmi_cases',
+           'lyapunov_certificate', 'main', 'shift_to_equilibrium']
 
 # Boxes over [x; u] for the partition checks of pwa_plant (cells I and IV are unbounded).
 _OPEN_DOMAIN = ((-1.0, 2.0), (-0.1, 0.1), (-50.0, 50.0))      # V, A, V
 _CLOSED_DOMAIN = ((-1.0, 2.0), (-0.1, 0.1), (-0.01, 0.01))    # V, A, V s
+
+# The operating box the Lyapunov certificates of the closed loop cover (absolute coordinates
+# x = (x1, x2, x3)). Project's choice: the Table B.6 cells were identified on 0..0.5 V (B.4),
+# the simulated loops of B.6 stay within these voltages, currents of a few mA and small |x3|.
+# The SDP bounds every cell by this box (bound_domain): cells I and IV are unbounded, and an
+# unbounded one-sided cell relaxes nothing in the S-procedure, so without the box no
+# certificate exists for any reference; with it the result is local to the box.
+DIODE_DOMAIN = ((-0.1, 0.7),     # x1 [V]
+                (-0.05, 0.05),   # x2 [A], |x2| <= 50 mA
+                (-0.05, 0.05))   # x3 [V s]
 
 
 def _diode(diode: PiecewiseAffine1D | None) -> PiecewiseAffine1D:
@@ -205,23 +219,109 @@ def shift_to_equilibrium(system: PWASystem, x_star, domain=None) -> PWASystem:
 
 
 def lyapunov_certificate(circuit: CircuitParams, reference: float,
-                         gains: LoopGains = TABLE_B5, diode: PiecewiseAffine1D | None = None):
+                         gains: LoopGains = TABLE_B5, diode: PiecewiseAffine1D | None = None,
+                         domain=DIODE_DOMAIN, expected: bool | None = None):
     """Piecewise-quadratic Lyapunov search (issue 6) for the closed loop at ``reference``.
 
     Builds :func:`diode_pwa_system`, shifts it to its equilibrium (:func:`equilibrium_analysis`)
     and runs ``pwa_controller.design.lmi.pwq_lyapunov`` with the cells bounded by the
-    operating box ``DIODE_DOMAIN`` (``bound_domain=True``: a local certificate over the
-    operating range).
+    operating box ``domain`` (default :data:`DIODE_DOMAIN`; ``bound_domain=True``: a local
+    certificate over the operating range).
+
+    Parameters
+    ----------
+    circuit, reference, gains, diode
+        As :func:`diode_pwa_system`.
+    domain : sequence of three (lo, hi)
+        The operating box in absolute coordinates (V, A, V s); it must hold the equilibrium.
+    expected : bool, optional
+        The known answer, stored in the result (``LMIResult.expected_ok``).
 
     Returns
     -------
     (LMIResult, CellEquilibrium)
         ``result.status`` is ``'feasible'`` (certified exponentially stable on the box),
         ``'infeasible'`` (no such function exists) or ``'inconclusive'``.
+
+    Raises
+    ------
+    ValueError
+        A malformed ``domain`` or one that does not hold the equilibrium (named), besides
+        the errors of :func:`diode_pwa_system`.
     """
-    from pwa_controller.design.lmi import DIODE_DOMAIN, pwq_lyapunov
+    from pwa_controller.design.lmi import pwq_lyapunov
 
     system = diode_pwa_system(circuit, reference, gains, diode)
     eq = equilibrium_analysis(system)
-    shifted = shift_to_equilibrium(system, eq.x, DIODE_DOMAIN)
-    return pwq_lyapunov(shifted, bound_domain=True), eq
+    dom = np.asarray(domain, float)
+    if dom.shape != (3, 2) or not np.all(dom[:, 0] < dom[:, 1]):
+        raise ValueError(f'lyapunov_certificate: domain must be three (lo, hi) pairs with '
+                         f'lo < hi (x1 [V], x2 [A], x3 [V s]), got {np.asarray(domain).tolist()}')
+    x = np.asarray(eq.x)
+    if not np.all((dom[:, 0] < x) & (x < dom[:, 1])):
+        raise ValueError(f'lyapunov_certificate: the equilibrium {x.tolist()} (cell {eq.cell}) '
+                         f'lies outside the domain {dom.tolist()}')
+    shifted = shift_to_equilibrium(system, eq.x, dom)
+    return pwq_lyapunov(shifted, bound_domain=True, expected=expected), eq
+
+
+# (reference [V], k_i, expected feasible): B.6.2 converges at 0.025 and 0.5 V and cycles at
+# 0.2 V (Figs. B.10-B.12, B.17-B.19); k_i < 0 diverges (B.8, Fig. B.20)
+LMI_CASES = ((0.025, TABLE_B5.ki, True), (0.2, TABLE_B5.ki, False), (0.5, TABLE_B5.ki, True),
+             (0.2, -TABLE_B5.ki, False))
+
+
+def lmi_cases(circuit: CircuitParams | None = None, diode: PiecewiseAffine1D | None = None):
+    """The diode loop's Lyapunov SDPs with known answers (Table B.5 gains, circuit V.3).
+
+    Returns
+    -------
+    dict
+        ``{name: (LMIResult, CellEquilibrium)}`` for r = 0.025, 0.2, 0.5 V and, at 0.2 V,
+        ``k_i = -30000``; each ``LMIResult.expected`` set (feasible, infeasible, feasible,
+        infeasible).
+    """
+    from dataclasses import replace
+
+    from .circuit import load_circuit
+
+    p = load_circuit() if circuit is None else circuit
+    out = {}
+    for r, ki, exp in LMI_CASES:
+        g = replace(TABLE_B5, ki=ki)
+        res, eq = lyapunov_certificate(p, r, g, diode, expected=exp)
+        label = f'diode loop r = {r} V' + ('' if ki == TABLE_B5.ki else f', k_i = {ki:g}')
+        out[f'{label} (equilibrium in cell {eq.cell})'] = (res, eq)
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m diode_circuit.pwa_model --lmi``: the diode loop's Lyapunov SDPs."""
+    import argparse
+
+    ap = argparse.ArgumentParser(prog='python -m diode_circuit.pwa_model',
+                                 description='PWA model of the tunnel-diode loop (B.13)-(B.18)')
+    ap.add_argument('--lmi', action='store_true',
+                    help='piecewise-quadratic Lyapunov SDPs (1.27)-(1.29) on the closed loop '
+                         f'at 0.025 / 0.2 / 0.5 V and k_i < 0, cells bounded by {DIODE_DOMAIN}')
+    ap.add_argument('--circuit', default='V.3', help='circuit of Table B.1 (default V.3)')
+    args = ap.parse_args(argv)
+    if not args.lmi:
+        ap.print_help()
+        return 0
+    from .circuit import load_circuit
+
+    try:
+        cases = lmi_cases(load_circuit(args.circuit))
+    except ValueError as exc:
+        print(f'diode_circuit.pwa_model: error: {exc}', file=sys.stderr)
+        return 2
+    ok = True
+    for name, (res, _) in cases.items():
+        print(f'{name}: {res.summary()}')
+        ok = ok and res.expected_ok
+    return 0 if ok else 1
+
+
+if __name__ == '__main__':  # pragma: no cover
+    sys.exit(main())

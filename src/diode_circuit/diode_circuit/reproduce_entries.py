@@ -42,6 +42,8 @@ ENTRIES: list[Entry] = [
           'integral-state feedback at 0.025 / 0.2 / 0.5 V and k_i = -30000'),
     Entry('fig-b17-b20', 'Figs. B.17-B.20, Table B.6', studies.study_fig_b17_b20,
           'PWA model (reference in the affine term) against the polynomial model'),
+    Entry('lmi-pwa', '(1.27)-(1.29); (1.14); E.3.5; B.7-B.8', studies.study_lmi_pwa,
+          'piecewise-quadratic Lyapunov SDPs: linear, switched (1.14), Paper E, diode loop'),
     Entry('bench-diode', 'B.7-B.8 (speed)', studies.study_bench_diode,
           'cost per simulated second, polynomial vs PWA, closed loop at 0.2 V'),
     Entry('bench-pwa', '(5.2), Ch. 2.4', _bench_pwa,

@@ -35,7 +35,7 @@ from .experiments import (
 from .identification import datasheet_error, project_kappa
 
 __all__ = ['diode_benchmark', 'study_bench_diode', 'study_fig_a10', 'study_fig_b6',
-           'study_fig_b10_b12', 'study_fig_b17_b20', 'study_table_a5']
+           'study_fig_b10_b12', 'study_fig_b17_b20', 'study_lmi_pwa', 'study_table_a5']
 
 UNSTABLE = LoopGains(ki=-30000.0)   # B.8, Fig. B.20
 
@@ -323,10 +323,63 @@ def study_fig_b17_b20(out_dir: Path, quick: bool) -> StudyResult:
              'the equilibrium x1 = r lies in cell I / II / IV; its eigenvalues are stable / '
              'an unstable focus (hence the limit cycle) / stable; with k_i = -30000 no cell '
              'is Hurwitz. lyapunov_*: the piecewise-quadratic Lyapunov SDP of issue 6 '
-             '(pwa_controller.design.lmi.pwq_lyapunov, cells bounded by DIODE_DOMAIN) on the '
-             'loop shifted to its equilibrium: feasible = exponentially stable on that box.'
+             '(pwa_controller.design.lmi.pwq_lyapunov, cells bounded by '
+             'pwa_model.DIODE_DOMAIN) on the loop shifted to its equilibrium: feasible = '
+             'exponentially stable on that box.'
              + (' Quick: 0.03 s.' if quick else ''))
     return StudyResult(ours, {}, notes, [name])
+
+
+# --------------------------------------------------------------------------- lmi-pwa
+def study_lmi_pwa(out_dir: Path, quick: bool) -> StudyResult:
+    """Piecewise-quadratic Lyapunov SDPs (1.27)-(1.29): the generic cases of
+    ``pwa_controller.design.lmi.project_cases`` (linear, (1.14), Paper E) and the diode loop
+    (B.13)-(B.18) of :func:`pwa_model.diode_pwa_system` (:func:`pwa_model.lmi_cases`)."""
+    from pwa_controller.design.lmi import project_cases
+
+    from .pwa_model import DIODE_DOMAIN, diode_pwa_system, lmi_cases
+
+    _say('lmi-pwa: linear, (1.14) and Paper E SDPs')
+    res = dict(project_cases('all'))
+    _say('lmi-pwa: diode loop SDPs')
+    diode = {name: r for name, (r, _) in lmi_cases().items()}
+    res.update(diode)
+    keys = {'feasible_linear': 'stable linear system',
+            'feasible_switched_1_14': 'switched (1.14), piecewise quadratic',
+            'feasible_common_quadratic_1_14': 'switched (1.14), common quadratic',
+            'feasible_paper_e_position': 'Paper E position loop (E.27), Table E.2',
+            'feasible_paper_e_force': 'Paper E force loop (E.27), Table E.2'}
+    ours: dict = {k: int(res[v].feasible) for k, v in keys.items()}
+    for prefix, key in (('diode loop r = 0.025 V (', 'feasible_diode_0025'),
+                        ('diode loop r = 0.2 V (', 'feasible_diode_0200'),
+                        ('diode loop r = 0.5 V (', 'feasible_diode_0500'),
+                        ('diode loop r = 0.2 V, k_i = -30000', 'feasible_diode_ki_negative')):
+        ours[key] = int(next(r for n, r in diode.items() if n.startswith(prefix)).feasible)
+    loop = diode_pwa_system(load_circuit(), 0.2)   # A of each cell does not depend on r
+    ours['diode_cell_max_real_pole'] = [float(np.max(np.linalg.eigvals(c.A).real))
+                                        for c in loop.cells]
+    notes = '; '.join(f'{n}: {r.summary()}' for n, r in res.items())
+    notes += ('; diode_cell_max_real_pole: largest real part of the closed-loop eigenvalues '
+              'in cells I-IV (rad/s): cell II (negative slope) is unstable on its own, which '
+              'is why the equilibrium at 0.2 V has no certificate and the loop cycles there')
+    thesis = {'feasible_switched_1_14': 0, 'feasible_common_quadratic_1_14': 0,
+              'feasible_paper_e_position': 1, 'feasible_paper_e_force': 1,
+              'feasible_diode_0025': 1, 'feasible_diode_0500': 1, 'feasible_diode_0200': 0,
+              'feasible_diode_ki_negative': 0}
+    box = ', '.join(f'{lo:g}..{hi:g}' for lo, hi in DIODE_DOMAIN)
+    return StudyResult(ours=ours, thesis=thesis, notes=(
+        'Piecewise-quadratic Lyapunov SDP (1.27)-(1.29), pwa_controller.design.lmi '
+        '(cvxpy + Clarabel), every certificate re-checked by eigenvalues. Expected answers: '
+        'stable linear system feasible; (1.14) is unstable under switching (Fig. 1.5c), so '
+        'neither a common nor a piecewise quadratic function can exist; Paper E loops: '
+        'Hurwitz, so feasible. Diode loop: diode_circuit.pwa_model.diode_pwa_system '
+        '(circuit V.3, Table B.5 gains, Table B.6 cells with d_II = 0.0048) shifted to its '
+        'equilibrium; the thesis does no Lyapunov analysis (B.8: out of scope), the "thesis" '
+        'values are what its simulations show: stable at 0.025 V and 0.5 V (B.6.2), limit '
+        'cycle at 0.2 V, divergence for k_i = -30000 (Fig. B.20). The diode SDPs bound the '
+        f'cells by the operating box DIODE_DOMAIN (x1, x2, x3: {box} V, A, V s); without it '
+        '(unbounded cells I and IV) no certificate exists for any reference, so the result '
+        'is local to that box. ' + notes), plots=[])
 
 
 def _as_loop(pw, like):

@@ -18,7 +18,7 @@ KEYS = {
 
 def test_entry_names():
     assert [e.name for e in ENTRIES] == ['fig-b6', 'fig-a10', 'table-a5', 'fig-b10-b12',
-                                         'fig-b17-b20', 'bench-diode', 'bench-pwa']
+                                         'fig-b17-b20', 'lmi-pwa', 'bench-diode', 'bench-pwa']
 
 
 @pytest.mark.parametrize('name', sorted(KEYS))

@@ -42,6 +42,25 @@ def test_place_command_round_trip(capsys):
     assert rc == 0 and 'K1 = 190' in out and 'Ki = 5000' in out
 
 
+def test_lmi_command_has_no_diode_case(capsys):
+    with pytest.raises(SystemExit):
+        main(['lmi', '--case', 'diode'])
+    assert "invalid choice: 'diode'" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        main(['lmi', '--help'])
+    assert 'diode_circuit.pwa_model --lmi' in capsys.readouterr().out.replace('\n', ' ')
+
+
+def test_lmi_command_switched(capsys):
+    assert main(['lmi', '--case', 'switched']) == 0
+    out = capsys.readouterr().out
+    assert out.count('expected infeasible: ok') == 2
+
+
+def test_lmi_pwa_entry_is_not_registered_here():
+    assert 'lmi-pwa' not in [e.name for e in ENTRIES]
+
+
 @pytest.mark.parametrize('entry', ENTRIES, ids=[e.name for e in ENTRIES])
 def test_entry_quick(entry, tmp_path):
     res = entry.run(tmp_path, True)

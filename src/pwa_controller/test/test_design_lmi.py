@@ -38,54 +38,6 @@ def test_switched_1_14_no_common_quadratic():
     assert res.status == 'infeasible'
 
 
-@pytest.mark.parametrize('r, expected', [(0.025, True), (0.2, False), (0.5, True)])
-def test_diode_loop_references(r, expected):
-    sys_, x_star, cell = lmi.diode_loop_pwa(r)
-    res = lmi.pwq_lyapunov(sys_, bound_domain=True)
-    assert res.feasible is expected
-    assert cell == {0.025: 'I', 0.2: 'II', 0.5: 'IV'}[r]
-
-
-def test_diode_unbounded_cells_give_no_certificate():
-    # without the operating box the one-sided cells I and IV relax nothing (see docstring)
-    sys_, _, _ = lmi.diode_loop_pwa(0.025)
-    assert not lmi.pwq_lyapunov(sys_).feasible
-
-
-def test_diode_certificate_by_sampling():
-    # independent check: L > 0 and dL/dt < 0 at random points of every cell, and L is
-    # continuous across the cell faces
-    sys_, x_star, _ = lmi.diode_loop_pwa(0.025)
-    res = lmi.pwq_lyapunov(sys_, bound_domain=True)
-    rng = np.random.default_rng(0)
-    dom = np.asarray(sys_.domain)
-    pts = rng.uniform(dom[:, 0], dom[:, 1], size=(4000, 3))
-    n_checked = 0
-    for x in pts:
-        q = sys_.find_cell(x)
-        name = sys_.names[q]
-        P = res.P[name]
-        if P.shape == (3, 3):
-            L, Ld = x @ P @ x, 2 * x @ P @ (sys_.cells[q].A @ x)
-        else:
-            xb = np.append(x, 1.0)
-            L, Ld = xb @ P @ xb, 2 * xb @ P @ (sys_.extended_A(q) @ xb)
-        assert L > 0 and Ld < 0, (name, x)
-        n_checked += 1
-    assert n_checked == 4000
-    # continuity at the faces x1 = W_j - r
-    for w in dm.TABLE_B6_CELLS.breaks:
-        xb = np.array([w - 0.025, 0.003, -0.01, 1.0])
-        vals = []
-        for q, name in enumerate(sys_.names):
-            P = res.P[name]
-            v = xb[:3] @ P @ xb[:3] if P.shape == (3, 3) else xb @ P @ xb
-            if sys_.cells[q].contains(xb[:3], np.zeros(0), tol=1e-9):
-                vals.append(v)
-        assert len(vals) == 2
-        np.testing.assert_allclose(vals[0], vals[1], rtol=1e-6)
-
-
 def test_origin_not_equilibrium_is_refused():
     cell = Cell('c', np.zeros((0, 3)), -np.eye(2), None, np.array([1.0, 0.0]))
     sys_ = PWASystem([cell], 2, 0, domain=[(-1, 1), (-1, 1)])
@@ -104,9 +56,27 @@ def test_common_quadratic_dimension_error():
         lmi.common_quadratic([np.eye(2), np.eye(3)])
 
 
-def test_diode_equilibrium_outside_domain():
-    with pytest.raises(ValueError, match='outside the domain'):
-        lmi.diode_loop_pwa(0.9)
+def test_bad_box_is_a_clear_error():
+    sys_ = switched_system()
+    with pytest.raises(ValueError, match=r'box must be 2 \(lo, hi\) pairs'):
+        lmi.pwq_lyapunov(sys_, box=[(-1.0, 1.0)])
+    with pytest.raises(ValueError, match='row 1 is'):
+        lmi.pwq_lyapunov(sys_, box=[(-1.0, 1.0), (1.0, -1.0)])
+    with pytest.raises(ValueError, match='does not hold the origin'):
+        lmi.pwq_lyapunov(sys_, box=[(0.5, 1.0), (-1.0, 1.0)])
+
+
+def test_box_keeps_the_known_answers():
+    # bounding the cells by a box only relaxes the S-procedure: the unstable (1.14) stays
+    # infeasible, and a Hurwitz one-cell system stays feasible
+    assert lmi.pwq_lyapunov(switched_system(), box=[(-0.5, 0.5), (-0.5, 0.5)]).status == \
+        'infeasible'
+    assert lmi.pwq_lyapunov(lmi.stable_linear_system(), box=[(-2, 2), (-2, 2)]).feasible
+
+
+def test_diode_case_is_not_here():
+    with pytest.raises(ValueError, match='diode_circuit.pwa_model --lmi'):
+        lmi.project_cases('diode')
 
 
 @pytest.mark.parametrize('mode, friction', [(dm.POSITION, None), (dm.FORCE, None),
@@ -132,12 +102,3 @@ def test_common_quadratic_certificate_in_original_coordinates():
     # negative definite (relative to its size: the entries span many decades)
     d = 1 / np.sqrt(np.abs(np.diag(M)))
     assert np.max(np.linalg.eigvalsh(d[:, None] * M * d[None, :])) < 0
-
-
-def test_lmi_study_keys(tmp_path):
-    res = lmi.lmi_study(tmp_path, True)
-    assert res.ours['feasible_diode_0025'] == 1 and res.ours['feasible_diode_0200'] == 0
-    poles = res.ours['diode_cell_max_real_pole']
-    # only cell II (k = -0.0135 A/V) has eigenvalues in the right half plane (~ +66 rad/s)
-    assert [p > 0 for p in poles] == [False, True, False, False]
-    assert 50 < poles[1] < 80

@@ -5,7 +5,7 @@ ROS-free (numpy, scipy, python-control, cvxpy + Clarabel). Modules:
 - :mod:`.models` — :class:`~.models.AffineModel` (``x_dot = A x + B w + f`` with the
   extended form (1.22)/(E.26)); the Paper E closed loops (E.19)-(E.35) built from
   ``pwa_plant.hydraulics.load_params`` and an :class:`~.models.OperatingPoint` (printed
-  E.3.5 or derived); the diode-loop cells (B.13)-(B.18).
+  E.3.5 or derived). (The tunnel-diode loop (B.13)-(B.18) is ``diode_circuit.pwa_model``.)
 - :mod:`.paper_d` — Paper D's loop (D.7)-(D.11) linearised at its steady state.
 - :mod:`.analysis` — poles seen from ``r`` to ``y``, zeros, DC gain, -3 dB bandwidth, the
   pole-zero and Bode plots (Figs. 4.1, E.3, E.4).
@@ -14,7 +14,8 @@ ROS-free (numpy, scipy, python-control, cvxpy + Clarabel). Modules:
 - :mod:`.optimise` — the least-squares optimisation of Paper D on closed-loop runs (3.5.1,
   (D.15), (D.16), Figs. D.3/D.4).
 - :mod:`.lyapunov` — multiple Lyapunov functions (E.36) at periodic switching (4.2, Fig. E.5).
-- :mod:`.lmi` — piecewise-quadratic Lyapunov SDPs (1.27)-(1.29) on ``PWASystem``.
+- :mod:`.lmi` — piecewise-quadratic Lyapunov SDPs (1.27)-(1.29) on any ``PWASystem``
+  (optionally over an operating box).
 - :mod:`.paper_e` — the Table E.2 report; :mod:`.studies` — the reproduce entries;
   :mod:`.cli` — the ``design`` command.
 

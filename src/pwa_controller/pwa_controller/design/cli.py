@@ -6,7 +6,8 @@ Subcommands::
                      [--model paper_e|paper_d]
     design place     --mode position|force --poles="-270+1255j,-270-1255j,-58,-49"
     design lyapunov  [--periods 4] [--out DIR]
-    design lmi       [--case all|linear|switched|diode|hydraulic]
+    design lmi       [--case all|linear|switched|hydraulic]
+                     (the tunnel-diode loop: python -m diode_circuit.pwa_model --lmi)
     design optimise  --mode position|force [--max-nfev N] [--out DIR]
 
 Every failure the tools foresee (bad poles, an unreachable state, an infeasible SDP) ends
@@ -140,6 +141,7 @@ def cmd_optimise(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (also used by the tests)."""
+    from .lmi import CASES as lmi_cases_
     p = argparse.ArgumentParser(prog='design', description=__doc__.split('\n')[0])
     sub = p.add_subparsers(dest='command', required=True)
 
@@ -175,9 +177,13 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument('--out', default=None)
     q.set_defaults(func=cmd_lyapunov)
 
-    q = sub.add_parser('lmi', help='piecewise-quadratic Lyapunov SDP (1.27)-(1.29)')
-    q.add_argument('--case', default='all',
-                   choices=('all', 'linear', 'switched', 'diode', 'hydraulic'))
+    q = sub.add_parser('lmi', help='piecewise-quadratic Lyapunov SDP (1.27)-(1.29) on the '
+                                   'linear, switched (1.14) and Paper E cases',
+                       description='Piecewise-quadratic Lyapunov SDPs (1.27)-(1.29) with known '
+                                   'answers. The tunnel-diode loop (B.13)-(B.18) is owned and '
+                                   'run by diode_circuit: python -m diode_circuit.pwa_model '
+                                   '--lmi (and the lmi-pwa reproduce entry).')
+    q.add_argument('--case', default='all', choices=lmi_cases_)
     q.set_defaults(func=cmd_lmi)
 
     q = sub.add_parser('optimise', help='Paper D least-squares gain optimisation (D.15/D.16)')

@@ -24,13 +24,19 @@ The solver's word is not taken: :func:`pwq_lyapunov` recomputes every LMI from t
 matrices and checks its eigenvalues and the signs of ``U_q, W_q``. A solver "optimal" whose
 check fails is reported as ``inconclusive``; a solver error or a malformed problem raises
 ``ValueError`` with the reason, never a solver traceback.
+
+The tools are generic: any ``PWASystem`` (shifted so the equilibrium under study is the
+origin) and, for a local certificate, an operating box. The project's cases here are the
+plant-agnostic ones (a linear system, (1.14)) and the linearised Paper E loops; the
+tunnel-diode loop of Paper B is built and certified by ``diode_circuit.pwa_model``
+(``diode_pwa_system``, ``lyapunov_certificate``), which also registers the ``lmi-pwa``
+reproduce entry.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 import scipy.linalg
@@ -38,7 +44,7 @@ import scipy.linalg
 from . import models as dm
 
 __all__ = ['LMIResult', 'pwq_lyapunov', 'common_quadratic', 'stable_linear_system',
-           'diode_loop_pwa', 'hydraulic_loop_pwa', 'DIODE_DOMAIN', 'project_cases', 'lmi_study']
+           'hydraulic_loop_pwa', 'CASES', 'project_cases']
 
 _SOLVER = 'CLARABEL'
 
@@ -116,11 +122,33 @@ def _sym_nonneg(cp, m: int, name: str, cons: list):
     return X
 
 
-def _domain_rows(system) -> np.ndarray:
-    """``[e_i, -lo_i]`` and ``[-e_i, hi_i]`` for every state bound of ``system.domain``."""
+def _box(system, box) -> np.ndarray:
+    """The state box ``(n_x, 2)`` bounding the cells: ``box`` or ``system.domain``."""
+    n = system.n_x
+    src = 'box' if box is not None else 'system.domain'
+    b = box if box is not None else system.domain
+    if b is None:
+        raise ValueError('pwq_lyapunov: bound_domain needs a box (the system has no domain)')
+    b = np.asarray(b, float)
+    if b.ndim != 2 or b.shape[1] != 2 or b.shape[0] < n:
+        raise ValueError(f'pwq_lyapunov: {src} must be {n} (lo, hi) pairs for the states, '
+                         f'got shape {b.shape}')
+    b = b[:n]
+    bad = [i for i in range(n) if not (np.all(np.isfinite(b[i])) and b[i, 0] < b[i, 1])]
+    if bad:
+        raise ValueError(f'pwq_lyapunov: {src} row {bad[0]} is {b[bad[0]].tolist()}; need '
+                         'finite lo < hi')
+    if not np.all((b[:, 0] < 0) & (0 < b[:, 1])):
+        raise ValueError(f'pwq_lyapunov: {src} {b.tolist()} does not hold the origin (the '
+                         'equilibrium under study) in its interior')
+    return b
+
+
+def _domain_rows(system, box=None) -> np.ndarray:
+    """``[e_i, -lo_i]`` and ``[-e_i, hi_i]`` for every state bound of the box."""
     n = system.n_x
     rows = []
-    for i, (lo, hi) in enumerate(np.asarray(system.domain, float)[:n]):
+    for i, (lo, hi) in enumerate(_box(system, box)):
         r = np.zeros(n + 1)
         r[i], r[-1] = 1.0, -lo
         rows.append(r)
@@ -131,7 +159,7 @@ def _domain_rows(system) -> np.ndarray:
 
 
 def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: bool = False,
-                 eps_rel: float = 1e-7) -> LMIResult:
+                 box=None, eps_rel: float = 1e-7) -> LMIResult:
     """Search a piecewise quadratic Lyapunov function (1.27)-(1.29) for ``system``.
 
     Parameters
@@ -145,14 +173,18 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
     expected : bool, optional
         The known answer, stored in the result (for the project's test cases).
     bound_domain : bool
-        Add the faces of ``system.domain`` to the cell bounding of every ``I_1`` cell, so
-        the S-procedure sees bounded cells. Without it an unbounded one-sided cell has
-        ``E_q^T U_q E_q = u e e^T >= 0``, which relaxes nothing, and the affine cross terms
-        of a shifted PWA system make (1.29) infeasible even for globally stable loops (the
-        diode loop at 0.025 V is an example). The certificate then proves decrease on the
-        domain only: a local result over the operating range, which is what Ch. 4 asks for
-        (the region of attraction is the largest sublevel set of L inside the domain, not
-        computed here).
+        Add the faces of the operating box (``box``, default ``system.domain``) to the cell
+        bounding of every ``I_1`` cell, so the S-procedure sees bounded cells. Without it an
+        unbounded one-sided cell has ``E_q^T U_q E_q = u e e^T >= 0``, which relaxes
+        nothing, and the affine cross terms of a shifted PWA system make (1.29) infeasible
+        even for globally stable loops (the tunnel-diode loop at 0.025 V is an example, see
+        ``diode_circuit.pwa_model``). The certificate then proves decrease on the box only:
+        a local result over the operating range, which is what Ch. 4 asks for (the region of
+        attraction is the largest sublevel set of L inside the box, not computed here).
+    box : sequence of (lo, hi), optional
+        The operating box for ``bound_domain`` in the system's (shifted) coordinates, one
+        pair per state, holding the origin; implies ``bound_domain=True``. Default: the
+        system's own ``domain`` (which also serves the continuity matrices).
     eps_rel : float
         A certificate counts only if the margins are at least this fraction of the size of
         the matrices involved (guards against numerically meaningless "solutions").
@@ -161,7 +193,7 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
     ------
     ValueError
         No cells, a cell of ``I_0`` with a non-zero affine term (the origin is not an
-        equilibrium), dimension mismatches, or a solver failure (named).
+        equilibrium), dimension mismatches, a malformed box, or a solver failure (named).
     """
     import cvxpy as cp
 
@@ -169,6 +201,9 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
     if not cells:
         raise ValueError('pwq_lyapunov: the system has no cells')
     n = system.n_x
+    if box is not None:
+        bound_domain = True
+    box_rows = _domain_rows(system, box) if bound_domain else None
     try:
         Fbar = system.continuity_matrices(u)
     except ValueError as exc:
@@ -188,7 +223,7 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
         Abar = system.extended_A(q, u)
         Ebar = system.cell_bounding(q, u)
         if bound_domain and not i0:
-            Ebar = np.vstack([Ebar, _domain_rows(system)])
+            Ebar = np.vstack([Ebar, box_rows])
         F = Fbar[q]
         if F.shape != (k_rows, n + 1):
             raise ValueError(f'pwq_lyapunov: continuity matrix of cell {c.name!r} has shape '
@@ -327,54 +362,6 @@ def stable_linear_system():
                      domain=[(-1.0, 1.0), (-1.0, 1.0)])
 
 
-# The operating range the diode-loop certificates cover (absolute coordinates): the Table B.6
-# cells were identified on 0-0.5 V (B.4); the simulated loop of B.6 stays within these
-# voltages and currents of a few mA; |x3| (V s) stays small. Project's choice, see lmi_study.
-DIODE_DOMAIN = ((-0.1, 0.7),     # x1 [V]
-                (-0.05, 0.05),   # x2 [A]
-                (-0.05, 0.05))   # x3 [V s]
-
-
-def diode_loop_pwa(r: float, loop: dm.DiodeLoopConstants = dm.DIODE_V3_TABLE_B5,
-                   characteristic=dm.TABLE_B6_CELLS, domain=DIODE_DOMAIN):
-    """The closed diode loop (B.13)-(B.18) at reference ``r`` as a PWA system about its
-    equilibrium, and the equilibrium.
-
-    The reference is folded into the affine terms, as PWLTool needs (B.8); the coordinates
-    are shifted to the equilibrium ``x*`` (x1* = r, x2* = h(r), x3* from the second row),
-    so the cell holding it has no affine term. Cells are the slabs of Table B.6 along x1.
-
-    Returns
-    -------
-    (PWASystem, x_star, cell_name)
-    """
-    from pwa_plant.pwa.system import Cell, PWASystem, slab_cells
-
-    r = float(r)
-    q_star = characteristic.cell(r)
-    i_star = float(characteristic(r))
-    x_star = np.array([r, i_star, -((1.0 + loop.k1) * r + (loop.R + loop.k2) * i_star)
-                       / loop.ki])
-    breaks = [b - r for b in characteristic.breaks]
-    Gs = slab_cells(breaks, 0, 3)
-    cells = []
-    for q, (k, d) in enumerate(zip(characteristic.slopes, characteristic.offsets)):
-        model = dm.diode_cell_model(k, d, loop)
-        f = model.A @ x_star + model.B[:, 0] * r + model.f
-        if q == q_star:
-            f = np.zeros(3)   # exact: x* is the equilibrium of this cell
-        cells.append(Cell(characteristic.names[q], Gs[q], model.A, None, f))
-    dom = np.asarray(domain, float)
-    if dom.shape != (3, 2) or np.any(dom[:, 0] >= dom[:, 1]):
-        raise ValueError(f'diode_loop_pwa: domain must be three (lo, hi) pairs, got {domain}')
-    if not np.all((dom[:, 0] < x_star) & (x_star < dom[:, 1])):
-        raise ValueError(f'diode_loop_pwa: the equilibrium {x_star.tolist()} lies outside the '
-                         f'domain {dom.tolist()}')
-    dom = dom - x_star[:, None]
-    return PWASystem(cells, 3, 0, domain=[tuple(d) for d in dom]), x_star, \
-        characteristic.names[q_star]
-
-
 def hydraulic_loop_pwa(mode: int, friction: str | None = None, gains='paper_e'):
     """The linearised Paper E loop (E.27) of a mode as a one-cell system about its
     equilibrium (4 states: the decoupled F_L / x is left out, see analysis.minimal_poles).
@@ -398,14 +385,21 @@ def hydraulic_loop_pwa(mode: int, friction: str | None = None, gains='paper_e'):
                      domain=[(-1.0, 1.0)] * 4)
 
 
+CASES = ('all', 'linear', 'switched', 'hydraulic')
+
+
 def project_cases(which: str = 'all') -> dict[str, LMIResult]:
-    """The SDPs with known answers: ``linear``, ``switched`` (1.14), ``diode`` (B.13)-(B.18),
-    ``hydraulic`` (the linearised Paper E loops (E.27), whose eigenvalues give the answer)."""
+    """The SDPs with known answers owned here: ``linear``, ``switched`` (1.14) and
+    ``hydraulic`` (the linearised Paper E loops (E.27), whose eigenvalues give the answer).
+
+    The tunnel-diode loop (B.13)-(B.18) is certified by
+    ``diode_circuit.pwa_model.lyapunov_certificate`` (its ``lmi-pwa`` entry runs both).
+    """
     from pwa_plant.pwa.examples import A1_SWITCHED, A2_SWITCHED, switched_system
 
-    if which not in ('all', 'linear', 'switched', 'diode', 'hydraulic'):
-        raise ValueError(f"case must be all, linear, switched, diode or hydraulic, got "
-                         f"{which!r}")
+    if which not in CASES:
+        raise ValueError(f"case must be one of {', '.join(CASES)}, got {which!r} (the diode "
+                         "loop: python -m diode_circuit.pwa_model --lmi)")
     out: dict[str, LMIResult] = {}
     if which in ('all', 'linear'):
         out['stable linear system'] = pwq_lyapunov(stable_linear_system(), expected=True)
@@ -414,11 +408,6 @@ def project_cases(which: str = 'all') -> dict[str, LMIResult]:
             [A1_SWITCHED, A2_SWITCHED], expected=False)
         out['switched (1.14), piecewise quadratic'] = pwq_lyapunov(switched_system(),
                                                                    expected=False)
-    if which in ('all', 'diode'):
-        for r, exp in ((0.025, True), (0.2, False), (0.5, True)):
-            sys_, _, cell = diode_loop_pwa(r)
-            out[f'diode loop r = {r} V (equilibrium in cell {cell})'] = pwq_lyapunov(
-                sys_, expected=exp, bound_domain=True)
     if which in ('all', 'hydraulic'):
         for mode in (dm.POSITION, dm.FORCE):
             out[f'Paper E {dm.mode_name(mode)} loop (E.27), Table E.2'] = pwq_lyapunov(
@@ -426,41 +415,3 @@ def project_cases(which: str = 'all') -> dict[str, LMIResult]:
         out['Paper E position loop, friction of Table C.5 cell VI (unstable)'] = pwq_lyapunov(
             hydraulic_loop_pwa(dm.POSITION, friction='cell'), expected=False)
     return out
-
-
-def lmi_study(out_dir: Path, quick: bool):
-    """The ``lmi-pwa`` reproduce entry."""
-    from pwa_plant.reproduce_api import StudyResult
-
-    res = project_cases('all')
-    keys = {'feasible_linear': 'stable linear system',
-            'feasible_switched_1_14': 'switched (1.14), piecewise quadratic',
-            'feasible_common_quadratic_1_14': 'switched (1.14), common quadratic'}
-    ours = {k: int(res[v].feasible) for k, v in keys.items()}
-    ours['feasible_paper_e_position'] = int(res['Paper E position loop (E.27), Table E.2'].feasible)
-    ours['feasible_paper_e_force'] = int(res['Paper E force loop (E.27), Table E.2'].feasible)
-    for r, key in ((0.025, 'feasible_diode_0025'), (0.2, 'feasible_diode_0200'),
-                   (0.5, 'feasible_diode_0500')):
-        name = next(n for n in res if n.startswith(f'diode loop r = {r} V'))
-        ours[key] = int(res[name].feasible)
-    ch = dm.TABLE_B6_CELLS
-    ours['diode_cell_max_real_pole'] = [
-        float(np.max(np.linalg.eigvals(dm.diode_cell_model(k, d).A).real))
-        for k, d in zip(ch.slopes, ch.offsets)]
-    notes = '; '.join(f'{n}: {r.summary()}' for n, r in res.items())
-    notes += ('; diode_cell_max_real_pole: largest real part of the closed-loop eigenvalues '
-              'in cells I-IV (rad/s): cell II (negative slope) is unstable on its own, which '
-              'is why the equilibrium at 0.2 V has no certificate and the loop cycles there')
-    thesis = {'feasible_switched_1_14': 0, 'feasible_common_quadratic_1_14': 0,
-              'feasible_paper_e_position': 1, 'feasible_paper_e_force': 1,
-              'feasible_diode_0025': 1, 'feasible_diode_0500': 1, 'feasible_diode_0200': 0}
-    return StudyResult(ours=ours, thesis=thesis, notes=(
-        'Piecewise-quadratic Lyapunov SDP (1.27)-(1.29), cvxpy + Clarabel, every certificate '
-        're-checked by eigenvalues. Expected answers: stable linear system feasible; (1.14) '
-        'is unstable under switching (Fig. 1.5c), so neither a common nor a piecewise '
-        'quadratic function can exist; diode loop (Table B.5 gains, Table B.6 cells with '
-        'd_II = 0.0048) stable at 0.025 V and 0.5 V (B.6.2), limit cycle at 0.2 V; the '
-        'diode SDPs bound the cells by the operating box DIODE_DOMAIN (x1 -0.1..0.7 V, '
-        '|x2| <= 50 mA, |x3| <= 0.05 V s), without it (unbounded cells I and IV) no '
-        'certificate exists for any reference, so the result is local to that box. '
-        + notes), plots=[])

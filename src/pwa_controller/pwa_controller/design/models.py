@@ -1,10 +1,11 @@
-"""Linearised closed-loop models for gain design: Paper E (E.19)-(E.35) and the diode loop.
+"""Linearised closed-loop models for gain design: Paper E (E.19)-(E.35).
 
 Every model here is an :class:`AffineModel` ``x_dot = A x + B w + f``, ``y = C x`` (``w`` the
 inputs), with the extended form of (1.21)/(E.26) ``x_bar = [x; 1]`` available through
 :meth:`AffineModel.extended`. The hydraulic models are built from a plant parameter object
 (``pwa_plant.hydraulics.HydraulicParams`` or anything with the same attributes) and an
-:class:`OperatingPoint`, never typed in by hand.
+:class:`OperatingPoint`, never typed in by hand. (The tunnel-diode loop (B.13)-(B.18) is
+``diode_circuit.pwa_model.diode_pwa_system``, not here.)
 
 Sign convention of the integral state. The project's contract (docs/ARCHITECTURE.md, E.3.1)
 is ``e_dot = y - r`` and ``u_c = FF r - k x_e`` with ``+Ki`` on ``e``. The printed matrices
@@ -22,15 +23,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg
 
-from pwa_plant.pwa import PiecewiseAffine1D
-
 __all__ = [
     'POSITION', 'FORCE', 'AffineModel', 'HydraulicConstants', 'OperatingPoint',
     'FRICTION_METHODS', 'friction_line', 'hydraulic_constants', 'omega_from_load_pressure',
     'operating_point', 'printed_operating_point', 'paper_e_plant', 'paper_e_closed_loop',
     'paper_e_printed_matrix', 'GAIN_NAMES', 'STATE_NAMES',
-    'gain_vector', 'feed_forward', 'DiodeLoopConstants', 'DIODE_V3_TABLE_B5', 'diode_cell_model',
-    'TABLE_B6_CELLS', 'mode_name',
+    'gain_vector', 'feed_forward', 'mode_name',
 ]
 
 POSITION = -1   # h = -1 (E.3.1)
@@ -436,45 +434,3 @@ def paper_e_printed_matrix(consts: HydraulicConstants, op: OperatingPoint,
         c[0] = 1.0
     b[4] = 1.0
     return A, b, c
-
-
-# --- the tunnel-diode loop of Paper B -------------------------------------------------------
-
-@dataclass(frozen=True)
-class DiodeLoopConstants:
-    """Circuit V.3 and the Table B.5 gains of the closed loop (B.10)-(B.12)."""
-
-    R: float = 1.5e3     # Ohm, Table B.5
-    C: float = 47e-6     # F, Table B.5 (circuit V.3)
-    L: float = 1e-3      # H, Table B.5
-    k1: float = 10.0     # Table B.5
-    k2: float = 5.0      # Table B.5
-    ki: float = 30000.0  # Table B.5
-    source: str = 'Table B.5 (circuit V.3)'
-
-
-DIODE_V3_TABLE_B5 = DiodeLoopConstants()
-
-
-# Table B.6 with cell II's offset corrected 0.048 -> 0.0048 A (PARAMETERS.md: as printed the
-# characteristic jumps tenfold at W1; with 0.0048 the cells meet within 0.1 mA). Typed from
-# the printed table because pwa_controller may not import diode_circuit (which imports us);
-# diode_circuit.diode.load_pwa_diode() holds the same numbers and can be passed in instead.
-TABLE_B6_CELLS = PiecewiseAffine1D(
-    breaks=(0.0411, 0.3252, 0.4342),             # V, W1..W3, Table B.6
-    slopes=(0.1026, -0.0135, 0.0, 0.0563),       # A/V, k_n, Table B.6
-    offsets=(0.0, 0.0048, 0.0004, -0.0241),      # A, d_n, Table B.6 (d_II corrected)
-    names=('I', 'II', 'III', 'IV'))
-
-
-def diode_cell_model(k_n: float, d_n: float, loop: DiodeLoopConstants = DIODE_V3_TABLE_B5,
-                     name: str = '') -> AffineModel:
-    """One cell of the PWA diode loop (B.13)-(B.18): ``x = (x1 [V], x2 [A], x3)``, input ``r``."""
-    A = np.array([[-k_n / loop.C, 1.0 / loop.C, 0.0],
-                  [-(1.0 + loop.k1) / loop.L, -(loop.R + loop.k2) / loop.L, -loop.ki / loop.L],
-                  [1.0, 0.0, 0.0]])
-    B = np.array([[0.0], [0.0], [-1.0]])
-    f = np.array([-d_n / loop.C, 0.0, 0.0])
-    C = np.array([[1.0, 0.0, 0.0]])
-    return AffineModel(A, B, f, C, ('x1 [V]', 'x2 [A]', 'x3 [V s]'), ('r [V]',), ('x1 [V]',),
-                       name=name or f'diode loop cell k={k_n}, d={d_n} (B.13)-(B.18)')

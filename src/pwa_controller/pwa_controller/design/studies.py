@@ -1,6 +1,8 @@
-"""Reproduce studies of issue 6: ``fig-e3-e4``, ``fig-e5``, ``lmi-pwa``, ``fig-d3-d4``.
+"""Reproduce studies of issue 6: ``fig-e3-e4``, ``fig-e5``, ``fig-d3-d4``.
 
-``reproduce_entries.py`` only lists them; the work is here and in the modules it calls.
+``reproduce_entries.py`` only lists them; the work is here and in the modules it calls. The
+``lmi-pwa`` entry (the SDPs of :mod:`.lmi` on the linear, (1.14), Paper E and tunnel-diode
+cases) is registered by ``diode_circuit``, which owns the diode loop.
 """
 
 from __future__ import annotations
@@ -75,13 +77,6 @@ def run_fig_e5(out_dir: Path, quick: bool) -> StudyResult:
                        plots=res.plots)
 
 
-def run_lmi_pwa(out_dir: Path, quick: bool) -> StudyResult:
-    """Piecewise-quadratic Lyapunov SDPs (1.27)-(1.29) on the project's cases."""
-    from .lmi import lmi_study
-
-    return lmi_study(out_dir, quick)
-
-
 def run_fig_d3_d4(out_dir: Path, quick: bool) -> StudyResult:
     """Paper D least-squares gain optimisation from the printed start points (Figs. D.3/D.4)."""
     from .optimise import optimisation_study
@@ -96,6 +91,4 @@ ENTRIES: list[Entry] = [
           'multiple Lyapunov functions of both modes at periodic switching'),
     Entry('fig-d3-d4', 'Figs. D.3, D.4; Table D.1; (D.15), (D.16)', run_fig_d3_d4,
           'least-squares gain optimisation of both modes from the printed start points'),
-    Entry('lmi-pwa', '(1.27)-(1.29); (1.14); B.7-B.8', run_lmi_pwa,
-          'piecewise-quadratic Lyapunov SDPs: linear, switched (1.14), diode loop'),
 ]
