@@ -109,7 +109,7 @@ class DiodeRigNode(PlantNode):
 
         from pwa_plant.lockstep import Stepper
         from pwa_plant.node_runtime import FaultLog, create_node, publish_run_info
-        from pwa_plant.topics_base import FieldReader, lockstep_qos
+        from pwa_plant.topics_base import FieldReader, clock_qos, lockstep_qos
 
         self.node = create_node(name, context, cli_args=cli_args)
         self.p = p = PARAMS.declare(self.node, on_change=self._on_change)
@@ -123,7 +123,7 @@ class DiodeRigNode(PlantNode):
         qos = lockstep_qos()
         self.pub_meas = self.node.create_publisher(Float64MultiArray, MEASUREMENT.name, qos)
         self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
-        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, 10)
+        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
         self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
                                                      self.on_command, qos, raw=True)
         self.reader = FieldReader('command', COMMAND_FIELDS_READ)
