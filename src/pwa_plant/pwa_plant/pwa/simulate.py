@@ -10,14 +10,23 @@ A step that would leave the cell is cut at the first face crossing. A step is su
 its end point lies outside the cell, or when a face heads out at the start and back in at
 the end (an out-and-back excursion; on non-stiff steps, ``||A|| h <= 1`` with ``A``
 diagonally balanced so the measure is free of units, a cubic Hermite
-model of the face function must also come near zero). A suspect step is walked on a
-sub-grid of the exact solution (one cached exponential, ``||A|| s <= 1/2``); in the first
-sub-interval where a face goes negative the exact solution is a Taylor polynomial, and the
-crossing is its root (``brentq``). So a thin cell is never stepped over (leaving the current
-cell is found first). Steps are split so that ``omega h <= 1`` for the cell's fastest
-oscillation. Known limit: a face function with more than one extremum within one step
-(possible only on stiff steps with several fast modes) can hide an excursion whose end
-derivatives look harmless; use a shorter ``dt`` for such cells.
+model of the face function must also come near zero). A suspect step is searched in closed
+form (:meth:`PWAStepper._first_exit`): with ``A_q`` diagonalised once per cell (balanced
+eigenvectors, condition <= 1e3), each face along the exact solution is a constant plus a sum
+of exponentials (monotone) and damped sinusoids (Lipschitz-bounded). On a grid of the step
+(equal intervals plus geometric points where a fast mode decays) the terms' bounds give a
+certified lower bound of every face on every interval, all faces at once; intervals that are
+not certified are bisected in time order, and the first crossing is the root of the closed
+form (``brentq``) on an interval where the face is certified monotone. So no crossing is
+missed and a thin cell is never stepped over (leaving the current cell is found first), for
+any stiffness. A cell whose ``A`` is defective (a Jordan block) falls back to a walk on a
+sub-grid of the exact solution (one cached exponential, ``||A|| s <= 1/2``) with a Taylor
+polynomial and ``brentq`` in the first sub-interval where a face goes negative. Steps are
+split so that ``omega h <= 1`` for the cell's fastest oscillation. Known limit (of the
+suspect test, not of the search): a face function with more than one extremum within one
+step (possible only on stiff steps with several fast modes; never with two real modes, whose
+face function has at most one extremum) can hide an excursion whose end derivatives look
+harmless; use a shorter ``dt`` for such cells.
 
 At a crossing the next cell is the one that holds the point and whose vector field points
 into it. When the held input changes and the cell depends on ``u``, the cell is re-selected
@@ -198,6 +207,20 @@ def _cexpm1_scalar(z: complex) -> complex:
     return complex(math.expm1(x) * math.cos(y) - 2.0 * s * s, math.exp(x) * math.sin(y))
 
 
+def _mode_at(cm, t: float) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_mode_grid` at one time ``t``, in scalar arithmetic (cheaper for a few modes)."""
+    E, F = [], []
+    for li in cm.lam_py:
+        if isinstance(li, float):
+            lt = li * t
+            E.append(math.exp(lt))
+            F.append(math.expm1(lt) / li if li else t)
+        else:
+            E.append(cmath.exp(li * t))
+            F.append(_cexpm1_scalar(li * t) / li)
+    return np.array(E, dtype=complex), np.array(F, dtype=complex)
+
+
 def _mode_grid(lam: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``exp(lam t)`` and ``(exp(lam t) - 1) / lam`` (``t`` where ``lam = 0``), (K, r)."""
     z = lam[None, :] * t[:, None]
@@ -366,6 +389,7 @@ class PWAStepper:
         self._modal_cache: dict[tuple[int, float], tuple | None] = {}
         self._cm: list = [False] * len(system.cells)     # per-cell _CellModal, lazily
         self._grids: dict[tuple[int, float], tuple] = {}
+        self._fused_parts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
         self._aug = []
         n, m = system.n_x, system.n_u
         for c in system.cells:
@@ -395,9 +419,9 @@ class PWAStepper:
         if cm is not None:
             # one-off step length (the rest of a step after a crossing): the modal form,
             # rounding ~ cond(V) eps, at a tenth of the cost of an exponential
-            E, F = _mode_grid(cm.lam, np.array([h]))
-            P = ((cm.Vw * E[0]) @ cm.Vi).real
-            Gf = ((cm.Vw * F[0]) @ cm.Vin).real
+            E, F = _mode_at(cm, h)
+            P = ((cm.Vw * E) @ cm.Vi).real
+            Gf = ((cm.Vw * F) @ cm.Vin).real
             return P, np.ascontiguousarray(Gf[:, :m]), Gf[:, m].copy()
         E = expm_small(self._aug[q] * h)
         blk = (np.ascontiguousarray(E[:n, :n]), np.ascontiguousarray(E[:n, n:n + m]),
@@ -415,14 +439,25 @@ class PWAStepper:
         if cache and key in self._fused:
             return self._fused[key]
         n = self.system.n_x
-        P, Gam, gam = self._blocks(q, h, cache)
         Gx, Gu, g0 = self._faces[q]
         GA, GB, Gf = self._rates[q]
         k = len(g0)
-        step = np.hstack([P, Gam, gam[:, None]])
         face_c = np.hstack([np.zeros((k, n)), Gu, g0[:, None]])
         rate0 = np.hstack([GA, GB, Gf[:, None]])
         rate_c = np.hstack([np.zeros((k, n)), GB, Gf[:, None]])
+        cm = None if cache else self._cell_modal(q)
+        if cm is not None:
+            # one-off step length: W = S1 step + S0, step = Re(Vw [E V^-1, F V^-1 [B f]])
+            parts = self._fused_parts.get(q)
+            if parts is None:
+                S1 = np.vstack([np.eye(n), Gx, np.zeros((k, n)), GA, np.zeros((k, n))])
+                S0 = np.vstack([np.zeros((n, face_c.shape[1])), face_c, rate0, rate_c, face_c])
+                parts = self._fused_parts[q] = (S1 @ cm.Vw, S0)
+            E, F = _mode_at(cm, h)
+            Mr = np.concatenate([E[:, None] * cm.Vi, F[:, None] * cm.Vin], axis=1)
+            return (parts[0] @ Mr).real + parts[1]
+        P, Gam, gam = self._blocks(q, h, cache)
+        step = np.hstack([P, Gam, gam[:, None]])
         W = np.vstack([step, Gx @ step + face_c, rate0, GA @ step + rate_c, face_c])
         W = np.ascontiguousarray(W)
         if cache:
@@ -745,8 +780,8 @@ class PWAStepper:
             return None
         if best == 0.0:
             return 0.0, x
-        Eb, Fb = _mode_grid(cm.lam, np.array([best]))
-        return best, ((Eb[0] * y0 + Fb[0] * beta) @ cm.Vw.T).real
+        Eb, Fb = _mode_at(cm, best)
+        return best, ((Eb * y0 + Fb * beta) @ cm.Vw.T).real
 
     def _face_root(self, cm: _CellModal, j: int, c0: float, tol: float, y0, beta, ts,
                    intervals, h: float, t_max: float) -> float | None:
