@@ -346,3 +346,33 @@ def test_closed_form_search_agrees_with_the_sub_grid_walk():
                 assert a[0] == pytest.approx(b[0], abs=1e-12)
                 assert_allclose(a[1], b[1], rtol=1e-9, atol=1e-12)
     assert n_hit >= 6
+
+
+def test_shallow_dip_between_grid_points_is_found_by_bisection():
+    # face e^{-1000 t} - e^{-10 t} + 0.944: positive at every grid point of the 1 s step
+    # (t = 4 ms: +1.5e-3, 8 ms: +2.1e-2) but dips to -1e-3 near 4.65 ms for ~0.2 ms
+    from scipy.optimize import brentq
+
+    a = Cell('A', [[1.0, -1.0, 0.944]], np.diag([-1000.0, -10.0]), None, [0.0, 0.0])
+    b = Cell('B', [[-1.0, 1.0, -0.944]], np.zeros((2, 2)), None, [0.0, 0.0])
+    st = PWAStepper(PWASystem([a, b], 2, 0), [1.0, 1.0])
+    st.step(None, 1.0)
+    t_cross = brentq(lambda t: np.exp(-1000 * t) - np.exp(-10 * t) + 0.944, 0.0, 4.65e-3)
+    assert [(p, q) for _, p, q in st.switches] == [('A', 'B')]
+    assert_allclose(st.switches[0][0], t_cross, rtol=1e-10)
+    assert_allclose(st.x, [np.exp(-1000 * t_cross), np.exp(-10 * t_cross)], rtol=1e-9)
+
+
+def test_jordan_block_cell_crossing_uses_the_sub_grid_walk():
+    # double integrator with acceleration 2 (not diagonalisable: no modal form) from
+    # x = (0, 0.5) reaches the face x1 = 1 at t^2 + 0.5 t = 1
+    left = Cell('L', [[-1.0, 0.0, 1.0]], [[0.0, 1.0], [0.0, 0.0]], None, [0.0, 2.0])
+    right = Cell('R', [[1.0, 0.0, -1.0]], [[0.0, 1.0], [0.0, 0.0]], None, [0.0, 0.0])
+    st = PWAStepper(PWASystem([left, right], 2, 0), [0.0, 0.5])
+    assert st._cell_modal(0) is None
+    st.step(None, 1.0)
+    tc = (-0.5 + np.sqrt(0.25 + 4.0)) / 2.0
+    assert [(p, q) for _, p, q in st.switches] == [('L', 'R')]
+    assert_allclose(st.switches[0][0], tc, rtol=1e-12)
+    v = 0.5 + 2.0 * tc
+    assert_allclose(st.x, [1.0 + v * (1.0 - tc), v], rtol=1e-12)
