@@ -10,6 +10,7 @@
   <exec_depend>pwa_plant</exec_depend>
   <exec_depend>pwa_controller</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

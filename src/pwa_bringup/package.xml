@@ -12,6 +12,7 @@
   <exec_depend>mode_switch</exec_depend>
   <exec_depend>diode_circuit</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>rosgraph_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
