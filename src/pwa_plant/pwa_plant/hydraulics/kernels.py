@@ -426,12 +426,58 @@ def make_pwa(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0
         return [a + h * (1.5 * b + 0.5 * c) for a, b, c in zip(s, k1, k2)]
 
     return substep
+
+
+def _valve_coefficients(zeta: float, g0: float):
+    """``coef(h, w0)`` -> per-step constants of the full-order kernels, cached on (h, w0).
+
+    Returns ``(g, tzw, w2, e1, det, ve, va, vb, vc, vd)``: the ROS2 valve block and the exact
+    valve update ``nu' = u + ve (va y + vb nu_dot)``, ``nu_dot' = ve (vc y + vd nu_dot)``
+    (``y = nu - u``), the same expressions as :func:`valve_exact` evaluated once per change
+    of ``h`` or ``omega0`` (``ve`` is None for ``zeta >= 1``: no exact valve update).
+    """
+    exact = zeta < 1.0
+    root = math.sqrt(1.0 - zeta * zeta) if exact else 0.0
+    exp, cos, sin = math.exp, math.cos, math.sin
+    last = [None, None, None]
+
+    def coef(h, w0):
+        if h == last[0] and w0 == last[1]:
+            return last[2]
+        g = g0 * h
+        tzw = 2.0 * zeta * w0
+        w2 = w0 * w0
+        e1 = 1.0 + g * tzw
+        det = e1 + g * g * w2
+        if exact:
+            wd = w0 * root
+            zw = zeta * w0
+            e = exp(-zw * h)
+            c = cos(wd * h)
+            sn = sin(wd * h)
+            out = (g, tzw, w2, e1, det, e, c + zw / wd * sn, sn / wd, -w0 * w0 * sn / wd,
+                   c - zw / wd * sn)
+        else:
+            out = (g, tzw, w2, e1, det, None, 0.0, 0.0, 0.0, 0.0)
+        last[0], last[1], last[2] = h, w0, out
+        return out
+
+    return coef
+
+
 def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """Flat ROS2 substep of the full-order model, free or hard stop (no lists, no calls
-    but the friction): the hot loop of the closed-loop scenarios."""
+    but the math functions): the hot loop of the closed-loop scenarios.
+
+    The same equations and Jacobian as :func:`make_full_order`, the two stages written out,
+    the friction slope of :func:`make_jslope` inlined (reusing the stage-one friction terms
+    when it is taken at the current velocity) and the valve update's coefficients cached
+    while ``h`` and ``omega0`` stay the same.
+    """
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
+    slope0 = gamma * fs + sigma
     A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
     V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
     VBL = V_B + A_B * L
@@ -443,107 +489,153 @@ def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0
     stop = environment != 'free'
     x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
     inv_m = 1.0 / p.m
-    g0 = GAMMA
+    j_va = A_A * inv_m
+    j_vb = -A_B * inv_m
+    coef = _valve_coefficients(zeta, GAMMA)
     sqrt = math.sqrt
     tanh = math.tanh
     exp = math.exp
-    vexact = valve_exact(zeta)
-    jslope = make_jslope(p)
 
     def substep(s, u, h, w0):
         nu, nud, p_a, p_b, x, v = s
-        g = g0 * h
-        tzw = 2.0 * zeta * w0
-        w2 = w0 * w0
-        e1 = 1.0 + g * tzw
-        det = e1 + g * g * w2
+        g, tzw, w2, e1, det, ve, va, vb, vc, vd = coef(h, w0)
         ah = 2.0 * h * (v if v >= 0.0 else -v)
         # Jacobian pieces that do not change between the stages
         k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
         if x < ah or x > L - ah:
             k_x += c_end
         j_vx = -k_x * inv_m
-        j_va = A_A * inv_m
-        j_vb = -A_B * inv_m
-        k1 = None
-        for stage in (0, 1):
-            if stage:
-                nu_, nud_, p_a_, p_b_, x_, v_ = (nu + h * k1[0], nud + h * k1[1],
-                                                 p_a + h * k1[2], p_b + h * k1[3],
-                                                 x + h * k1[4], v + h * k1[5])
-            else:
-                nu_, nud_, p_a_, p_b_, x_, v_ = nu, nud, p_a, p_b, x, v
-            an = nu_ if nu_ >= 0.0 else -nu_
-            if an <= cbr:
-                z = kcr * nu_
-            elif an < sbr:
-                z = nu_ - beta if nu_ > 0.0 else nu_ + beta
-            else:
-                z = alpha if nu_ > 0.0 else -alpha
-            if z > 0.0:
-                da = P_S - p_a_
-                db = p_b_ - P_T
-            else:
-                da = p_a_ - P_T
-                db = P_S - p_b_
-            qa2 = da * da + reg2
-            qb2 = db * db + reg2
-            ra = sqrt(sqrt(qa2))
-            rb = sqrt(sqrt(qb2))
-            zk = z * K
-            c_a = E / (V_A + A_A * x_)
-            c_b = E / (VBL - A_B * x_)
-            leak = C_L * (p_a_ - p_b_)
-            r2 = c_a * (zk * da / ra - A_A * v_ - leak)
-            r3 = c_b * (-zk * db / rb + A_B * v_ + leak)
-            a = v_ * inv_chi
-            if a < 0.0:
-                a = -a
-            force = (p_a_ * A_A - p_b_ * A_B - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta)))
-                     - sigma * v_ - f_load)
-            if stop and x_ > x_s:
-                force -= c_stop * (x_ - x_s)
-            if x_ < 0.0:
-                force -= c_end * x_
-            elif x_ > L:
-                force -= c_end * (x_ - L)
-            r0 = nud_
-            r1 = w2 * (u - nu_) - tzw * nud_
-            r4 = v_
-            r5 = force * inv_m
-            if stage == 0:
-                azk = zk if zk >= 0.0 else -zk
-                j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
-                j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
-                j_av = -c_a * A_A
-                j_bv = c_b * A_B
-                j_vv = -jslope(v, v + 2.0 * h * r5) * inv_m
-                da_ = 1.0 - g * j_aa
-                db_ = 1.0 - g * j_bb
-                ia = g * j_va / da_
-                ib = g * j_vb / db_
-                lhs = 1.0 - g * j_vv - g * (ia * j_av + ib * j_bv) - g * g * j_vx
-            else:
-                r0 -= 2.0 * k1[0]
-                r1 -= 2.0 * k1[1]
-                r2 -= 2.0 * k1[2]
-                r3 -= 2.0 * k1[3]
-                r4 -= 2.0 * k1[4]
-                r5 -= 2.0 * k1[5]
-            dv = (r5 + ia * r2 + ib * r3 + g * j_vx * r4) / lhs
-            kk = ((e1 * r0 + g * r1) / det, (r1 - g * w2 * r0) / det,
-                  (r2 + g * j_av * dv) / da_, (r3 + g * j_bv * dv) / db_, r4 + g * dv, dv)
-            if stage == 0:
-                k1 = kk
-        k2 = kk
-        if vexact is not None:
-            nu_n, nud_n = vexact(nu, nud, u, h, w0)
+        # ---- stage one, at s
+        an = nu if nu >= 0.0 else -nu
+        if an <= cbr:
+            z = kcr * nu
+        elif an < sbr:
+            z = nu - beta if nu > 0.0 else nu + beta
         else:
-            nu_n = nu + h * (1.5 * k1[0] + 0.5 * k2[0])
-            nud_n = nud + h * (1.5 * k1[1] + 0.5 * k2[1])
+            z = alpha if nu > 0.0 else -alpha
+        if z > 0.0:
+            da = P_S - p_a
+            db = p_b - P_T
+        else:
+            da = p_a - P_T
+            db = P_S - p_b
+        qa2 = da * da + reg2
+        qb2 = db * db + reg2
+        ra = sqrt(sqrt(qa2))
+        rb = sqrt(sqrt(qb2))
+        zk = z * K
+        c_a = E / (V_A + A_A * x)
+        c_b = E / (VBL - A_B * x)
+        leak = C_L * (p_a - p_b)
+        r2 = c_a * (zk * da / ra - A_A * v - leak)
+        r3 = c_b * (-zk * db / rb + A_B * v + leak)
+        a = v * inv_chi
+        if a < 0.0:
+            a = -a
+        th = tanh(gamma * v)
+        ad = a ** delta
+        ee = exp(-ad)
+        force = p_a * A_A - p_b * A_B - th * (fc + dfs * ee) - sigma * v - f_load
+        if stop and x > x_s:
+            force -= c_stop * (x - x_s)
+        if x < 0.0:
+            force -= c_end * x
+        elif x > L:
+            force -= c_end * (x - L)
+        r1 = w2 * (u - nu) - tzw * nud
+        r5 = force * inv_m
+        azk = zk if zk >= 0.0 else -zk
+        j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
+        j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
+        j_av = -c_a * A_A
+        j_bv = c_b * A_B
+        # friction slope (make_jslope, inlined)
+        vp = v + 2.0 * h * r5
+        if v * vp <= 0.0:
+            sl = slope0
+        else:
+            w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
+            if w != v:
+                th = tanh(gamma * w)
+                a = w * inv_chi
+                if a < 0.0:
+                    a = -a
+                ad = a ** delta
+                ee = exp(-ad)
+            if a == 0.0:
+                sl = slope0
+            else:
+                sl = (gamma * (1.0 - th * th) * (fc + dfs * ee) - th * dfs * ee * delta * ad / w
+                      + sigma)
+        j_vv = -sl * inv_m
+        da_ = 1.0 - g * j_aa
+        db_ = 1.0 - g * j_bb
+        ia = g * j_va / da_
+        ib = g * j_vb / db_
+        lhs = 1.0 - g * j_vv - g * (ia * j_av + ib * j_bv) - g * g * j_vx
+        gjx = g * j_vx
+        gav = g * j_av
+        gbv = g * j_bv
+        dv = (r5 + ia * r2 + ib * r3 + gjx * v) / lhs
+        k0 = (e1 * nud + g * r1) / det
+        k1 = (r1 - g * w2 * nud) / det
+        k2 = (r2 + gav * dv) / da_
+        k3 = (r3 + gbv * dv) / db_
+        k4 = v + g * dv
+        k5 = dv
+        # ---- stage two, at s + h k
+        nu_ = nu + h * k0
+        nud_ = nud + h * k1
+        p_a_ = p_a + h * k2
+        p_b_ = p_b + h * k3
+        x_ = x + h * k4
+        v_ = v + h * k5
+        an = nu_ if nu_ >= 0.0 else -nu_
+        if an <= cbr:
+            z = kcr * nu_
+        elif an < sbr:
+            z = nu_ - beta if nu_ > 0.0 else nu_ + beta
+        else:
+            z = alpha if nu_ > 0.0 else -alpha
+        if z > 0.0:
+            da = P_S - p_a_
+            db = p_b_ - P_T
+        else:
+            da = p_a_ - P_T
+            db = P_S - p_b_
+        zk = z * K
+        c_a = E / (V_A + A_A * x_)
+        c_b = E / (VBL - A_B * x_)
+        leak = C_L * (p_a_ - p_b_)
+        r2 = c_a * (zk * da / sqrt(sqrt(da * da + reg2)) - A_A * v_ - leak) - 2.0 * k2
+        r3 = c_b * (-zk * db / sqrt(sqrt(db * db + reg2)) + A_B * v_ + leak) - 2.0 * k3
+        a = v_ * inv_chi
+        if a < 0.0:
+            a = -a
+        force = (p_a_ * A_A - p_b_ * A_B - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta)))
+                 - sigma * v_ - f_load)
+        if stop and x_ > x_s:
+            force -= c_stop * (x_ - x_s)
+        if x_ < 0.0:
+            force -= c_end * x_
+        elif x_ > L:
+            force -= c_end * (x_ - L)
+        r0 = nud_ - 2.0 * k0
+        r1 = w2 * (u - nu_) - tzw * nud_ - 2.0 * k1
+        r4 = v_ - 2.0 * k4
+        r5 = force * inv_m - 2.0 * k5
+        dv = (r5 + ia * r2 + ib * r3 + gjx * r4) / lhs
+        if ve is not None:
+            y = nu - u
+            nu_n = u + ve * (va * y + vb * nud)
+            nud_n = ve * (vc * y + vd * nud)
+        else:
+            nu_n = nu + h * (1.5 * k0 + 0.5 * ((e1 * r0 + g * r1) / det))
+            nud_n = nud + h * (1.5 * k1 + 0.5 * ((r1 - g * w2 * r0) / det))
         return [nu_n, nud_n,
-                p_a + h * (1.5 * k1[2] + 0.5 * k2[2]), p_b + h * (1.5 * k1[3] + 0.5 * k2[3]),
-                x + h * (1.5 * k1[4] + 0.5 * k2[4]), v + h * (1.5 * k1[5] + 0.5 * k2[5])]
+                p_a + h * (1.5 * k2 + 0.5 * ((r2 + gav * dv) / da_)),
+                p_b + h * (1.5 * k3 + 0.5 * ((r3 + gbv * dv) / db_)),
+                x + h * (1.5 * k4 + 0.5 * (r4 + g * dv)), v + h * (1.5 * k5 + 0.5 * dv)]
 
     return substep
 
