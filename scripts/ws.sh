@@ -6,7 +6,7 @@
 #   scripts/ws.sh test   lint, colcon build, colcon test, the root test/ suite, colcon test-result;
 #                        exits non-zero on any failure or when no test ran
 #   scripts/ws.sh build  only create/refresh the venv and build
-#   scripts/ws.sh shell  print the line to source for an interactive shell
+#   scripts/ws.sh shell  print the lines for an interactive shell: eval "$(scripts/ws.sh shell)"
 #
 # Environment: PYTHON (interpreter for the venv, default python3, 3.10-3.13), PWA_VENV (venv
 # directory, default .venv), PWA_OUT (output directory of `main`, default out/main).
@@ -154,6 +154,8 @@ case "${1:-}" in
   test) shift; cmd_test "$@" ;;
   main) shift; cmd_main "$@" ;;
   build) shift; build ;;
-  shell) echo "source $VENV/bin/activate && source $ROOT/install/setup.bash" ;;
+  shell)
+    # eval "$(scripts/ws.sh shell)": venv, the workspace overlay, and every lib/<package> on PATH
+    echo "source $VENV/bin/activate && source $ROOT/install/setup.bash && for d in $ROOT/install/*/lib/*/; do PATH=\$d:\$PATH; done; export PATH" ;;
   *) sed -n '2,12p' "$0"; exit 2 ;;
 esac
