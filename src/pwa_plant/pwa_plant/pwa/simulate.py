@@ -366,8 +366,9 @@ class PWAStepper:
     max_switches : int
         More switches than this within one step ends the run (``'chattering'``).
     n_sub : int
-        Sub-grid used to bracket a face crossing inside a step (only when the fast check
-        flags the step).
+        Equal intervals of the grid that brackets a face crossing inside a step (only when
+        the fast check flags the step; the closed-form search adds geometric points for fast
+        modes and bisects further where its bounds do not certify the interval).
     """
 
     def __init__(self, system: PWASystem, x0, t0: float = 0.0, max_switches: int = 50,
@@ -872,8 +873,9 @@ class PWAStepper:
         return None
 
     def _first_exit_walk(self, q: int, u, h: float) -> tuple[float, np.ndarray] | None:
-        """Earliest ``(tau, x(tau))``, ``tau`` in ``[0, h]``, at which the flow leaves cell
-        ``q``; ``None`` if it stays.
+        """:meth:`_first_exit` without a modal form (defective ``A``): earliest ``(tau,
+        x(tau))``, ``tau`` in ``[0, h]``, at which the flow leaves cell ``q``; ``None`` if it
+        stays.
 
         The exact in-cell solution is walked on a sub-grid (one cached exponential of the
         sub-step, ``||A|| s <= 1/2`` with ``A`` balanced, at least ``n_sub`` points). In the
