@@ -348,31 +348,75 @@ class HydraulicPlant:
         self._check_range(s)
 
     def _build_fast_step(self):
-        """:meth:`step` as a closure with the configuration bound (the hot loop)."""
+        """:meth:`step` as a closure with the configuration bound (the hot loop).
+
+        One closure per model family (full order; reduced/PWA; antagonist), so the hot path
+        carries no model or environment branches; the same arithmetic as :meth:`step`.
+        """
+        if self._antagonist:
+            return self._build_antagonist_step()
         plant = self
-        ant = self._antagonist
-        i_prv = len(self.state_names) - 1
-        prv_override = self._prv_override
-        prv_setpoint = self.prv_setpoint
-        force_output = self._force_output
         p = self.params
         kernel = self._kernel
         n0, nc = self.substeps, self.contact_substeps
         v_imp = self._v_impact
         free = self._free
-        full = self.model == 'full_order'
-        ix = self._ix
+        contact = nc > n0
         x_s, c_stop, stroke = p.x_s, p.c_stop, p.stroke
         load = self.load_force
         lo_p = -p.p_min_report
         pl_max = self._pl_max
         x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
+        check_range = self._check_range
+
+        if self.model != 'full_order':
+            def step(u: float, dt: float) -> None:
+                u = float(u)
+                if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
+                    raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], '
+                                     f'got {u}')
+                if not 0.0 < dt < 1e3:
+                    raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+                plant._u = u
+                s = plant._s
+                n = n0
+                if contact:
+                    x = s[0]
+                    v = s[1]
+                    if v > v_imp or v < -v_imp:
+                        reach = 2.0 * dt * (v if v >= 0.0 else -v)
+                        if (not free and x + reach > x_s) or x < reach or x > stroke - reach:
+                            n = nc
+                if n == 1:
+                    s = kernel(s, u, dt)
+                else:
+                    h = dt / n
+                    for _ in range(n):
+                        s = kernel(s, u, h)
+                plant._s = s
+                plant.t += dt
+                x = s[0]
+                if free:
+                    plant._f_l = load
+                else:
+                    pen = x - x_s
+                    plant._f_l = load if pen <= 0.0 else c_stop * pen + load
+                if -pl_max <= s[2] <= pl_max and x_lo <= x <= x_hi and -1e3 < s[1] < 1e3:
+                    if plant._out_now:
+                        plant._out_now = set()
+                else:
+                    check_range(s)
+
+            step.__doc__ = HydraulicPlant.step.__doc__
+            return step
+
         hold, tau = p.valve_envelope_hold, p.valve_envelope_tau
         omega0 = p.omega0
         exp = math.exp
-        cache = {'dt': -1.0, 'decay': 1.0, 'env': -1.0, 'w0': 0.0}
+        c_dt, c_decay, c_env, c_w0 = -1.0, 1.0, -1.0, 0.0
 
         def step(u: float, dt: float) -> None:
+            nonlocal c_dt, c_decay, c_env, c_w0
             u = float(u)
             if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
                 raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], '
@@ -381,35 +425,163 @@ class HydraulicPlant:
                 raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
             plant._u = u
             s = plant._s
-            if ant:
-                target = prv_override(plant.t) if prv_override is not None else \
-                    prv_setpoint(plant.t)
-                s[i_prv] = target + (s[i_prv] - target) * exp(-dt / p.prv_tau)
             n = n0
-            if nc > n:
+            if contact:
+                x = s[4]
+                v = s[5]
+                if v > v_imp or v < -v_imp:
+                    reach = 2.0 * dt * (v if v >= 0.0 else -v)
+                    if (not free and x + reach > x_s) or x < reach or x > stroke - reach:
+                        n = nc
+            h = dt / n if n > 1 else dt
+            # peak-hold envelope of |u|: held for valve_envelope_hold, then decays to |u|
+            au = u if u >= 0.0 else -u
+            env = plant._env
+            if au >= env:
+                env = au
+                plant._t_peak = plant.t
+            elif plant.t - plant._t_peak > hold:
+                if dt != c_dt:
+                    c_dt = dt
+                    c_decay = exp(-dt / tau)
+                env = au + (env - au) * c_decay
+            plant._env = env
+            if env != c_env:
+                c_env = env
+                c_w0 = omega0(env)
+            w0 = c_w0
+            for _ in range(n):
+                s = kernel(s, u, h, w0)
+            plant._s = s
+            plant.t += dt
+            x = s[4]
+            if free:
+                plant._f_l = load
+            else:
+                pen = x - x_s
+                plant._f_l = load if pen <= 0.0 else c_stop * pen + load
+            if (s[2] >= lo_p and s[3] >= lo_p and x_lo <= x <= x_hi
+                    and -1e3 < s[5] < 1e3):
+                if plant._out_now:
+                    plant._out_now = set()
+            else:
+                check_range(s)
+
+        step.__doc__ = HydraulicPlant.step.__doc__
+        return step
+
+    def _build_force_output(self):
+        """:meth:`_force_output` of the antagonist as a flat closure (same arithmetic)."""
+        p = self.params
+        full = self.model == 'full_order'
+        ix = self._ix
+        k = len(self.state_names) - 3
+        x_s, c_stop, c_end, stroke = p.x_s, p.c_stop, p.c_end, p.stroke
+        A_C, A_D, A_A, A_B, A_bar = p.A_C, p.A_D, p.A_A, p.A_B, p.A_bar
+        load = self.load_force
+        m_left = p.m_left
+        mass = p.m
+        mass += p.m_left
+        if self.model == 'pwa':
+            fw_breaks, fw_k, fw_d = self._fw_breaks, self._fw_k, self._fw_d
+
+            def fric(v: float) -> float:
+                i = _cell(fw_breaks, v)
+                return fw_k[i] * v + fw_d[i]
+        else:
+            fric = self._nl_friction
+
+        def force_output(s) -> float:
+            x = s[ix]
+            v = s[ix + 1]
+            pen = x - x_s
+            f_stop = c_stop * pen if pen > 0.0 else 0.0
+            fr = fric(v)
+            f_lc = s[k] * A_C - s[k + 1] * A_D
+            f_left = f_lc + f_stop + fr + load
+            f_hyd = s[2] * A_A - s[3] * A_B if full else s[2] * A_bar
+            if x < 0.0:
+                f_end = -c_end * x
+            elif x > stroke:
+                f_end = -c_end * (x - stroke)
+            else:
+                f_end = 0.0
+            f = f_hyd - fr - f_stop + f_end - load
+            f -= f_lc + fr
+            return f_left + m_left * (f / mass)
+
+        return force_output
+
+    def _build_antagonist_step(self):
+        """The step closure of the antagonist environment (PRV lag, gauge force)."""
+        plant = self
+        p = self.params
+        i_prv = len(self.state_names) - 1
+        prv_override = self._prv_override
+        period, width, high, low = p.prv_period, p.prv_width, p.prv_high, p.prv_low
+        prv_tau = p.prv_tau
+        force_output = self._build_force_output()
+        kernel = self._kernel
+        n0, nc = self.substeps, self.contact_substeps
+        contact = nc > n0
+        v_imp = self._v_impact
+        full = self.model == 'full_order'
+        ix = self._ix
+        x_s, stroke = p.x_s, p.stroke
+        lo_p = -p.p_min_report
+        pl_max = self._pl_max
+        x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
+        hold, tau = p.valve_envelope_hold, p.valve_envelope_tau
+        omega0 = p.omega0
+        exp = math.exp
+        check_range = self._check_range
+        c_dt, c_decay, c_env, c_w0 = -1.0, 1.0, -1.0, 0.0
+        c_prv_dt, c_prv = -1.0, 1.0
+
+        def step(u: float, dt: float) -> None:
+            nonlocal c_dt, c_decay, c_env, c_w0, c_prv_dt, c_prv
+            u = float(u)
+            if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
+                raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], '
+                                 f'got {u}')
+            if not 0.0 < dt < 1e3:
+                raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+            plant._u = u
+            s = plant._s
+            t = plant.t
+            if prv_override is not None:
+                target = prv_override(t)
+            else:       # prv_setpoint, inlined
+                target = high if (t % period) / period >= 1.0 - width else low
+            if dt != c_prv_dt:
+                c_prv_dt = dt
+                c_prv = exp(-dt / prv_tau)
+            s[i_prv] = target + (s[i_prv] - target) * c_prv
+            n = n0
+            if contact:
                 x = s[ix]
                 v = s[ix + 1]
-                reach = 2.0 * dt * (v if v >= 0.0 else -v)
-                if (v > v_imp or v < -v_imp) and (
-                        (not free and x + reach > x_s) or x < reach or x > stroke - reach):
-                    n = nc
+                if v > v_imp or v < -v_imp:
+                    reach = 2.0 * dt * (v if v >= 0.0 else -v)
+                    if x + reach > x_s or x < reach or x > stroke - reach:
+                        n = nc
             h = dt / n if n > 1 else dt
             if full:
                 au = u if u >= 0.0 else -u
                 env = plant._env
                 if au >= env:
                     env = au
-                    plant._t_peak = plant.t
-                elif plant.t - plant._t_peak > hold:
-                    if dt != cache['dt']:
-                        cache['dt'] = dt
-                        cache['decay'] = exp(-dt / tau)
-                    env = au + (env - au) * cache['decay']
+                    plant._t_peak = t
+                elif t - plant._t_peak > hold:
+                    if dt != c_dt:
+                        c_dt = dt
+                        c_decay = exp(-dt / tau)
+                    env = au + (env - au) * c_decay
                 plant._env = env
-                if env != cache['env']:
-                    cache['env'] = env
-                    cache['w0'] = omega0(env)
-                w0 = cache['w0']
+                if env != c_env:
+                    c_env = env
+                    c_w0 = omega0(env)
+                w0 = c_w0
                 for _ in range(n):
                     s = kernel(s, u, h, w0)
             elif n == 1:
@@ -418,15 +590,10 @@ class HydraulicPlant:
                 for _ in range(n):
                     s = kernel(s, u, h)
             plant._s = s
-            plant.t += dt
+            plant.t = t + dt
             x = s[ix]
-            if ant:
-                plant._f_l = force_output(s)
-                inside = s[i_prv - 2] >= lo_p and s[i_prv - 1] >= lo_p
-            else:
-                pen = x - x_s
-                plant._f_l = load if (free or pen <= 0.0) else c_stop * pen + load
-                inside = True
+            plant._f_l = force_output(s)
+            inside = s[i_prv - 2] >= lo_p and s[i_prv - 1] >= lo_p
             if full:
                 inside = inside and s[2] >= lo_p and s[3] >= lo_p
             else:
@@ -435,7 +602,7 @@ class HydraulicPlant:
                 if plant._out_now:
                     plant._out_now = set()
             else:
-                plant._check_range(s)
+                check_range(s)
 
         step.__doc__ = HydraulicPlant.step.__doc__
         return step
