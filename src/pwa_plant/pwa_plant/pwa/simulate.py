@@ -328,10 +328,13 @@ def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
     """
     v_exit = system.cells[exclude].rhs(x, u) if exclude is not None else None
     GX, GU, G0, starts, sizes = _stack(system, faces)
+    aGX = getattr(system, '_face_stack_abs', None)
+    if aGX is None or aGX.shape != GX.shape:
+        aGX = system._face_stack_abs = np.abs(GX)
     c0 = GU @ u + G0
     vals = GX @ x + c0
     ax = np.abs(x)
-    tol = 1e-7 * (np.abs(c0) + np.abs(GX) @ ax + 1e-7 * np.max(ax, initial=0.0)) + 1e-300
+    tol = 1e-7 * (np.abs(c0) + aGX @ ax + 1e-7 * np.max(ax, initial=0.0)) + 1e-300
     if v_exit is not None and slack_time:
         tol = tol + 4.0 * np.abs(GX @ v_exit) * slack_time
     ok = vals >= -tol
@@ -790,10 +793,11 @@ class PWAStepper:
         or None if bisection certifies the face stays above ``-tol``; scalar closed form."""
         lam = cm.lam_py
         rows = []      # per mode: (real, a, b, da, |da|, Re lam) with T = Re(a e + b p)
+        A0 = (cm.W[j] * y0).tolist()
+        B0 = (cm.W[j] * beta).tolist()
         for i, li in enumerate(lam):
-            a = complex(cm.W[j, i] * y0[i])
-            b = complex(cm.W[j, i] * beta[i])
-            if cm.real[i]:
+            a, b = A0[i], B0[i]
+            if isinstance(li, float):
                 a, b = a.real, b.real
                 da = a * li + b
                 rows.append((True, a, b, da, abs(da), li))
@@ -847,7 +851,8 @@ class PWAStepper:
                     dhi += 0.5 * (Da[k] + Db[k]) + dm
             return low, dlo, dhi
 
-        stack = [(float(ts[k]), float(ts[k + 1])) for k in intervals[::-1]]
+        tl = ts.tolist()
+        stack = [(tl[k], tl[k + 1]) for k in intervals.tolist()[::-1]]
         n_eval = 0
         while stack:
             a, b = stack.pop()
