@@ -376,3 +376,51 @@ def test_jordan_block_cell_crossing_uses_the_sub_grid_walk():
     assert_allclose(st.switches[0][0], tc, rtol=1e-12)
     v = 0.5 + 2.0 * tc
     assert_allclose(st.x, [1.0 + v * (1.0 - tc), v], rtol=1e-12)
+
+
+def test_closed_form_first_exit_on_random_cells_matches_a_dense_expm_reference():
+    # random 3-state cells (real and complex modes, some unstable) with two random faces:
+    # the first crossing against a 2000-point walk of scipy's expm plus brentq on expm
+    from scipy.optimize import brentq
+
+    rng = np.random.default_rng(7)
+    n_hit = n_miss = 0
+    for _ in range(25):
+        A = rng.normal(size=(3, 3)) * 2.0
+        f = rng.normal(size=3)
+        x0 = rng.normal(size=3)
+        G = rng.normal(size=(2, 3))
+        g0 = rng.uniform(0.05, 1.0, size=2) - G @ x0          # faces at x0 in (0.05, 1)
+        cell = Cell('C', np.hstack([G, g0[:, None]]), A, None, f)
+        rest = Cell('R', np.zeros((0, 4)), np.zeros((3, 3)), None, np.zeros(3))
+        st = PWAStepper(PWASystem([cell, rest], 3, 0), x0)
+        assert st._cell_modal(0) is not None
+        om = np.max(np.abs(np.linalg.eigvals(A).imag))
+        h = min(1.0, 0.9 / om) if om > 0 else 1.0
+        M = np.zeros((4, 4))
+        M[:3, :3], M[:3, 3] = A, f
+        z0 = np.r_[x0, 1.0]
+
+        def face(t, i, G=G, M=M, z0=z0, g0=g0):
+            return G[i] @ (expm(M * t) @ z0)[:3] + g0[i]
+
+        ts = np.linspace(0.0, h, 2001)
+        E1 = expm(M * (ts[1] - ts[0]))
+        Z = [z0]
+        for _ in ts[1:]:
+            Z.append(E1 @ Z[-1])
+        vals = np.array(Z)[:, :3] @ G.T + g0
+        below = np.flatnonzero(np.any(vals < 0, axis=1))
+        got = st._first_exit(0, np.zeros(0), h)
+        if not below.size:
+            assert got is None
+            n_miss += 1
+            continue
+        k = below[0]
+        t_ref = min(brentq(face, ts[k - 1], ts[k], args=(i,), xtol=1e-14)
+                    for i in range(2) if vals[k, i] < 0)
+        assert got is not None
+        assert got[0] == pytest.approx(t_ref, abs=1e-10)
+        assert_allclose(got[1], (expm(M * t_ref) @ z0)[:3], rtol=1e-8, atol=1e-10)
+        n_hit += 1
+    assert n_hit >= 8 and n_miss >= 3
