@@ -833,12 +833,14 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
     """Flat ROS2 substep of the full-order model coupled to the antagonist (E.4.2).
 
     State ``(nu, nu_dot, P_A, P_B, x, x_dot, P_C, P_D, P_PRV)``; the same equations and
-    Jacobian as :func:`make_full_order` with ``environment='antagonist'``.
+    Jacobian as :func:`make_full_order` with ``environment='antagonist'``, written out as
+    :func:`make_full_order_fast` (stages unrolled, friction slope inlined, valve
+    coefficients cached).
     """
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
-    jslope = make_jslope(p)
+    slope0 = gamma * fs + sigma
     A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
     V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
     VBL = V_B + A_B * L
@@ -852,136 +854,188 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
     A_C, A_D, V_C, V_D, K_b = p.A_C, p.A_D, p.V_C, p.V_D, p.K_bdcv
     VC0 = V_C + A_C * x_s           # V_C + A_C (x_s - x) = VC0 - A_C x
     VD0 = V_D + A_D * (L - x_s)     # V_D + A_D (L - x_s + x) = VD0 + A_D x
-    g0 = GAMMA
+    j_va = A_A * inv_m
+    j_vb = -A_B * inv_m
+    j_vc = -A_C * inv_m
+    j_vd = A_D * inv_m
+    coef = _valve_coefficients(zeta, GAMMA)
     sqrt = math.sqrt
     tanh = math.tanh
     exp = math.exp
-    vexact = valve_exact(zeta)
 
     def substep(s, u, h, w0):
         nu, nud, p_a, p_b, x, v, p_c, p_d, p_prv = s
-        g = g0 * h
-        tzw = 2.0 * zeta * w0
-        w2 = w0 * w0
-        e1 = 1.0 + g * tzw
-        det = e1 + g * g * w2
+        g, tzw, w2, e1, det, ve, va, vb, vc, vd = coef(h, w0)
         ah = 2.0 * h * (v if v >= 0.0 else -v)
         k_x = c_stop if x - x_s + ah > 0.0 else 0.0
         if x < ah or x > L - ah:
             k_x += c_end
         j_vx = -k_x * inv_m
-        j_va = A_A * inv_m
-        j_vb = -A_B * inv_m
-        j_vc = -A_C * inv_m
-        j_vd = A_D * inv_m
-        k1 = None
-        for stage in (0, 1):
-            if stage:
-                nu_ = nu + h * k1[0]
-                nud_ = nud + h * k1[1]
-                p_a_ = p_a + h * k1[2]
-                p_b_ = p_b + h * k1[3]
-                x_ = x + h * k1[4]
-                v_ = v + h * k1[5]
-                p_c_ = p_c + h * k1[6]
-                p_d_ = p_d + h * k1[7]
-            else:
-                nu_, nud_, p_a_, p_b_, x_, v_, p_c_, p_d_ = nu, nud, p_a, p_b, x, v, p_c, p_d
-            an = nu_ if nu_ >= 0.0 else -nu_
-            if an <= cbr:
-                z = kcr * nu_
-            elif an < sbr:
-                z = nu_ - beta if nu_ > 0.0 else nu_ + beta
-            else:
-                z = alpha if nu_ > 0.0 else -alpha
-            if z > 0.0:
-                da = P_S - p_a_
-                db = p_b_ - P_T
-            else:
-                da = p_a_ - P_T
-                db = P_S - p_b_
-            qa2 = da * da + reg2
-            qb2 = db * db + reg2
-            ra = sqrt(sqrt(qa2))
-            rb = sqrt(sqrt(qb2))
-            zk = z * K
-            c_a = E / (V_A + A_A * x_)
-            c_b = E / (VBL - A_B * x_)
-            leak = C_L * (p_a_ - p_b_)
-            r2 = c_a * (zk * da / ra - A_A * v_ - leak)
-            r3 = c_b * (-zk * db / rb + A_B * v_ + leak)
-            dc = p_prv - p_c_
-            dd = p_d_ - P_T
-            qc2 = dc * dc + reg2
-            qd2 = dd * dd + reg2
-            rc = sqrt(sqrt(qc2))
-            rd = sqrt(sqrt(qd2))
-            c_c = E / (VC0 - A_C * x_)
-            c_d = E / (VD0 + A_D * x_)
-            r6 = c_c * (K_b * dc / rc + A_C * v_)
-            r7 = c_d * (-K_b * dd / rd - A_D * v_)
-            a = v_ * inv_chi
-            if a < 0.0:
-                a = -a
-            fr = tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) + sigma * v_
-            force = (p_a_ * A_A - p_b_ * A_B - 2.0 * fr - f_load
-                     - p_c_ * A_C + p_d_ * A_D)
-            if x_ > x_s:
-                force -= c_stop * (x_ - x_s)
-            if x_ < 0.0:
-                force -= c_end * x_
-            elif x_ > L:
-                force -= c_end * (x_ - L)
-            r0 = nud_
-            r1 = w2 * (u - nu_) - tzw * nud_
-            r4 = v_
-            r5 = force * inv_m
-            if stage == 0:
-                azk = zk if zk >= 0.0 else -zk
-                j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
-                j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
-                j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-                j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-                j_av = -c_a * A_A
-                j_bv = c_b * A_B
-                j_vv = -2.0 * jslope(v, v + 2.0 * h * r5) * inv_m   # both cylinders' friction
-                j_cv = c_c * A_C
-                j_dv = -c_d * A_D
-                da_ = 1.0 - g * j_aa
-                db_ = 1.0 - g * j_bb
-                dc_ = 1.0 - g * j_cc
-                dd_ = 1.0 - g * j_dd
-                ia = g * j_va / da_
-                ib = g * j_vb / db_
-                ic = g * j_vc / dc_
-                id_ = g * j_vd / dd_
-                lhs = (1.0 - g * j_vv - g * (ia * j_av + ib * j_bv + ic * j_cv + id_ * j_dv)
-                       - g * g * j_vx)
-            else:
-                r0 -= 2.0 * k1[0]
-                r1 -= 2.0 * k1[1]
-                r2 -= 2.0 * k1[2]
-                r3 -= 2.0 * k1[3]
-                r4 -= 2.0 * k1[4]
-                r5 -= 2.0 * k1[5]
-                r6 -= 2.0 * k1[6]
-                r7 -= 2.0 * k1[7]
-            dv = (r5 + ia * r2 + ib * r3 + ic * r6 + id_ * r7 + g * j_vx * r4) / lhs
-            kk = ((e1 * r0 + g * r1) / det, (r1 - g * w2 * r0) / det,
-                  (r2 + g * j_av * dv) / da_, (r3 + g * j_bv * dv) / db_, r4 + g * dv, dv,
-                  (r6 + g * j_cv * dv) / dc_, (r7 + g * j_dv * dv) / dd_)
-            if stage == 0:
-                k1 = kk
-        k2 = kk
-        if vexact is not None:
-            nu_n, nud_n = vexact(nu, nud, u, h, w0)
+        # ---- stage one, at s
+        an = nu if nu >= 0.0 else -nu
+        if an <= cbr:
+            z = kcr * nu
+        elif an < sbr:
+            z = nu - beta if nu > 0.0 else nu + beta
         else:
-            nu_n = nu + h * (1.5 * k1[0] + 0.5 * k2[0])
-            nud_n = nud + h * (1.5 * k1[1] + 0.5 * k2[1])
+            z = alpha if nu > 0.0 else -alpha
+        if z > 0.0:
+            da = P_S - p_a
+            db = p_b - P_T
+        else:
+            da = p_a - P_T
+            db = P_S - p_b
+        qa2 = da * da + reg2
+        qb2 = db * db + reg2
+        ra = sqrt(sqrt(qa2))
+        rb = sqrt(sqrt(qb2))
+        zk = z * K
+        c_a = E / (V_A + A_A * x)
+        c_b = E / (VBL - A_B * x)
+        leak = C_L * (p_a - p_b)
+        r2 = c_a * (zk * da / ra - A_A * v - leak)
+        r3 = c_b * (-zk * db / rb + A_B * v + leak)
+        dc = p_prv - p_c
+        dd = p_d - P_T
+        qc2 = dc * dc + reg2
+        qd2 = dd * dd + reg2
+        rc = sqrt(sqrt(qc2))
+        rd = sqrt(sqrt(qd2))
+        c_c = E / (VC0 - A_C * x)
+        c_d = E / (VD0 + A_D * x)
+        r6 = c_c * (K_b * dc / rc + A_C * v)
+        r7 = c_d * (-K_b * dd / rd - A_D * v)
+        a = v * inv_chi
+        if a < 0.0:
+            a = -a
+        th = tanh(gamma * v)
+        ad = a ** delta
+        ee = exp(-ad)
+        fr = th * (fc + dfs * ee) + sigma * v
+        force = p_a * A_A - p_b * A_B - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
+        if x > x_s:
+            force -= c_stop * (x - x_s)
+        if x < 0.0:
+            force -= c_end * x
+        elif x > L:
+            force -= c_end * (x - L)
+        r1 = w2 * (u - nu) - tzw * nud
+        r5 = force * inv_m
+        azk = zk if zk >= 0.0 else -zk
+        j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
+        j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
+        j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+        j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+        j_av = -c_a * A_A
+        j_bv = c_b * A_B
+        # friction slope (make_jslope, inlined), both cylinders' friction
+        vp = v + 2.0 * h * r5
+        if v * vp <= 0.0:
+            sl = slope0
+        else:
+            w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
+            if w != v:
+                th = tanh(gamma * w)
+                a = w * inv_chi
+                if a < 0.0:
+                    a = -a
+                ad = a ** delta
+                ee = exp(-ad)
+            if a == 0.0:
+                sl = slope0
+            else:
+                sl = (gamma * (1.0 - th * th) * (fc + dfs * ee) - th * dfs * ee * delta * ad / w
+                      + sigma)
+        j_vv = -2.0 * sl * inv_m
+        j_cv = c_c * A_C
+        j_dv = -c_d * A_D
+        da_ = 1.0 - g * j_aa
+        db_ = 1.0 - g * j_bb
+        dc_ = 1.0 - g * j_cc
+        dd_ = 1.0 - g * j_dd
+        ia = g * j_va / da_
+        ib = g * j_vb / db_
+        ic = g * j_vc / dc_
+        id_ = g * j_vd / dd_
+        lhs = (1.0 - g * j_vv - g * (ia * j_av + ib * j_bv + ic * j_cv + id_ * j_dv)
+               - g * g * j_vx)
+        gjx = g * j_vx
+        gav = g * j_av
+        gbv = g * j_bv
+        gcv = g * j_cv
+        gdv = g * j_dv
+        dv = (r5 + ia * r2 + ib * r3 + ic * r6 + id_ * r7 + gjx * v) / lhs
+        k0 = (e1 * nud + g * r1) / det
+        k1 = (r1 - g * w2 * nud) / det
+        k2 = (r2 + gav * dv) / da_
+        k3 = (r3 + gbv * dv) / db_
+        k4 = v + g * dv
+        k5 = dv
+        k6 = (r6 + gcv * dv) / dc_
+        k7 = (r7 + gdv * dv) / dd_
+        # ---- stage two, at s + h k
+        nu_ = nu + h * k0
+        nud_ = nud + h * k1
+        p_a_ = p_a + h * k2
+        p_b_ = p_b + h * k3
+        x_ = x + h * k4
+        v_ = v + h * k5
+        p_c_ = p_c + h * k6
+        p_d_ = p_d + h * k7
+        an = nu_ if nu_ >= 0.0 else -nu_
+        if an <= cbr:
+            z = kcr * nu_
+        elif an < sbr:
+            z = nu_ - beta if nu_ > 0.0 else nu_ + beta
+        else:
+            z = alpha if nu_ > 0.0 else -alpha
+        if z > 0.0:
+            da = P_S - p_a_
+            db = p_b_ - P_T
+        else:
+            da = p_a_ - P_T
+            db = P_S - p_b_
+        zk = z * K
+        c_a = E / (V_A + A_A * x_)
+        c_b = E / (VBL - A_B * x_)
+        leak = C_L * (p_a_ - p_b_)
+        r2 = c_a * (zk * da / sqrt(sqrt(da * da + reg2)) - A_A * v_ - leak) - 2.0 * k2
+        r3 = c_b * (-zk * db / sqrt(sqrt(db * db + reg2)) + A_B * v_ + leak) - 2.0 * k3
+        dc = p_prv - p_c_
+        dd = p_d_ - P_T
+        c_c = E / (VC0 - A_C * x_)
+        c_d = E / (VD0 + A_D * x_)
+        r6 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k6
+        r7 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k7
+        a = v_ * inv_chi
+        if a < 0.0:
+            a = -a
+        fr = tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) + sigma * v_
+        force = p_a_ * A_A - p_b_ * A_B - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
+        if x_ > x_s:
+            force -= c_stop * (x_ - x_s)
+        if x_ < 0.0:
+            force -= c_end * x_
+        elif x_ > L:
+            force -= c_end * (x_ - L)
+        r0 = nud_ - 2.0 * k0
+        r1 = w2 * (u - nu_) - tzw * nud_ - 2.0 * k1
+        r4 = v_ - 2.0 * k4
+        r5 = force * inv_m - 2.0 * k5
+        dv = (r5 + ia * r2 + ib * r3 + ic * r6 + id_ * r7 + gjx * r4) / lhs
+        if ve is not None:
+            y = nu - u
+            nu_n = u + ve * (va * y + vb * nud)
+            nud_n = ve * (vc * y + vd * nud)
+        else:
+            nu_n = nu + h * (1.5 * k0 + 0.5 * ((e1 * r0 + g * r1) / det))
+            nud_n = nud + h * (1.5 * k1 + 0.5 * ((r1 - g * w2 * r0) / det))
         return [nu_n, nud_n,
-                p_a + h * (1.5 * k1[2] + 0.5 * k2[2]), p_b + h * (1.5 * k1[3] + 0.5 * k2[3]),
-                x + h * (1.5 * k1[4] + 0.5 * k2[4]), v + h * (1.5 * k1[5] + 0.5 * k2[5]),
-                p_c + h * (1.5 * k1[6] + 0.5 * k2[6]), p_d + h * (1.5 * k1[7] + 0.5 * k2[7]),
+                p_a + h * (1.5 * k2 + 0.5 * ((r2 + gav * dv) / da_)),
+                p_b + h * (1.5 * k3 + 0.5 * ((r3 + gbv * dv) / db_)),
+                x + h * (1.5 * k4 + 0.5 * (r4 + g * dv)), v + h * (1.5 * k5 + 0.5 * dv),
+                p_c + h * (1.5 * k6 + 0.5 * ((r6 + gcv * dv) / dc_)),
+                p_d + h * (1.5 * k7 + 0.5 * ((r7 + gdv * dv) / dd_)),
                 p_prv]
 
     return substep
