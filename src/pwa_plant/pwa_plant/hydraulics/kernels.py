@@ -757,11 +757,12 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
 
 
 def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
-    """Flat ROS2 substep of the reduced model, free or hard stop."""
+    """Flat ROS2 substep of the reduced model, free or hard stop (stages written out, the
+    friction slope of :func:`make_jslope` inlined)."""
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
-    jslope = make_jslope(p)
+    slope0 = gamma * fs + sigma
     A, E, V_t, C_L, K, P_S = p.A_bar, p.E, p.V_t, p.C_L, p.K, p.P_S
     c4 = 4.0 * E / V_t
     dz = p.deadzone
@@ -786,45 +787,74 @@ def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0)
         if x < ah or x > L - ah:
             k_x += c_end
         j_vx = -k_x * inv_m
-        k1 = None
-        for stage in (0, 1):
-            if stage:
-                x_, v_, p_ = x + h * k1[0], v + h * k1[1], p_l + h * k1[2]
+        # ---- stage one, at s
+        arg = 0.5 * (P_S - sg * p_l)
+        q2 = arg * arg + reg2
+        r = sqrt(sqrt(q2))
+        r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
+        a = v * inv_chi
+        if a < 0.0:
+            a = -a
+        th = tanh(gamma * v)
+        ad = a ** delta
+        ee = exp(-ad)
+        force = p_l * A - th * (fc + dfs * ee) - sigma * v - f_load
+        if stop and x > x_s:
+            force -= c_stop * (x - x_s)
+        if x < 0.0:
+            force -= c_end * x
+        elif x > L:
+            force -= c_end * (x - L)
+        r1 = force * inv_m
+        azk = zk if zk >= 0.0 else -zk
+        j_pp = -c4 * (0.5 * azk * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+        # friction slope (make_jslope, inlined)
+        vp = v + 2.0 * h * r1
+        if v * vp <= 0.0:
+            sl = slope0
+        else:
+            w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
+            if w != v:
+                th = tanh(gamma * w)
+                a = w * inv_chi
+                if a < 0.0:
+                    a = -a
+                ad = a ** delta
+                ee = exp(-ad)
+            if a == 0.0:
+                sl = slope0
             else:
-                x_, v_, p_ = x, v, p_l
-            arg = 0.5 * (P_S - sg * p_)
-            q2 = arg * arg + reg2
-            r = sqrt(sqrt(q2))
-            r2 = c4 * (zk * arg / r - A * v_ - C_L * p_)
-            a = v_ * inv_chi
-            if a < 0.0:
-                a = -a
-            force = (p_ * A - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) - sigma * v_
-                     - f_load)
-            if stop and x_ > x_s:
-                force -= c_stop * (x_ - x_s)
-            if x_ < 0.0:
-                force -= c_end * x_
-            elif x_ > L:
-                force -= c_end * (x_ - L)
-            r0 = v_
-            r1 = force * inv_m
-            if stage == 0:
-                azk = zk if zk >= 0.0 else -zk
-                j_pp = -c4 * (0.5 * azk * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
-                j_vv = -jslope(v, v + 2.0 * h * r1) * inv_m
-                dp_ = 1.0 - g * j_pp
-                lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
-            else:
-                r0 -= 2.0 * k1[0]
-                r1 -= 2.0 * k1[1]
-                r2 -= 2.0 * k1[2]
-            dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0)) / lhs
-            kk = (r0 + g * dv, dv, (r2 + g * j_pv * dv) / dp_)
-            if stage == 0:
-                k1 = kk
-        return [x + h * (1.5 * k1[0] + 0.5 * kk[0]), v + h * (1.5 * k1[1] + 0.5 * kk[1]),
-                p_l + h * (1.5 * k1[2] + 0.5 * kk[2])]
+                sl = (gamma * (1.0 - th * th) * (fc + dfs * ee) - th * dfs * ee * delta * ad / w
+                      + sigma)
+        j_vv = -sl * inv_m
+        dp_ = 1.0 - g * j_pp
+        lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
+        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
+        k0 = v + g * dv
+        k1 = dv
+        k2 = (r2 + g * j_pv * dv) / dp_
+        # ---- stage two, at s + h k
+        x_ = x + h * k0
+        v_ = v + h * k1
+        p_ = p_l + h * k2
+        arg = 0.5 * (P_S - sg * p_)
+        r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
+        a = v_ * inv_chi
+        if a < 0.0:
+            a = -a
+        force = (p_ * A - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) - sigma * v_
+                 - f_load)
+        if stop and x_ > x_s:
+            force -= c_stop * (x_ - x_s)
+        if x_ < 0.0:
+            force -= c_end * x_
+        elif x_ > L:
+            force -= c_end * (x_ - L)
+        r0 = v_ - 2.0 * k0
+        r1 = force * inv_m - 2.0 * k1
+        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0)) / lhs
+        return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
+                p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_))]
 
     return substep
 
