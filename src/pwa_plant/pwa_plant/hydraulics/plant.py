@@ -57,6 +57,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from bisect import bisect_left, bisect_right
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -86,6 +87,26 @@ STATE_NAMES = {
 }
 ANTAGONIST_STATES = ('p_c', 'p_d', 'p_prv')
 DEFAULT_SUBSTEPS = {'full_order': 2, 'reduced': 2, 'pwa': 1}
+
+def _fast_omega0(p: HydraulicParams):
+    """:meth:`HydraulicParams.omega0` for an opening ``a >= 0`` as a closure: the segment by
+    bisection, then the same interpolation expression (identical results)."""
+    op, om = p.valve_openings, p.valve_omega0
+    op0, om0, om_end, n = op[0], om[0], om[-1], len(op)
+    segs = tuple((op[i - 1], op[i] - op[i - 1], om[i - 1], om[i] - om[i - 1])
+                 for i in range(1, n))
+
+    def omega0(a: float) -> float:
+        if a <= op0:
+            return om0
+        i = bisect_left(op, a)          # first i with a <= op[i]
+        if i == n or i == 0:            # beyond the last opening (or NaN)
+            return om_end
+        lo, den, o, dom = segs[i - 1]
+        return o + (a - lo) / den * dom
+
+    return omega0
+
 
 class RangeViolation(RuntimeWarning):
     """A state left the physical range (reported, never clipped)."""
@@ -411,7 +432,7 @@ class HydraulicPlant:
             return step
 
         hold, tau = p.valve_envelope_hold, p.valve_envelope_tau
-        omega0 = p.omega0
+        omega0 = _fast_omega0(p)
         exp = math.exp
         c_dt, c_decay, c_env, c_w0 = -1.0, 1.0, -1.0, 0.0
 
@@ -486,7 +507,7 @@ class HydraulicPlant:
             fw_breaks, fw_k, fw_d = self._fw_breaks, self._fw_k, self._fw_d
 
             def fric(v: float) -> float:
-                i = _cell(fw_breaks, v)
+                i = bisect_right(fw_breaks, v)     # = _cell(fw_breaks, v): breaks increase
                 return fw_k[i] * v + fw_d[i]
         else:
             fric = self._nl_friction
@@ -532,7 +553,7 @@ class HydraulicPlant:
         pl_max = self._pl_max
         x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
         hold, tau = p.valve_envelope_hold, p.valve_envelope_tau
-        omega0 = p.omega0
+        omega0 = _fast_omega0(p)
         exp = math.exp
         check_range = self._check_range
         c_dt, c_decay, c_env, c_w0 = -1.0, 1.0, -1.0, 0.0
