@@ -1074,7 +1074,8 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
 def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: float = 0.0):
     """Flat substep of the reduced (``pwa_flow=None``, ROS2) or PWA (trapezoid, ROS2 near a
     stop) model coupled to the antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``. Same
-    equations and Jacobian as :func:`make_reduced` / :func:`make_pwa` (antagonist).
+    equations and Jacobian as :func:`make_reduced` / :func:`make_pwa` (antagonist), the
+    stages written out and the friction slope inlined.
     """
     pwa = pwa_flow is not None
     if pwa and (pwa_flow.include_cqp or not pwa_flow.signed or len(pwa_flow.cq.breaks) != 4):
@@ -1082,10 +1083,13 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
     fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
     dfs = fs - fc
     inv_chi = 1.0 / chi
-    jslope = make_pwa_jslope(p) if pwa else make_jslope(p)
+    slope0 = gamma * fs + sigma
     lin = p.stribeck_linearised
     wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
     w0_, w1_, w2_, w3_, w4_, w5_ = wb
+    k_max = max(wk)
+    lo_b = (-math.inf, *wb)
+    hi_b = (*wb, math.inf)
     if pwa:
         b0, b1, b2, b3 = pwa_flow.cq.breaks
         ck, cd = pwa_flow.cq.slopes, pwa_flow.cq.offsets
@@ -1121,82 +1125,132 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
         trap = pwa and not k_x
         g = 0.5 * h if trap else g0 * h
         j_vx = -k_x * inv_m
-        k1 = None
-        for stage in ((0,) if trap else (0, 1)):
-            if stage:
-                x_ = x + h * k1[0]
-                v_ = v + h * k1[1]
-                p_ = p_l + h * k1[2]
-                p_c_ = p_c + h * k1[3]
-                p_d_ = p_d + h * k1[4]
+        # ---- stage one, at s
+        if pwa:
+            pt = sg * p_l
+            i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
+            r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+            j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_
+                 else 4 if v < w4_ else 5 if v < w5_ else 6)
+            fr = wk[j] * v + wd[j]
+        else:
+            arg = 0.5 * (P_S - sg * p_l)
+            q2 = arg * arg + reg2
+            r = sqrt(sqrt(q2))
+            r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
+            a = v * inv_chi
+            if a < 0.0:
+                a = -a
+            th = tanh(gamma * v)
+            ad = a ** delta
+            ee = exp(-ad)
+            fr = th * (fc + dfs * ee) + sigma * v
+        dc = p_prv - p_c
+        dd = p_d - P_T
+        qc2 = dc * dc + reg2
+        qd2 = dd * dd + reg2
+        rc = sqrt(sqrt(qc2))
+        rd = sqrt(sqrt(qd2))
+        c_c = E / (VC0 - A_C * x)
+        c_d = E / (VD0 + A_D * x)
+        r3 = c_c * (K_b * dc / rc + A_C * v)
+        r4 = c_d * (-K_b * dd / rd - A_D * v)
+        force = p_l * A - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
+        if x > x_s:
+            force -= c_stop * (x - x_s)
+        if x < 0.0:
+            force -= c_end * x
+        elif x > L:
+            force -= c_end * (x - L)
+        r1 = force * inv_m
+        vp = v + 2.0 * h * r1
+        if pwa:
+            j_pp = c4 * (az * ck[i] - C_L)
+            # make_pwa_jslope, inlined
+            if v * vp <= 0.0:
+                sl = k_max
+            elif lo_b[j] <= vp < hi_b[j]:
+                sl = wk[j]
             else:
-                x_, v_, p_, p_c_, p_d_ = x, v, p_l, p_c, p_d
-            if pwa:
-                pt = sg * p_
-                i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
-                r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v_ - C_L * p_)
-                j = (0 if v_ < w0_ else 1 if v_ < w1_ else 2 if v_ < w2_ else 3 if v_ < w3_
-                     else 4 if v_ < w4_ else 5 if v_ < w5_ else 6)
-                fr = wk[j] * v_ + wd[j]
+                j2 = (0 if vp < w0_ else 1 if vp < w1_ else 2 if vp < w2_ else 3 if vp < w3_
+                      else 4 if vp < w4_ else 5 if vp < w5_ else 6)
+                sl = wk[j] if wk[j] > wk[j2] else wk[j2]
+        else:
+            j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+            # make_jslope, inlined (reusing the stage-one terms at w = v)
+            if v * vp <= 0.0:
+                sl = slope0
             else:
-                arg = 0.5 * (P_S - sg * p_)
-                q2 = arg * arg + reg2
-                r = sqrt(sqrt(q2))
-                r2 = c4 * (zk * arg / r - A * v_ - C_L * p_)
-                a = v_ * inv_chi
-                if a < 0.0:
-                    a = -a
-                fr = tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) + sigma * v_
-            dc = p_prv - p_c_
-            dd = p_d_ - P_T
-            qc2 = dc * dc + reg2
-            qd2 = dd * dd + reg2
-            rc = sqrt(sqrt(qc2))
-            rd = sqrt(sqrt(qd2))
-            c_c = E / (VC0 - A_C * x_)
-            c_d = E / (VD0 + A_D * x_)
-            r3 = c_c * (K_b * dc / rc + A_C * v_)
-            r4 = c_d * (-K_b * dd / rd - A_D * v_)
-            force = p_ * A - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
-            if x_ > x_s:
-                force -= c_stop * (x_ - x_s)
-            if x_ < 0.0:
-                force -= c_end * x_
-            elif x_ > L:
-                force -= c_end * (x_ - L)
-            r0 = v_
-            r1 = force * inv_m
-            if stage == 0:
-                if pwa:
-                    j_pp = c4 * (az * ck[i] - C_L)
+                w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
+                if w != v:
+                    th = tanh(gamma * w)
+                    a = w * inv_chi
+                    if a < 0.0:
+                        a = -a
+                    ad = a ** delta
+                    ee = exp(-ad)
+                if a == 0.0:
+                    sl = slope0
                 else:
-                    j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
-                j_vv = -2.0 * jslope(v, v + 2.0 * h * r1) * inv_m
-                j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-                j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-                j_cv = c_c * A_C
-                j_dv = -c_d * A_D
-                dp_ = 1.0 - g * j_pp
-                dc_ = 1.0 - g * j_cc
-                dd_ = 1.0 - g * j_dd
-                lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx + j_vc * j_cv / dc_
-                                                 + j_vd * j_dv / dd_))
-            else:
-                r0 -= 2.0 * k1[0]
-                r1 -= 2.0 * k1[1]
-                r2 -= 2.0 * k1[2]
-                r3 -= 2.0 * k1[3]
-                r4 -= 2.0 * k1[4]
-            dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0 + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
-            kk = (r0 + g * dv, dv, (r2 + g * j_pv * dv) / dp_, (r3 + g * j_cv * dv) / dc_,
-                  (r4 + g * j_dv * dv) / dd_)
-            if stage == 0:
-                k1 = kk
+                    sl = (gamma * (1.0 - th * th) * (fc + dfs * ee)
+                          - th * dfs * ee * delta * ad / w + sigma)
+        j_vv = -2.0 * sl * inv_m
+        j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+        j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+        j_cv = c_c * A_C
+        j_dv = -c_d * A_D
+        dp_ = 1.0 - g * j_pp
+        dc_ = 1.0 - g * j_cc
+        dd_ = 1.0 - g * j_dd
+        lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx + j_vc * j_cv / dc_
+                                         + j_vd * j_dv / dd_))
+        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
+        k0 = v + g * dv
+        k1 = dv
+        k2 = (r2 + g * j_pv * dv) / dp_
+        k3 = (r3 + g * j_cv * dv) / dc_
+        k4 = (r4 + g * j_dv * dv) / dd_
         if trap:
-            return [x + h * k1[0], v + h * k1[1], p_l + h * k1[2], p_c + h * k1[3],
-                    p_d + h * k1[4], p_prv]
-        return [x + h * (1.5 * k1[0] + 0.5 * kk[0]), v + h * (1.5 * k1[1] + 0.5 * kk[1]),
-                p_l + h * (1.5 * k1[2] + 0.5 * kk[2]), p_c + h * (1.5 * k1[3] + 0.5 * kk[3]),
-                p_d + h * (1.5 * k1[4] + 0.5 * kk[4]), p_prv]
+            return [x + h * k0, v + h * k1, p_l + h * k2, p_c + h * k3, p_d + h * k4, p_prv]
+        # ---- stage two, at s + h k
+        x_ = x + h * k0
+        v_ = v + h * k1
+        p_ = p_l + h * k2
+        p_c_ = p_c + h * k3
+        p_d_ = p_d + h * k4
+        if pwa:
+            pt = sg * p_
+            i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
+            r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v_ - C_L * p_) - 2.0 * k2
+            j = (0 if v_ < w0_ else 1 if v_ < w1_ else 2 if v_ < w2_ else 3 if v_ < w3_
+                 else 4 if v_ < w4_ else 5 if v_ < w5_ else 6)
+            fr = wk[j] * v_ + wd[j]
+        else:
+            arg = 0.5 * (P_S - sg * p_)
+            r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
+            a = v_ * inv_chi
+            if a < 0.0:
+                a = -a
+            fr = tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) + sigma * v_
+        dc = p_prv - p_c_
+        dd = p_d_ - P_T
+        c_c = E / (VC0 - A_C * x_)
+        c_d = E / (VD0 + A_D * x_)
+        r3 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k3
+        r4 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k4
+        force = p_ * A - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
+        if x_ > x_s:
+            force -= c_stop * (x_ - x_s)
+        if x_ < 0.0:
+            force -= c_end * x_
+        elif x_ > L:
+            force -= c_end * (x_ - L)
+        r0 = v_ - 2.0 * k0
+        r1 = force * inv_m - 2.0 * k1
+        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0 + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
+        return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
+                p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_)),
+                p_c + h * (1.5 * k3 + 0.5 * ((r3 + g * j_cv * dv) / dc_)),
+                p_d + h * (1.5 * k4 + 0.5 * ((r4 + g * j_dv * dv) / dd_)), p_prv]
 
     return substep
