@@ -503,21 +503,26 @@ class HydraulicPlant:
         m_left = p.m_left
         mass = p.m
         mass += p.m_left
-        if self.model == 'pwa':
-            fw_breaks, fw_k, fw_d = self._fw_breaks, self._fw_k, self._fw_d
-
-            def fric(v: float) -> float:
-                i = bisect_right(fw_breaks, v)     # = _cell(fw_breaks, v): breaks increase
-                return fw_k[i] * v + fw_d[i]
-        else:
-            fric = self._nl_friction
+        pwa = self.model == 'pwa'
+        fw_breaks, fw_k, fw_d = self._fw_breaks, self._fw_k, self._fw_d
+        fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
+        dfs = fs - fc
+        inv_chi = 1.0 / chi
+        tanh, exp = math.tanh, math.exp
 
         def force_output(s) -> float:
             x = s[ix]
             v = s[ix + 1]
             pen = x - x_s
             f_stop = c_stop * pen if pen > 0.0 else 0.0
-            fr = fric(v)
+            if pwa:         # self._friction: Table C.5 cell (= _cell, the breaks increase)
+                i = bisect_right(fw_breaks, v)
+                fr = fw_k[i] * v + fw_d[i]
+            else:           # self._nl_friction (make_friction), inlined
+                a = v * inv_chi
+                if a < 0.0:
+                    a = -a
+                fr = tanh(gamma * v) * (fc + dfs * exp(-(a ** delta))) + sigma * v
             f_lc = s[k] * A_C - s[k + 1] * A_D
             f_left = f_lc + f_stop + fr + load
             f_hyd = s[2] * A_A - s[3] * A_B if full else s[2] * A_bar
