@@ -62,7 +62,8 @@ def benchmark(seconds: float = 1.0, repeats: int = 3, params: HydraulicParams | 
         for env, model in configs:
             key = f'rtf_{model}' + ('' if env == 'free' else f'_{env}')
             print(f'{key:28s} {out[key]:8.1f} x real time (wall), '
-                  f'{out[key + "_cpu"]:8.1f} (CPU time)', flush=True)
+                  f'{out[key + "_cpu"]:8.1f} (CPU time) = '
+                  f'{1e6 * DT / out[key + "_cpu"]:5.1f} us CPU per control period', flush=True)
     out['pwa_cheaper_than_full_order'] = out['rtf_pwa'] / out['rtf_full_order']
     out['pwa_cheaper_than_full_order_cpu'] = out['rtf_pwa_cpu'] / out['rtf_full_order_cpu']
     return out
