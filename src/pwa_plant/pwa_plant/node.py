@@ -129,12 +129,18 @@ class PlantNode:
 
     # ------------------------------------------------------------------ protocol
     def _publish_step(self) -> None:
+        # measurement first: it starts the lockstep chain (supervisor, controller); /clock
+        # k goes out while they work. Published before it, /clock's delivery to every
+        # node's time source (~190 us wall here) sat on the chain's critical path. The
+        # nodes' lockstep logic never reads its ROS clock (in fast spin mode /clock is only
+        # taken in the executor passes, every 50 ms), and the bag stamps each message with
+        # its own t, so the order changes no result.
         s = self.stepper
         k = s.k
+        self.pub_meas.publish(encode_cdr(MEASUREMENT, s.measurement()))
         if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
             sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
             self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))
-        self.pub_meas.publish(encode_cdr(MEASUREMENT, s.measurement()))
 
     def _finish(self, state: RunState, reason: str) -> None:
         from .node_runtime import publish_status

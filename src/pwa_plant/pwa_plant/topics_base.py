@@ -54,8 +54,11 @@ topic           publisher        fields (first two always ``k``, ``t``)
    ``command`` publisher only once its ``setpoint`` subscription has a publisher (or at once
    without a supervisor); the recorder subscribes to ``measurement`` only once each of its
    other expected topics (parameter ``expect``) has a publisher.
-4. **Step k.** The stepper publishes ``/clock = t_k``, then ``measurement`` k (noise from
-   its own seeded generator). The supervisor answers measurement k with ``setpoint`` k.
+4. **Step k.** The stepper publishes ``measurement`` k (noise from its own seeded
+   generator), then ``/clock = t_k`` (after it, so that /clock's delivery to every node's
+   time source is off the chain's critical path; no node's lockstep logic reads its ROS
+   clock, and the bag stamps every message with its own ``t``). The supervisor answers
+   measurement k with ``setpoint`` k.
    The controller, once it holds measurement k *and* setpoint k (either arrival order),
    answers with ``command`` k. Only on receiving command k does the stepper hold ``u`` for
    ``dt``, integrate to ``k + 1`` and publish measurement ``k + 1``. Nothing else is
