@@ -14,11 +14,14 @@ with lag 0 and lag 1.
 
 Settings: processes (the default graph, recorder on), composed (one process, one loop),
 processes-clock20 (/clock every 20th step), processes-lag1 (supervisor one step behind),
+processes-udp / processes-shm (Fast DDS builtin transports UDPv4 only / SHM only),
 processes-executor / composed-executor (rclpy's SingleThreadedExecutor instead of the
-wait-set loop).
+wait-set loop). ``--repeat N`` runs the chosen settings N times, interleaved, and prints
+the median RTF of each (the machine's load moves single figures by +-30 %).
 
-Needs a built workspace. Numbers depend on the machine and its load: the figures in the
-report were taken on the project's 2-core VM with other jobs running.
+Needs a built workspace. Numbers depend on the machine and its load: the measured figures,
+where the time goes and why RTF >= 1 across processes is out of reach on the project's 2-core
+VM are in benchmarks/README.md.
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import argparse
 import json
 import os
 import re
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -38,6 +42,8 @@ SETTINGS = {   # id: launcher options
     'composed': ['--composed'],
     'processes-clock20': ['--clock-every', '20'],
     'processes-lag1': ['--supervisor-lag', '1'],
+    'processes-udp': ['FASTDDS_BUILTIN_TRANSPORTS=UDPv4'],
+    'processes-shm': ['FASTDDS_BUILTIN_TRANSPORTS=SHM'],
     'processes-executor': ['--spin', 'executor'],
     'composed-executor': ['--composed', '--spin', 'executor'],
 }
@@ -50,6 +56,8 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
     bag = out / 'bag'
     env = os.environ.copy()
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env.update(a.split('=', 1) for a in args if '=' in a)   # NAME=value: environment
+    args = [a for a in args if '=' not in a]
     wall = time.monotonic()
     p = subprocess.run([scenario, 'e41', '--bag', str(bag), '--t-end', str(t_end), *args],
                        capture_output=True, text=True, env=env)
@@ -78,12 +86,39 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
     return run
 
 
+def _loadavg() -> str:
+    try:
+        return Path('/proc/loadavg').read_text().split(' ', 1)[0]
+    except OSError:
+        return '?'
+
+
+def _print_run(r: dict) -> None:
+    steps = r['steps']
+    print(f'  RTF {r["real_time_factor"]:.3f} ({steps} steps, {r["wall_time_s"]:.1f} s '
+          f'run, {r["launcher_wall_s"]:.1f} s with start-up), complete: {r["complete"]}, '
+          f'load average {r["loadavg"][0]} -> {r["loadavg"][1]}')
+    for node, s in sorted(r['spin_by_node'].items()):
+        per = 1e6 / max(steps, 1)
+        print(f'    {node:>18}: per step {s["total"] * per:7.0f} us = wait '
+              f'{s["wait"] * per:6.0f} + take {s["take"] * per:5.0f} + callbacks '
+              f'{s["callbacks"] * per:5.0f} + executor {s["executor"] * per:4.0f} '
+              f'({s["messages"]} messages)')
+    if r.get('overshoot_n') is not None:
+        f = r['indicators'].get('force', {})
+        print(f'    contact: overshoot {r["overshoot_n"]:.1f} N, force MSE '
+              f'{f.get("mse", float("nan")):.6g} N^2')
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser()
     ap.add_argument('--t-end', type=float, default=13.0, help='simulated seconds per run')
     ap.add_argument('--only', default='', help=f'comma-separated setting ids of {list(SETTINGS)}')
+    ap.add_argument('--repeat', type=int, default=1, help='runs per setting, interleaved')
     ap.add_argument('--json', type=Path, default=None)
     a = ap.parse_args(argv)
+    if a.repeat < 1:
+        ap.error(f'--repeat must be >= 1, got {a.repeat}')
     from mode_switch.scenarios import run_scenario
     from pwa_bringup.launcher import find_executable
 
@@ -101,26 +136,26 @@ def main(argv: list[str] | None = None) -> int:
     unknown = set(wanted) - set(SETTINGS)
     if unknown:
         ap.error(f'unknown settings {sorted(unknown)}; known: {list(SETTINGS)}')
-    for name, args in SETTINGS.items():
-        if wanted and name not in wanted:
-            continue
-        with tempfile.TemporaryDirectory() as tmp:
-            print(f'{name} ...', flush=True)
-            r = _run(scenario, args, a.t_end, Path(tmp))
-        results[name] = r
-        steps = r['steps']
-        print(f'  RTF {r["real_time_factor"]:.3f} ({steps} steps, {r["wall_time_s"]:.1f} s '
-              f'run, {r["launcher_wall_s"]:.1f} s with start-up), complete: {r["complete"]}')
-        for node, s in sorted(r['spin_by_node'].items()):
-            per = 1e6 / max(steps, 1)
-            print(f'    {node:>18}: per step {s["total"] * per:7.0f} us = wait '
-                  f'{s["wait"] * per:6.0f} + take {s["take"] * per:5.0f} + callbacks '
-                  f'{s["callbacks"] * per:5.0f} + executor {s["executor"] * per:4.0f} '
-                  f'({s["messages"]} messages)')
-        if r.get('overshoot_n') is not None:
-            f = r['indicators'].get('force', {})
-            print(f'    contact: overshoot {r["overshoot_n"]:.1f} N, force MSE '
-                  f'{f.get("mse", float("nan")):.6g} N^2')
+    names = [n for n in SETTINGS if not wanted or n in wanted]
+    rtfs: dict[str, list[float]] = {n: [] for n in names}
+    for rep in range(a.repeat):
+        for name in names:
+            with tempfile.TemporaryDirectory() as tmp:
+                print(f'{name} ...' + (f' (run {rep + 1} of {a.repeat})' if a.repeat > 1
+                                       else ''), flush=True)
+                load0 = _loadavg()
+                r = _run(scenario, SETTINGS[name], a.t_end, Path(tmp))
+                r['loadavg'] = [load0, _loadavg()]
+            results[name if a.repeat == 1 else f'{name}#{rep + 1}'] = r
+            rtfs[name].append(r['real_time_factor'])
+            _print_run(r)
+    if a.repeat > 1:
+        print(f'median of {a.repeat} interleaved runs:')
+        for name in names:
+            v = sorted(rtfs[name])
+            print(f'  {name:>22}: RTF {statistics.median(v):.3f} (range {v[0]:.3f} .. '
+                  f'{v[-1]:.3f})')
+        results['median_rtf'] = {n: statistics.median(v) for n, v in rtfs.items()}
     if a.json is not None:
         a.json.write_text(json.dumps(results, indent=2, default=str))
     return 0
