@@ -342,7 +342,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--composed', action='store_true', help='all nodes in one process')
     ap.add_argument('--t-end', type=float, default=None, help='shorter run [s]')
     ap.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
-    ap.add_argument('--supervisor-lag', type=int, default=0, choices=(0, 1))
+    ap.add_argument('--supervisor-lag', type=int, default=0, choices=(0, 1),
+                    help='1 = the fast setting: the supervisor runs one step behind the '
+                         'controller, 2 instead of 3 inter-process hops per step '
+                         '(benchmarks/README.md: its speed-up and its cost at contact)')
     ap.add_argument('--real-time-factor', type=float, default=0.0,
                     help='pace to the wall clock (0 = as fast as possible)')
     ap.add_argument('--spin', default='fast', choices=('fast', 'executor'))
