@@ -30,7 +30,8 @@ def _exe(pkg, name):
     try:
         return find_executable(pkg, name)
     except FileNotFoundError as exc:
-        pytest.skip(f'workspace not built/sourced: {exc}')
+        pytest.fail(f'workspace not built/sourced (run scripts/ws.sh build and source '
+                    f'install/setup.bash): {exc}')
 
 
 def test_e41_through_the_graph_equals_the_in_process_run(tmp_path):

@@ -4,11 +4,9 @@ against the in-process loop (same law, same plant: the same numbers)."""
 from __future__ import annotations
 
 import numpy as np
-import pytest
+import rclpy
 
 from pwa_plant.testing import isolated_ros_domain
-
-rclpy = pytest.importorskip('rclpy')
 
 
 class _Listener:
