@@ -123,12 +123,9 @@ def _hydraulic_run(name: str) -> ScenarioRun:
 
 
 def _diode_runs() -> dict[str, ScenarioRun]:
-    """The diode engineer's runs (``diode_circuit.scenarios``), if that package is there."""
-    try:
-        from diode_circuit.scenarios import DIODE_SCENARIOS, scenario_nodes
-        from diode_circuit.scenarios import scenario_parameters as diode_parameters
-    except ImportError:
-        return {}
+    """The diode rig's runs (``diode_circuit.scenarios``; diode_circuit is a run dependency)."""
+    from diode_circuit.scenarios import DIODE_SCENARIOS, scenario_nodes
+    from diode_circuit.scenarios import scenario_parameters as diode_parameters
 
     def make(name: str) -> ScenarioRun:
         def parameters(**kw: Any) -> dict[str, dict[str, Any]]:
