@@ -21,17 +21,16 @@ handling that of ``pwa_plant.node.PlantNode``, which this node extends.
 from __future__ import annotations
 
 import sys
-import time
 from collections.abc import Sequence
 from typing import Any
 
 from pwa_plant.node import PlantNode
 from pwa_plant.node_params import Param, ParamTable
-from pwa_plant.topics_base import RunState, encode_cdr
+from pwa_plant.topics_base import RunState
 
 from .diode import DIODE_MODELS
 from .rig import RIG_SOURCES, DiodeRig, RigSettings
-from .topics import CLOCK_TOPIC, COMMAND_FIELDS_READ, MEASUREMENT, RUN_STATUS
+from .topics import COMMAND_FIELDS_READ, MEASUREMENT
 
 __all__ = ['PARAMS', 'DiodeRigNode', 'main', 'settings_from']
 
@@ -102,55 +101,24 @@ def settings_from(p: dict[str, Any]) -> RigSettings:
 class DiodeRigNode(PlantNode):
     """The stepper participant of the diode graph (see :func:`pwa_plant.node_runtime.spin`)."""
 
+    PARAMS_TABLE = PARAMS
+    MEASUREMENT_SPEC = MEASUREMENT
+    COMMAND_FIELDS = COMMAND_FIELDS_READ
+
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'diode_rig') -> None:
-        from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import Float64MultiArray
+        super().__init__(context, cli_args, name)
 
-        from pwa_plant.lockstep import Stepper
-        from pwa_plant.node_runtime import FaultLog, create_node, publish_run_info
-        from pwa_plant.topics_base import FieldReader, clock_qos, lockstep_qos
-
-        self.node = create_node(name, context, cli_args=cli_args)
-        self.p = p = PARAMS.declare(self.node, on_change=self._on_change)
+    def build_plant(self, p: dict) -> Any:
         self.rig = DiodeRig(settings_from(p))
-        self.plant = self.rig
-        self.dt = p['dt']
-        steps = int(round(p['t_end'] / self.dt))
-        self.stepper = Stepper(self.rig.step, self.rig.measure, self.dt, steps)
-        self.log = self.node.get_logger()
-        self.faults = FaultLog(self.log)
-        qos = lockstep_qos()
-        self.pub_meas = self.node.create_publisher(Float64MultiArray, MEASUREMENT.name, qos)
-        self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
-        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
-        self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
-                                                     self.on_command, qos, raw=True)
-        self.reader = FieldReader('command', COMMAND_FIELDS_READ)
-        self._info = publish_run_info(self.node, dict(p, steps=steps))
-        self.fast = [(self.sub_cmd, self.on_command)]
-        self._clock = Clock()
-        self.state = 'waiting'
-        self.finished = False
-        self.exit_code = 0
-        self._t_created = time.monotonic()
-        self._t_progress = self._t_created
-        self._t_end_linger = 0.0
-        self._wall0 = 0.0
-        self._due: float | None = None
-        self.wall_run = float('nan')
-        loop = 'closed loop (command)' if self.rig.closed_loop else f'open loop ({p["source"]})'
-        self.log.info(f'diode rig {p["circuit"]}, {p["model"]} diode, {loop}, {steps} steps '
-                      f'of {self.dt * 1e3:g} ms; waiting for {p["min_subscribers"]} '
-                      'subscribers on measurement')
+        return self.rig
 
-    def _publish_step(self) -> None:
-        s = self.stepper
-        if s.k % self.p['clock_every'] == 0:
-            ns = int(round(s.t * 1e9))
-            self._clock.clock.sec, self._clock.clock.nanosec = divmod(ns, 1_000_000_000)
-            self.pub_clock.publish(self._clock)
-        self.pub_meas.publish(encode_cdr(MEASUREMENT, s.measurement()))
+    def describe(self, steps: int) -> str:
+        p = self.p
+        loop = 'closed loop (command)' if self.rig.closed_loop else f'open loop ({p["source"]})'
+        return (f'diode rig {p["circuit"]}, {p["model"]} diode, {loop}, {steps} steps of '
+                f'{self.dt * 1e3:g} ms; waiting for {p["min_subscribers"]} subscribers on '
+                'measurement')
 
     def _model_failed(self, exc: Exception) -> None:
         self._finish(RunState.ABORTED, f'the circuit model failed at step {self.stepper.k} '

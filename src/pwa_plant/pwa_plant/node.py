@@ -83,7 +83,27 @@ def build_plant(p: dict) -> Any:
 
 
 class PlantNode:
-    """The stepper participant (see :func:`pwa_plant.node_runtime.spin`)."""
+    """The stepper participant (see :func:`pwa_plant.node_runtime.spin`).
+
+    Another rig (the tunnel-diode circuit) reuses the whole protocol by subclassing: it sets
+    ``PARAMS_TABLE``, ``MEASUREMENT_SPEC`` and ``COMMAND_FIELDS`` and overrides
+    :meth:`build_plant` and :meth:`describe`.
+    """
+
+    PARAMS_TABLE: ParamTable = PARAMS
+    MEASUREMENT_SPEC = MEASUREMENT
+    COMMAND_FIELDS: tuple[str, ...] = COMMAND_FIELDS_READ
+
+    def build_plant(self, p: dict) -> Any:
+        """The plant (``step(u, dt)``, ``measure()``) the parameters ``p`` describe."""
+        return build_plant(p)
+
+    def describe(self, steps: int) -> str:
+        """The start-up log line."""
+        p = self.p
+        return (f'{p["model"]} plant, {p["environment"]}, {steps} steps of '
+                f'{self.dt * 1e3:g} ms, seed {p["seed"]}; waiting for '
+                f'{p["min_subscribers"]} subscribers on measurement')
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'hydraulic_plant', plant: Any = None) -> None:
@@ -94,20 +114,21 @@ class PlantNode:
         from .node_runtime import FaultLog, create_node, publish_run_info
 
         self.node = create_node(name, context, cli_args=cli_args)
-        self.p = p = PARAMS.declare(self.node, on_change=self._on_change)
-        self.plant = plant if plant is not None else build_plant(p)
+        self.p = p = self.PARAMS_TABLE.declare(self.node, on_change=self._on_change)
+        self.plant = plant if plant is not None else self.build_plant(p)
         self.dt = p['dt']
         steps = int(round(p['t_end'] / self.dt))
         self.stepper = Stepper(self.plant.step, self.plant.measure, self.dt, steps)
         self.log = self.node.get_logger()
         self.faults = FaultLog(self.log)
         qos = lockstep_qos()
-        self.pub_meas = self.node.create_publisher(Float64MultiArray, MEASUREMENT.name, qos)
+        self.pub_meas = self.node.create_publisher(Float64MultiArray,
+                                                   self.MEASUREMENT_SPEC.name, qos)
         self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
         self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
         self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
                                                      self.on_command, qos, raw=True)
-        self.reader = FieldReader('command', COMMAND_FIELDS_READ)
+        self.reader = FieldReader('command', self.COMMAND_FIELDS)
         self._info = publish_run_info(self.node, dict(p, steps=steps))
         self.fast = [(self.sub_cmd, self.on_command)]
         self.state = 'waiting'
@@ -119,9 +140,7 @@ class PlantNode:
         self._wall0 = 0.0
         self._due: float | None = None
         self.wall_run = float('nan')
-        self.log.info(f'{p["model"]} plant, {p["environment"]}, {steps} steps of '
-                      f'{self.dt * 1e3:g} ms, seed {p["seed"]}; waiting for '
-                      f'{p["min_subscribers"]} subscribers on measurement')
+        self.log.info(self.describe(steps))
 
     def _on_change(self, name: str, value: Any) -> str | None:
         self.p[name] = value
@@ -137,7 +156,7 @@ class PlantNode:
         # its own t, so the order changes no result.
         s = self.stepper
         k = s.k
-        self.pub_meas.publish(encode_cdr(MEASUREMENT, s.measurement()))
+        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, s.measurement()))
         if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
             sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
             self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))
