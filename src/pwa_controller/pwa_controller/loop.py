@@ -85,8 +85,8 @@ def run_loop(plant, controller, supervisor, t_end: float, dt: float = 5e-4,
     Parameters
     ----------
     plant
-        ``step(u, dt)``, ``measure() -> array``, ``t``, ``true_output() -> array``
-        (``pwa_plant.hydraulics.HydraulicPlant``).
+        ``step(u, dt)``, ``measure() -> array`` (or, used first, ``measure_values() ->
+        list``), ``t``, ``true_output() -> array`` (``pwa_plant.hydraulics.HydraulicPlant``).
     controller
         ``step(y, mode, ref, dt) -> u`` (:class:`~pwa_controller.controller.HybridController`);
         ``u_c`` and ``e`` attributes are recorded when present.
@@ -117,7 +117,12 @@ def run_loop(plant, controller, supervisor, t_end: float, dt: float = 5e-4,
     if fields is None:
         from pwa_plant.hydraulics import MEASUREMENT_FIELDS as fields  # noqa: N811
     ts = t0 + dt * np.arange(n)
-    measure, pstep = plant.measure, plant.step
+    # measure_values(): the list the loop needs, without building an array first
+    measure = getattr(plant, 'measure_values', None)
+    if measure is None:
+        def measure(_m=plant.measure):
+            return _m().tolist()
+    pstep = plant.step
     true_output = plant.true_output if record_true else None
     sup_update, ctl_step = supervisor.update, controller.step
     has_uc = hasattr(controller, 'u_c')
@@ -131,7 +136,7 @@ def run_loop(plant, controller, supervisor, t_end: float, dt: float = 5e-4,
     tick = max(n // 10, 1)
     wall = time.perf_counter()
     for k, t in enumerate(ts.tolist()):
-        yl = measure().tolist()
+        yl = measure()
         ys_append(yl)
         if true_output is not None:
             yt_append(true_output().tolist())

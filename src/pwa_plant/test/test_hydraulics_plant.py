@@ -277,6 +277,8 @@ def test_bound_fast_step_equals_the_step_method(model, env):
     np.testing.assert_array_equal(a.state, b.state)
     np.testing.assert_array_equal(a.true_output(), b.true_output())
     np.testing.assert_allclose(a.measure(), HydraulicPlant.measure(b), rtol=1e-15)
+    np.testing.assert_allclose(a.measure_values(), HydraulicPlant.measure_values(b), rtol=1e-15)
+    assert type(a.measure_values()) is list and a.measure().tolist() == a.measure_values()
     assert a.t == pytest.approx(b.t)
 
 

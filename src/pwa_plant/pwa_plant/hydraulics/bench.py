@@ -1,10 +1,11 @@
 """Speed of the rig models: control periods simulated per wall second, one process.
 
-The workload is what the closed-loop scenarios do per control period: ``plant.step(u, DT)``
-then ``plant.measure()``, here under an open-loop sinusoid (40 % at 2 Hz, C.7) in free
-motion and into the hard stop. The figure reported is the real-time factor
-``simulated seconds / wall seconds`` (best of ``repeats``, since the machine is shared), and
-the same over process CPU seconds (``*_cpu``); the rounds interleave the configurations.
+The workload is what the closed loop (``pwa_controller.loop.run_loop``) does per control
+period: ``plant.step(u, DT)`` then ``plant.measure_values()``, here under an open-loop
+sinusoid (40 % at 2 Hz, C.7) in free motion, into the hard stop and against the antagonist.
+The figure reported is the real-time factor ``simulated seconds / wall seconds`` (best of
+``repeats``, since the machine is shared), and the same over process CPU seconds (``*_cpu``);
+the rounds interleave the configurations.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def real_time_factor(params: HydraulicParams, model: str, environment: str = 'fr
     for _ in range(repeats):
         plant = HydraulicPlant(params, model=model, environment=environment,
                                x0={'x': 0.1}, **plant_kw)
-        step, measure = plant.step, plant.measure
+        step, measure = plant.step, plant.measure_values
         t0 = clock()
         for k in range(n):
             step(0.4 * math.sin(2.0 * math.pi * 2.0 * k * DT), DT)

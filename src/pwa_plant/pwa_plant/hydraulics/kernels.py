@@ -756,6 +756,119 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
     return substep
 
 
+def make_pwa_plant_step(p: HydraulicParams, environment: str, pwa_flow, f_load: float,
+                        plant, substep, n0: int, nc: int, v_impact: float, check_range):
+    """``plant.step(u, dt)`` of the PWA model (free or hard stop) with the substep fused in.
+
+    The PWA model's substep is so cheap (~2 us) that the call, the state list and the
+    plant's bookkeeping around it cost as much again. Away from every stop (no contact
+    spring in the Jacobian, one substep) this closure does :func:`make_pwa_fast`'s
+    arithmetic inline, expression for expression, so the state is bit for bit what
+    ``substep`` gives (``test_bound_fast_step_equals_the_step_method``); near a stop, or
+    with several substeps, it calls ``substep``. The bookkeeping is ``HydraulicPlant.step``'s.
+    """
+    if substep is None or pwa_flow.include_cqp or not pwa_flow.signed:
+        raise ValueError('make_pwa_plant_step: needs make_pwa_fast\'s substep')
+    lin = p.stribeck_linearised
+    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
+    w0_, w1_, w2_, w3_, w4_, w5_ = wb
+    k_max = max(wk)
+    lo_b = (-math.inf, *wb)
+    hi_b = (*wb, math.inf)
+    cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
+    if len(cb) != 4:
+        raise ValueError('make_pwa_plant_step: needs five C_q cells')
+    b0, b1, b2, b3 = cb
+    A, E, V_t, C_L = p.A_bar, p.E, p.V_t, p.C_L
+    c4 = 4.0 * E / V_t
+    dz = p.deadzone
+    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
+    cbr, sbr = dz.creep_break, dz.saturation_break
+    stop, x_s, c_stop, _, L = _stops(p, environment)
+    inv_m = 1.0 / p.m
+    j_pv = -c4 * A
+    j_vp = A * inv_m
+    contact = nc > n0
+    pl_max = plant._pl_max
+    x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
+    load = plant.load_force
+
+    def step(u: float, dt: float) -> None:
+        u = float(u)
+        if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
+            raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
+        if not 0.0 < dt < 1e3:
+            raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+        plant._u = u
+        s = plant._s
+        x, v, p_l = s
+        n = n0
+        if contact and (v > v_impact or v < -v_impact):
+            reach = 2.0 * dt * (v if v >= 0.0 else -v)
+            if (stop and x + reach > x_s) or x < reach or x > L - reach:
+                n = nc
+        if n != 1:
+            h = dt / n
+            for _ in range(n):
+                s = substep(s, u, h)
+        else:
+            ah = 2.0 * dt * (v if v >= 0.0 else -v)
+            if (stop and x - x_s + ah > 0.0) or x < ah or x > L - ah:
+                s = substep(s, u, dt)          # a contact spring in the Jacobian: ROS2
+            else:
+                # make_pwa_fast's substep without contact terms (none apply here)
+                h = dt
+                au = u if u >= 0.0 else -u
+                if au <= cbr:
+                    z = kcr * u
+                elif au < sbr:
+                    z = u - beta if u > 0.0 else u + beta
+                else:
+                    z = alpha if u > 0.0 else -alpha
+                if z > 0.0:
+                    pt = p_l
+                    az = z
+                else:
+                    pt = -p_l
+                    az = -z
+                i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
+                r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+                j_pp = c4 * (az * ck[i] - C_L)
+                j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
+                     4 if v < w4_ else 5 if v < w5_ else 6)
+                r1 = (p_l * A - wk[j] * v - wd[j] - f_load) * inv_m
+                vp = v + 2.0 * h * r1
+                if v * vp <= 0.0:
+                    sl = k_max
+                elif lo_b[j] <= vp < hi_b[j]:
+                    sl = wk[j]
+                else:
+                    j2 = (0 if vp < w0_ else 1 if vp < w1_ else 2 if vp < w2_ else
+                          3 if vp < w3_ else 4 if vp < w4_ else 5 if vp < w5_ else 6)
+                    sl = wk[j] if wk[j] > wk[j2] else wk[j2]
+                j_vv = -sl * inv_m
+                g = 0.5 * h
+                dp_ = 1.0 - g * j_pp
+                lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_)
+                dv = (r1 + g * (j_vp * r2 / dp_)) / lhs
+                s = [x + h * (v + g * dv), v + h * dv, p_l + h * ((r2 + g * j_pv * dv) / dp_)]
+        plant._s = s
+        plant.t += dt
+        x = s[0]
+        if stop:
+            pen = x - x_s
+            plant._f_l = load if pen <= 0.0 else c_stop * pen + load
+        else:
+            plant._f_l = load
+        if -pl_max <= s[2] <= pl_max and x_lo <= x <= x_hi and -1e3 < s[1] < 1e3:
+            if plant._out_now:
+                plant._out_now = set()
+        else:
+            check_range(s)
+
+    return step
+
+
 def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """Flat ROS2 substep of the reduced model, free or hard stop (stages written out, the
     friction slope of :func:`make_jslope` inlined)."""

@@ -68,6 +68,7 @@ from .kernels import (
     make_full_order_fast,
     make_pwa,
     make_pwa_fast,
+    make_pwa_plant_step,
     make_reduced_antagonist_fast,
     make_reduced_fast,
 )
@@ -208,10 +209,10 @@ class HydraulicPlant:
         # same computation as the step method, with the configuration bound once
         self.step = self._build_fast_step()
         if sensors is None:
-            self.measure = self._build_ideal_measure()
+            self.measure_values, self.measure = self._build_ideal_measure()
 
     # ------------------------------------------------------------------ pickling
-    _CLOSURES = ('_kernel', '_nl_friction', 'step', 'measure')
+    _CLOSURES = ('_kernel', '_nl_friction', 'step', 'measure', 'measure_values')
 
     def __getstate__(self) -> dict:
         """State without the closures (rebuilt on unpickling): plants can be pickled/copied."""
@@ -222,7 +223,7 @@ class HydraulicPlant:
         self._unpack_params()
         self.step = self._build_fast_step()
         if self.sensors is None:
-            self.measure = self._build_ideal_measure()
+            self.measure_values, self.measure = self._build_ideal_measure()
 
     # ------------------------------------------------------------------ set-up
     def _unpack_params(self) -> None:
@@ -242,6 +243,8 @@ class HydraulicPlant:
             self._kernel = make_reduced_antagonist_fast(p, self.pwa_flow, fl)
         else:
             self._kernel = make_pwa_fast(p, env, self.pwa_flow, fl)
+        self._pwa_fast = (self.model == 'pwa' and not ant and not self.pwa_flow.include_cqp
+                          and self.pwa_flow.signed)
         self._free = env == 'free'
         self._stroke = p.stroke
         self._ix = 4 if self.model == 'full_order' else 0
@@ -390,6 +393,9 @@ class HydraulicPlant:
         x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
         check_range = self._check_range
 
+        if self.model == 'pwa' and self._pwa_fast:
+            return make_pwa_plant_step(p, self.environment, self.pwa_flow, load, plant, kernel,
+                                       n0, nc, v_imp, check_range)
         if self.model != 'full_order':
             def step(u: float, dt: float) -> None:
                 u = float(u)
@@ -634,23 +640,28 @@ class HydraulicPlant:
         return step
 
     def _build_ideal_measure(self):
-        """:meth:`measure` without sensors as a closure (true values, no list detour)."""
+        """:meth:`measure_values` and :meth:`measure` without sensors as closures (true
+        values)."""
         plant = self
         array = np.array
         if self.model == 'full_order':
-            def measure() -> np.ndarray:
+            def measure_values() -> list[float]:
                 s = plant._s
-                return array((s[4], s[5], s[2], s[3], s[2] - s[3], plant._f_l, s[0]))
+                return [s[4], s[5], s[2], s[3], s[2] - s[3], plant._f_l, s[0]]
         else:
             half_ps = 0.5 * self.params.P_S
 
-            def measure() -> np.ndarray:
+            def measure_values() -> list[float]:
                 s = plant._s
                 p_l = s[2]
-                return array((s[0], s[1], half_ps + 0.5 * p_l, half_ps - 0.5 * p_l, p_l,
-                              plant._f_l, plant._u))
+                return [s[0], s[1], half_ps + 0.5 * p_l, half_ps - 0.5 * p_l, p_l,
+                        plant._f_l, plant._u]
+
+        def measure() -> np.ndarray:
+            return array(measure_values())
+        measure_values.__doc__ = HydraulicPlant.measure_values.__doc__
         measure.__doc__ = HydraulicPlant.measure.__doc__
-        return measure
+        return measure_values, measure
 
     def _true_list(self) -> list[float]:
         s = self._s
@@ -671,9 +682,14 @@ class HydraulicPlant:
 
     def measure(self) -> np.ndarray:
         """The measurement vector through the sensor models (MEASUREMENT_FIELDS order)."""
+        return np.array(self.measure_values())
+
+    def measure_values(self) -> list[float]:
+        """:meth:`measure` as a list of floats: the form the hot loops use (building a
+        7-element array costs ~1 us, as much as a PWA step's bookkeeping)."""
         if self.sensors is None:
-            return np.array(self._true_list())
-        y, sat = self.sensors.sample(self._true_list(), self.rng)
+            return self._true_list()
+        y, sat = self.sensors.sample_values(self._true_list(), self.rng)
         self.sensor_saturations += sat
         return y
 

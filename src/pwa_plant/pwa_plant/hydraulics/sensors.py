@@ -100,6 +100,14 @@ class SensorConfig:
     def sample(self, true, rng: np.random.Generator) -> tuple[np.ndarray, int]:
         """Measured vector for the true one; returns ``(y, n_saturated)``.
 
+        :meth:`sample_values` as an array.
+        """
+        y, sat = self.sample_values(true, rng)
+        return np.array(y), sat
+
+    def sample_values(self, true, rng: np.random.Generator) -> tuple[list[float], int]:
+        """Measured values (a list) for the true ones; returns ``(y, n_saturated)``.
+
         Noise is drawn for all channels at once whenever any channel has noise (one call of
         ``rng.standard_normal(7)`` per sample), so a seeded generator repeats a run exactly.
         ``p_l`` is recomputed as ``p_a - p_b``. Scalar code: this runs every control period.
@@ -122,4 +130,4 @@ class SensorConfig:
                 v = a + math.floor((v - a) / d + 0.5) * d
             out.append(v)
         out[4] = out[2] - out[3]
-        return np.array(out), sat
+        return out, sat
