@@ -5,6 +5,8 @@
   the bag holds every step of every lockstep topic.
 * SIGKILL of the plant and then of the recorder mid-run leaves a bag that opens (re-indexed)
   and holds a contiguous prefix of the run; the controller's watchdog zeroes the valve.
+* SIGKILL of the controller, or of the supervisor, stops the plant after its command timeout
+  and leaves a cleanly closed bag with every step up to the stop.
 
 Needs the workspace built and sourced (``scripts/ws.sh test`` does both).
 """
@@ -115,7 +117,12 @@ def test_sigkill_of_plant_and_recorder_leaves_a_bag_that_opens(tmp_path):
     assert (wd[:, cmd.fields.index('status')] == 2).all()
 
 
-def test_sigkill_of_the_controller_stops_the_plant_and_closes_the_bag(tmp_path):
+@pytest.mark.parametrize('victim', ['controller', 'supervisor'])
+def test_sigkill_of_controller_or_supervisor_stops_the_plant_and_closes_the_bag(tmp_path,
+                                                                               victim):
+    """Without commands (the controller killed, or the supervisor whose setpoint of step k
+    the controller waits for), the plant stops after ``command_timeout`` with a clear
+    message, the other nodes leave on its ABORTED status, and the bag is closed cleanly."""
     params = scenario_parameters('e41')
     params['hydraulic_plant']['command_timeout'] = 1.0
     pfile = write_params_file(params, tmp_path / 'params.yaml')
@@ -137,14 +144,16 @@ def test_sigkill_of_the_controller_stops_the_plant_and_closes_the_bag(tmp_path):
             while time.monotonic() < t_end and 'step 0' not in plant_log.read_text():
                 time.sleep(0.1)
             time.sleep(2.0)
-            procs['controller'].send_signal(signal.SIGKILL)
-            codes = {e: procs[e].wait(30) for e in ('hydraulic_plant', 'recorder', 'supervisor')}
+            procs[victim].send_signal(signal.SIGKILL)
+            assert procs[victim].wait(10) == -signal.SIGKILL
+            others = [e for _, e in exes if e != victim]
+            codes = {e: procs[e].wait(30) for e in others}
         finally:
             for p in procs.values():
                 if p.poll() is None:
                     p.kill()
     # the plant gives up with a clear message, everybody else leaves, the bag is closed
-    assert codes == {'hydraulic_plant': 1, 'recorder': 0, 'supervisor': 0}, codes
+    assert codes == {e: 1 if e == 'hydraulic_plant' else 0 for e in codes}, codes
     assert 'no valid command for step' in plant_log.read_text()
     assert not needs_reindex(bag)
     arrays = read_arrays(bag)
@@ -152,3 +161,11 @@ def test_sigkill_of_the_controller_stops_the_plant_and_closes_the_bag(tmp_path):
     assert status['state'][-1] == 2                  # ABORTED
     steps = int(status['steps'][-1])
     assert steps > 100 and len(arrays['/measurement']) == steps + 1   # k = 0 .. steps
+    # every integrated step had its command, in order; what comes after is the controller's
+    # zero command of the step the plant gave up on (its own watchdog, same 1 s), never more
+    cmd = arrays['/command']
+    k_cmd = np.asarray(cmd['k'])
+    np.testing.assert_array_equal(k_cmd[:steps], np.arange(steps))
+    late = slice(steps, None)
+    assert len(k_cmd[late]) <= 1 and np.all(np.asarray(cmd['u'])[late] == 0.0)
+    assert np.all(np.asarray(cmd['status'])[late] != 0)
