@@ -14,6 +14,7 @@ with lag 0 and lag 1.
 
 Settings: processes (the default graph, recorder on), composed (one process, one loop),
 processes-clock20 (/clock every 20th step), processes-lag1 (supervisor one step behind),
+processes-lag1-clock20 (both),
 processes-udp / processes-shm (Fast DDS builtin transports UDPv4 only / SHM only),
 processes-executor / composed-executor (rclpy's SingleThreadedExecutor instead of the
 wait-set loop). ``--repeat N`` runs the chosen settings N times, interleaved, and prints
@@ -42,6 +43,7 @@ SETTINGS = {   # id: launcher options
     'composed': ['--composed'],
     'processes-clock20': ['--clock-every', '20'],
     'processes-lag1': ['--supervisor-lag', '1'],
+    'processes-lag1-clock20': ['--supervisor-lag', '1', '--clock-every', '20'],
     'processes-udp': ['FASTDDS_BUILTIN_TRANSPORTS=UDPv4'],
     'processes-shm': ['FASTDDS_BUILTIN_TRANSPORTS=SHM'],
     'processes-executor': ['--spin', 'executor'],
@@ -49,7 +51,8 @@ SETTINGS = {   # id: launcher options
 }
 
 _SPIN = re.compile(r'\[(\w+)\]: spin \((\w+)\): ([\d.]+) s total, wait ([\d.]+) s, take '
-                   r'([\d.]+) s, callbacks ([\d.]+) s, executor ([\d.]+) s, (\d+) messages')
+                   r'([\d.]+) s, callbacks ([\d.]+) s, executor ([\d.]+) s, (\d+) messages'
+                   r'(?:, \d+ wakeups, cpu ([\d.]+) s \(main thread ([\d.]+) s\))?')
 
 
 def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
@@ -69,13 +72,14 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
     nodes = {}
     for log in bag.glob('*.log'):
         for m in _SPIN.finditer(log.read_text()):
-            node, _mode, total, wait, take, cbs, exe, msgs = m.groups()
+            node, _mode, total, wait, take, cbs, exe, msgs, cpu, cpu_main = m.groups()
             nodes[node] = dict(total=float(total), wait=float(wait), take=float(take),
-                               callbacks=float(cbs), executor=float(exe), messages=int(msgs))
+                               callbacks=float(cbs), executor=float(exe), messages=int(msgs),
+                               cpu=float(cpu or 'nan'), cpu_main=float(cpu_main or 'nan'))
     if 'spin' in run:
         s = run['spin']
-        nodes['(all, one loop)'] = {k: s[k] for k in ('total', 'wait', 'take', 'callbacks',
-                                                      'executor', 'messages')}
+        nodes['(all, one loop)'] = {k: s.get(k, float('nan')) for k in (
+            'total', 'wait', 'take', 'callbacks', 'executor', 'messages', 'cpu', 'cpu_main')}
     run['spin_by_node'] = nodes
     from pwa_bringup.analyze import analyze_bag
 
@@ -103,7 +107,12 @@ def _print_run(r: dict) -> None:
         print(f'    {node:>18}: per step {s["total"] * per:7.0f} us = wait '
               f'{s["wait"] * per:6.0f} + take {s["take"] * per:5.0f} + callbacks '
               f'{s["callbacks"] * per:5.0f} + executor {s["executor"] * per:4.0f} '
-              f'({s["messages"]} messages)')
+              f'({s["messages"]} messages); CPU {s["cpu"] * per:5.0f} us (main thread '
+              f'{s["cpu_main"] * per:4.0f})')
+    cpu = sum(s['cpu'] for s in r['spin_by_node'].values()) * 1e6 / max(steps, 1)
+    cores = os.cpu_count() or 1
+    print(f'    CPU per step, all nodes: {cpu:.0f} us; {cores} cores give {cores * 500} us per '
+          f'0.5 ms step, so RTF <= {cores * 500 / cpu:.2f} even with perfect overlap')
     if r.get('overshoot_n') is not None:
         f = r['indicators'].get('force', {})
         print(f'    contact: overshoot {r["overshoot_n"]:.1f} N, force MSE '

@@ -2,6 +2,7 @@
 recorder:
   ros__parameters:
     bag: bag
+    batch_period: 0.01
     done_grace: 2.0
     expect: [measurement, setpoint, command]
     flush_period: 0.25

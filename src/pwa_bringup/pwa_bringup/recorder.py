@@ -54,6 +54,9 @@ PARAMS = ParamTable('recorder', (
           'the last messages', range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_plant.node_runtime.spin)',
           choices=('fast', 'executor')),
+    Param('batch_period', 0.01, 's', 'wake at most this often and take every queued message '
+          '(0: wake per message); saves ~0.1 ms CPU per step (benchmarks/README.md); the '
+          'readers queue QOS_DEPTH = 5000 samples (2.5 s at 2 kHz)', range=(0.0, 1.0)),
 ))
 
 _U32 = struct.Struct('<I')
@@ -108,6 +111,7 @@ class RecorderNode:
                                 flush_period=p['flush_period'])
         types = {FLOAT64_MULTI_ARRAY: Float64MultiArray, STRING: String, CLOCK: Clock}
         self.fast = []
+        self.batch_period = p['batch_period']   # node_runtime.spin: drain queues this often
         self._subs = []
         self.t_ns = 0
         self._types = types

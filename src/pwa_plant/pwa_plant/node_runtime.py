@@ -112,6 +112,8 @@ class SpinStats:
         self.wakeups = 0
         self.messages = 0
         self.total = 0.0
+        self.cpu = 0.0         # CPU time of the whole process (every thread, DDS's too)
+        self.cpu_main = 0.0    # CPU time of the spinning (Python) thread
 
     def as_dict(self) -> dict[str, float]:
         """All figures, plus per-message microseconds."""
@@ -159,10 +161,15 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
         return ws, [(sub.handle, sub.msg_type, sub.raw, cb) for sub, cb in subs], len(subs)
 
     ws, handles, n_fast = _handles()
+    # a participant that need not answer within a step (the recorder) sets batch_period:
+    # the loop then sleeps that long after each pass and drains every queue it finds ready,
+    # instead of waking once per message (honoured only if every participant sets it)
+    batch = min(float(getattr(p, 'batch_period', 0.0) or 0.0) for p in parts) if parts else 0.0
     last_service = 0.0
     st = stats if stats is not None else SpinStats()
     clock = time.perf_counter
     t_start = clock()
+    cpu_start, main_start = time.process_time(), time.thread_time()
     try:
         while ctx.ok() and not (stop is not None and stop.set):
             t0 = clock()
@@ -197,15 +204,25 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             st.wakeups += 1
             for h, msg_type, raw, cb in handles:
                 if h.pointer in ready:
-                    t3 = clock()
-                    got = h.take_message(msg_type, raw)
-                    t4 = clock()
-                    st.take += t4 - t3
-                    if got is not None:
+                    while True:
+                        t3 = clock()
+                        got = h.take_message(msg_type, raw)
+                        t4 = clock()
+                        st.take += t4 - t3
+                        if got is None:
+                            break
                         st.messages += 1
                         cb(got[0])
                         st.callbacks += clock() - t4
+                        if not batch:
+                            break
+            if batch and not (stop is not None and stop.set):
+                t5 = clock()
+                time.sleep(batch)
+                st.wait += clock() - t5
         st.total = clock() - t_start
+        st.cpu = time.process_time() - cpu_start
+        st.cpu_main = time.thread_time() - main_start
         return st
     finally:
         for p in parts:
@@ -242,9 +259,10 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
             d = st.as_dict()
             parts[0].node.get_logger().info(
                 'spin ({}): {:.2f} s total, wait {:.2f} s, take {:.2f} s, callbacks {:.2f} s, '
-                'executor {:.2f} s, {} messages, {} wakeups'.format(
+                'executor {:.2f} s, {} messages, {} wakeups, cpu {:.2f} s (main thread '
+                '{:.2f} s)'.format(
                     mode, d['total'], d['wait'], d['take'], d['callbacks'], d['executor'],
-                    d['messages'], d['wakeups']))
+                    d['messages'], d['wakeups'], d['cpu'], d['cpu_main']))
         for p in parts:
             close = getattr(p, 'close', None)
             if close is not None:
