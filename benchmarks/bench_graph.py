@@ -14,7 +14,8 @@ with lag 0 and lag 1.
 
 Settings: processes (the default graph, recorder on), composed (one process, one loop),
 processes-clock20 (/clock every 20th step), processes-lag1 (supervisor one step behind),
-processes-lag1-clock20 (both),
+processes-lag1-clock20 (both), processes-nice10 (recorder at niceness 10), processes-fast
+(all three),
 processes-udp / processes-shm (Fast DDS builtin transports UDPv4 only / SHM only),
 processes-executor / composed-executor (rclpy's SingleThreadedExecutor instead of the
 wait-set loop). ``--repeat N`` runs the chosen settings N times, interleaved, and prints
@@ -44,6 +45,8 @@ SETTINGS = {   # id: launcher options
     'processes-clock20': ['--clock-every', '20'],
     'processes-lag1': ['--supervisor-lag', '1'],
     'processes-lag1-clock20': ['--supervisor-lag', '1', '--clock-every', '20'],
+    'processes-fast': ['--supervisor-lag', '1', '--clock-every', '20', '--recorder-nice', '10'],
+    'processes-nice10': ['--recorder-nice', '10'],
     'processes-udp': ['FASTDDS_BUILTIN_TRANSPORTS=UDPv4'],
     'processes-shm': ['FASTDDS_BUILTIN_TRANSPORTS=SHM'],
     'processes-executor': ['--spin', 'executor'],

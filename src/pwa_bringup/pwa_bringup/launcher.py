@@ -214,8 +214,16 @@ def _stop(procs: list[_Proc], grace: float) -> None:
 
 
 def run_processes(run: ScenarioRun, params_file: Path, bag: Path, out: Path,
-                  timeout: float, grace: float = 5.0, echo: bool = False) -> dict[str, Any]:
-    """Start every node as its own process, wait for the stepper, stop the rest."""
+                  timeout: float, grace: float = 5.0, echo: bool = False,
+                  recorder_nice: int = 0) -> dict[str, Any]:
+    """Start every node as its own process, wait for the stepper, stop the rest.
+
+    ``recorder_nice`` > 0 starts the recorder (all its threads, DDS's too) at that
+    niceness, so that on a machine with fewer cores than processes the lockstep chain
+    gets the CPU first; the recorder catches up while the others wait.
+    """
+    if not 0 <= int(recorder_nice) <= 19:
+        raise ValueError(f'recorder_nice must be in 0 .. 19, got {recorder_nice}')
     procs: list[_Proc] = []
     stepper = run.nodes[-1][2]
     try:
@@ -225,8 +233,10 @@ def run_processes(run: ScenarioRun, params_file: Path, bag: Path, out: Path,
                 cmd += ['-p', f'bag:={bag}']
             log = out / f'{node}.log'
             fh = log.open('w')
+            nice = int(recorder_nice) if exe == 'recorder' else 0
             popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL)
+                                     stdin=subprocess.DEVNULL,
+                                     preexec_fn=(lambda n=nice: os.nice(n)) if nice else None)
             fh.close()
             procs.append(_Proc(node, popen, log))
         t_end = time.monotonic() + timeout
@@ -346,7 +356,12 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--real-time-factor', type=float, default=0.0,
                     help='pace to the wall clock (0 = as fast as possible)')
     ap.add_argument('--spin', default='fast', choices=('fast', 'executor'))
-    ap.add_argument('--clock-every', type=int, default=1)
+    ap.add_argument('--clock-every', type=int, default=1,
+                    help='publish /clock every n-th step (1: every step)')
+    ap.add_argument('--recorder-nice', type=int, default=0, choices=range(20),
+                    metavar='0..19',
+                    help='niceness of the recorder process (separate processes only; '
+                         'benchmarks/README.md: its speed-up on 2 cores)')
     ap.add_argument('--timeout', type=float, default=3600.0, help='wall-clock limit [s]')
     ap.add_argument('--echo-logs', action='store_true', help="print the nodes' logs")
     a = ap.parse_args(argv)
@@ -381,7 +396,8 @@ def main(argv: list[str] | None = None) -> int:
     if a.composed:
         result = run_composed(run, params_file, bag, a.timeout)
     else:
-        result = run_processes(run, params_file, bag, work, a.timeout, echo=a.echo_logs)
+        result = run_processes(run, params_file, bag, work, a.timeout, echo=a.echo_logs,
+                               recorder_nice=a.recorder_nice)
     wall = time.monotonic() - wall
     if not bag.exists():
         print(f'error: no bag was written to {bag}; logs in {work}', file=sys.stderr)
@@ -391,6 +407,7 @@ def main(argv: list[str] | None = None) -> int:
         shutil.move(str(f), str(bag / f.name))
     work.rmdir()
     report = {'scenario': a.name, 'model': a.model, 'composed': a.composed,
+              'recorder_nice': 0 if a.composed else a.recorder_nice,
               'seed': params.get('hydraulic_plant', {}).get('seed'), **facts,
               'nodes': result['nodes']}
     if 'spin' in result:

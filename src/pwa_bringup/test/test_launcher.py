@@ -83,3 +83,16 @@ def test_short_composed_run_writes_a_complete_bag_and_run_json(tmp_path):
     assert all(n['exit_code'] == 0 for n in run['nodes'].values())
     assert run['real_time_factor'] > 0
     assert main(['e41', '--bag', str(bag), '--composed']) == 2   # refuses a non-empty DIR
+
+
+def test_recorder_niceness_out_of_range_is_refused(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(['e41', '--bag', str(tmp_path / 'bag'), '--recorder-nice', '20'])
+    assert exc.value.code == 2
+    assert '--recorder-nice' in capsys.readouterr().err
+    from pwa_bringup.launcher import run_processes
+
+    with pytest.raises(ValueError, match='recorder_nice'):
+        run_processes(SCENARIO_RUNS['e41'], tmp_path / 'p.yaml', tmp_path / 'bag', tmp_path,
+                      timeout=1.0, recorder_nice=-1)
+    assert not (tmp_path / 'bag').exists()
