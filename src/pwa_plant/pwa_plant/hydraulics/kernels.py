@@ -644,6 +644,27 @@ def _stops(p: HydraulicParams, environment: str):
     return environment != 'free', p.x_s, p.c_stop, p.c_end, p.stroke
 
 
+def _pwa_constants(p: HydraulicParams, environment: str, pwa_flow, who: str) -> tuple:
+    """The constants :func:`make_pwa_fast` and :func:`make_pwa_plant_step` bind (one place)."""
+    if pwa_flow.include_cqp or not pwa_flow.signed:
+        raise ValueError(f'{who}: include_cqp or signed=False need make_pwa')
+    lin = p.stribeck_linearised
+    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
+    if len(wb) != 6:
+        raise ValueError(f'{who}: needs seven friction cells')
+    cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
+    if len(cb) != 4:
+        raise ValueError(f'{who}: needs five C_q cells')
+    A, E, V_t, C_L = p.A_bar, p.E, p.V_t, p.C_L
+    c4 = 4.0 * E / V_t
+    dz = p.deadzone
+    stop, x_s, c_stop, c_end, L = _stops(p, environment)
+    inv_m = 1.0 / p.m
+    return (wb, wk, wd, max(wk), (-math.inf, *wb), (*wb, math.inf), cb, ck, cd, A, C_L, c4,
+            dz.beta, dz.alpha, dz.k_creep, dz.creep_break, dz.saturation_break, stop, x_s,
+            c_stop, c_end, L, inv_m, -c4 * A, A * inv_m)
+
+
 def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
     """Flat substep of the PWA model, free or hard stop, ``Q_L = C_q z``.
 
@@ -651,27 +672,11 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
     cell); while a contact spring is in the Jacobian, ROS2 with the same Jacobian, since the
     trapezoid does not damp the under-resolved contact oscillation (its R(inf) = -1).
     """
-    if pwa_flow.include_cqp or not pwa_flow.signed:
-        raise ValueError('make_pwa_fast: include_cqp or signed=False need make_pwa')
-    lin = p.stribeck_linearised
-    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
+    (wb, wk, wd, k_max, lo_b, hi_b, cb, ck, cd, A, C_L, c4, beta, alpha, kcr, cbr, sbr, stop,
+     x_s, c_stop, c_end, L, inv_m, j_pv, j_vp) = _pwa_constants(
+        p, environment, pwa_flow, 'make_pwa_fast')
     w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    k_max = max(wk)
-    lo_b = (-math.inf, *wb)
-    hi_b = (*wb, math.inf)
-    cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
-    if len(cb) != 4:
-        raise ValueError('make_pwa_fast: needs five C_q cells')
     b0, b1, b2, b3 = cb
-    A, E, V_t, C_L = p.A_bar, p.E, p.V_t, p.C_L
-    c4 = 4.0 * E / V_t
-    dz = p.deadzone
-    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
-    cbr, sbr = dz.creep_break, dz.saturation_break
-    stop, x_s, c_stop, c_end, L = _stops(p, environment)
-    inv_m = 1.0 / p.m
-    j_pv = -c4 * A
-    j_vp = A * inv_m
     g0 = GAMMA
 
     def rhs(x, v, p_l, z):
@@ -767,27 +772,13 @@ def make_pwa_plant_step(p: HydraulicParams, environment: str, pwa_flow, f_load: 
     ``substep`` gives (``test_bound_fast_step_equals_the_step_method``); near a stop, or
     with several substeps, it calls ``substep``. The bookkeeping is ``HydraulicPlant.step``'s.
     """
-    if substep is None or pwa_flow.include_cqp or not pwa_flow.signed:
-        raise ValueError('make_pwa_plant_step: needs make_pwa_fast\'s substep')
-    lin = p.stribeck_linearised
-    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
+    if substep is None:
+        raise ValueError("make_pwa_plant_step: needs make_pwa_fast's substep")
+    (wb, wk, wd, k_max, lo_b, hi_b, cb, ck, cd, A, C_L, c4, beta, alpha, kcr, cbr, sbr, stop,
+     x_s, c_stop, c_end, L, inv_m, j_pv, j_vp) = _pwa_constants(
+        p, environment, pwa_flow, 'make_pwa_plant_step')
     w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    k_max = max(wk)
-    lo_b = (-math.inf, *wb)
-    hi_b = (*wb, math.inf)
-    cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
-    if len(cb) != 4:
-        raise ValueError('make_pwa_plant_step: needs five C_q cells')
     b0, b1, b2, b3 = cb
-    A, E, V_t, C_L = p.A_bar, p.E, p.V_t, p.C_L
-    c4 = 4.0 * E / V_t
-    dz = p.deadzone
-    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
-    cbr, sbr = dz.creep_break, dz.saturation_break
-    stop, x_s, c_stop, _, L = _stops(p, environment)
-    inv_m = 1.0 / p.m
-    j_pv = -c4 * A
-    j_vp = A * inv_m
     contact = nc > n0
     pl_max = plant._pl_max
     x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
