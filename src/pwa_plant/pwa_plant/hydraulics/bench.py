@@ -11,6 +11,7 @@ the rounds interleave the configurations.
 from __future__ import annotations
 
 import math
+import statistics
 import time
 
 from .params import DT, HydraulicParams, load_params
@@ -47,24 +48,40 @@ def benchmark(seconds: float = 1.0, repeats: int = 3, params: HydraulicParams | 
               verbose: bool = False) -> dict[str, float]:
     """``rtf_<model>`` (free motion), ``rtf_<model>_<environment>`` for the others.
 
-    Interleaved: every round measures each configuration once, the best round counts, so a
-    change of the machine's load does not bias one model against another.
+    Interleaved: every round measures each configuration once and the best round counts for
+    the ``rtf_*`` figures, so a change of the machine's load does not bias one model against
+    another. ``pwa_cheaper_than_full_order[_<environment>][_cpu]`` is the median over the
+    rounds of the ratio within a round (PWA and full order measured back to back), which a
+    burst of load in one round cannot move the way a ratio of two bests can.
     """
     params = params or load_params('paper_e')
     configs = [(env, model) for env in ('free', 'hard_stop', 'antagonist') for model in MODELS]
     out: dict[str, float] = {}
+    ratios: dict[str, list[float]] = {}
     for _ in range(repeats):
+        rnd: dict[str, float] = {}
         for env, model in configs:
             key = f'rtf_{model}' + ('' if env == 'free' else f'_{env}')
             for cpu, k in ((False, key), (True, key + '_cpu')):
                 r = real_time_factor(params, model, env, seconds, 1, cpu=cpu)
+                rnd[k] = r
                 out[k] = max(out.get(k, 0.0), r)
+        for env in ('free', 'hard_stop', 'antagonist'):
+            sfx = '' if env == 'free' else f'_{env}'
+            for c in ('', '_cpu'):
+                ratios.setdefault(f'pwa_cheaper_than_full_order{sfx}{c}', []).append(
+                    rnd[f'rtf_pwa{sfx}{c}'] / rnd[f'rtf_full_order{sfx}{c}'])
+    for k, v in ratios.items():
+        out[k] = statistics.median(v)
     if verbose:
         for env, model in configs:
             key = f'rtf_{model}' + ('' if env == 'free' else f'_{env}')
             print(f'{key:28s} {out[key]:8.1f} x real time (wall), '
                   f'{out[key + "_cpu"]:8.1f} (CPU time) = '
                   f'{1e6 * DT / out[key + "_cpu"]:5.1f} us CPU per control period', flush=True)
-    out['pwa_cheaper_than_full_order'] = out['rtf_pwa'] / out['rtf_full_order']
-    out['pwa_cheaper_than_full_order_cpu'] = out['rtf_pwa_cpu'] / out['rtf_full_order_cpu']
+        for env in ('free', 'hard_stop', 'antagonist'):
+            k = 'pwa_cheaper_than_full_order' + ('' if env == 'free' else f'_{env}')
+            print(f'PWA / full order, {env:10s}: {out[k]:4.1f}x cheaper (wall), '
+                  f'{out[k + "_cpu"]:4.1f}x (CPU time); median of {repeats} rounds '
+                  f'(wall: {", ".join(f"{r:.1f}" for r in ratios[k])})', flush=True)
     return out

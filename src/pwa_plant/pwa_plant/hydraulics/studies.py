@@ -266,13 +266,15 @@ def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
 
 def _bench(out_dir: Path, quick: bool) -> StudyResult:
     from .bench import benchmark
-    res = benchmark(seconds=0.25 if quick else 2.0, repeats=1 if quick else 3,
+    res = benchmark(seconds=0.25 if quick else 2.0, repeats=1 if quick else 5,
                     verbose=not quick)
     return StudyResult(ours=res, thesis={}, notes=(
         'Control periods (0.5 ms) simulated per wall second x 0.5 ms, i.e. the real-time '
-        'factor, best of 3 runs of 2 s (quick: 1 run of 0.25 s), one process, step + measure '
-        'per period under a 40 %, 2 Hz sinusoid. Goals (issue 4): full order >= 20, PWA >= '
-        '5x cheaper than full order. The machine is shared, so figures vary run to run.'))
+        'factor, best of 5 interleaved rounds of 2 s (quick: 1 round of 0.25 s), one process, '
+        'step + measure_values per period under a 40 %, 2 Hz sinusoid; pwa_cheaper_* is the '
+        'median over the rounds of the ratio within a round. Goals (issue 4): full order >= '
+        '20, PWA >= 5x cheaper than full order. The machine is shared, so figures vary run to '
+        'run.'))
 
 
 ENTRIES += [
