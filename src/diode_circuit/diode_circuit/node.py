@@ -24,7 +24,7 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_plant.node import PlantNode
+from pwa_plant.node import STEPPER_PARAMS, PlantNode
 from pwa_plant.node_params import Param, ParamTable
 from pwa_plant.topics_base import RunState
 
@@ -69,19 +69,9 @@ PARAMS = ParamTable('diode_rig', (
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='B.3: 2 kHz'),
     Param('min_subscribers', 2, '1', 'matched subscribers of measurement before step 0 '
           '(controller, recorder)', range=(0, 64)),
-    Param('start_timeout', 30.0, 's', 'wall-clock wait for the other nodes before giving up',
-          range=(0.1, 3600.0)),
-    Param('command_timeout', 5.0, 's', 'wall-clock wait for the command of a step before '
-          'stopping the run', range=(0.01, 3600.0), dynamic=True),
-    Param('real_time_factor', 0.0, '1', 'pace simulated time to the wall clock at this '
-          'factor; 0 = as fast as possible', range=(0.0, 100.0), dynamic=True),
-    Param('clock_every', 1, '1', 'publish /clock every n-th step', range=(1, 100000)),
     Param('open_loop_burst', 50, '1', 'open loop: steps taken per wake-up (bounds the '
           'backlog a slow recorder sees)', range=(1, 100000)),
-    Param('linger', 2.0, 's', 'at the end, wait at most this long for the other nodes to '
-          'leave', range=(0.0, 60.0)),
-    Param('spin', 'fast', '', 'spin loop (pwa_plant.node_runtime.spin)',
-          choices=('fast', 'executor')),
+    *STEPPER_PARAMS,
 ))
 
 _RIG_KEYS = tuple(f for f in RigSettings.__dataclass_fields__)

@@ -33,11 +33,27 @@ from .topics_base import (
     step_index,
 )
 
-__all__ = ['PARAMS', 'PlantNode', 'build_plant', 'main']
+__all__ = ['PARAMS', 'STEPPER_PARAMS', 'PlantNode', 'build_plant', 'main']
 
 _CDR_HEADER = b'\x00\x01\x00\x00'
 _CLOCK = struct.Struct('<iI')
 _DEFAULT_NOISE = [0.0, 0.0, 0.0, 0.0, 0.0, 500.0, 0.0]
+
+# the lockstep stepper's own parameters (PlantNode's protocol), shared by every stepper node
+# (hydraulic_plant, diode_circuit's diode_rig)
+STEPPER_PARAMS = (
+    Param('start_timeout', 30.0, 's', 'wall-clock wait for the other nodes before giving up',
+          range=(0.1, 3600.0)),
+    Param('command_timeout', 5.0, 's', 'wall-clock wait for the command of a step before '
+          'stopping the run', range=(0.01, 3600.0), dynamic=True),
+    Param('real_time_factor', 0.0, '1', 'pace simulated time to the wall clock at this '
+          'factor; 0 = as fast as possible', range=(0.0, 100.0), dynamic=True),
+    Param('clock_every', 1, '1', 'publish /clock every n-th step', range=(1, 100000)),
+    Param('linger', 2.0, 's', 'at the end, wait at most this long for the other nodes to '
+          'leave', range=(0.0, 60.0)),
+    Param('spin', 'fast', '', 'spin loop (pwa_plant.node_runtime.spin)',
+          choices=('fast', 'executor')),
+)
 
 PARAMS = ParamTable('hydraulic_plant', (
     Param('params_set', 'paper_e', '', 'hydraulic parameter set (pwa_plant.hydraulics.'
@@ -55,17 +71,7 @@ PARAMS = ParamTable('hydraulic_plant', (
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='Appendix F: 2 kHz'),
     Param('min_subscribers', 2, '1', 'matched subscribers of measurement before step 0 '
           '(controller, recorder, supervisor)', range=(0, 64)),
-    Param('start_timeout', 30.0, 's', 'wall-clock wait for the other nodes before giving up',
-          range=(0.1, 3600.0)),
-    Param('command_timeout', 5.0, 's', 'wall-clock wait for the command of a step before '
-          'stopping the run', range=(0.01, 3600.0), dynamic=True),
-    Param('real_time_factor', 0.0, '1', 'pace simulated time to the wall clock at this '
-          'factor; 0 = as fast as possible', range=(0.0, 100.0), dynamic=True),
-    Param('clock_every', 1, '1', 'publish /clock every n-th step', range=(1, 100000)),
-    Param('linger', 2.0, 's', 'at the end, wait at most this long for the other nodes to '
-          'leave', range=(0.0, 60.0)),
-    Param('spin', 'fast', '', 'spin loop (pwa_plant.node_runtime.spin)',
-          choices=('fast', 'executor')),
+    *STEPPER_PARAMS,
 ))
 
 
