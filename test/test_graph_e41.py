@@ -25,7 +25,7 @@ import pytest
 from pwa_bringup.analyze import analyze_bag, joined_series
 from pwa_bringup.bagio import needs_reindex, read_arrays
 from pwa_bringup.launcher import find_executable, scenario_parameters, write_params_file
-from pwa_plant.testing import isolated_ros_domain
+from pwa_runtime.testing import isolated_ros_domain
 
 
 def _exe(pkg, name):

@@ -3,13 +3,15 @@
 import configparser
 import os
 import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
-PACKAGES = ['pwa_plant', 'pwa_controller', 'mode_switch', 'diode_circuit', 'pwa_bringup']
+PACKAGES = ['pwa_runtime', 'pwa_plant', 'pwa_controller', 'mode_switch', 'diode_circuit',
+            'pwa_bringup']
 
 
 def test_colcon_lists_every_package_as_ament_python():
@@ -48,3 +50,26 @@ def test_ci_runs_exactly_the_readme_test_command():
     ci = (ROOT / '.ci' / 'run').read_text()
     assert 'scripts/ws.sh test' in ci
     assert 'scripts/ws.sh test' in (ROOT / 'README.md').read_text()
+
+
+def test_runtime_package_imports_no_rig_package():
+    # the lockstep runtime is generic: it may import the standard library, numpy, ROS and
+    # itself, never a rig, controller or thesis package
+    import ast
+
+    allowed = {'numpy', 'rclpy', 'std_msgs', 'rosgraph_msgs', 'rcl_interfaces', 'pwa_runtime'}
+    src = ROOT / 'src' / 'pwa_runtime' / 'pwa_runtime'
+    bad = []
+    for f in sorted(src.glob('*.py')):
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                mods = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and node.level == 0:
+                mods = [node.module]
+            else:
+                continue
+            for m in mods:
+                top = m.split('.')[0]
+                if top not in allowed and top not in sys.stdlib_module_names:
+                    bad.append((f.name, m))
+    assert bad == []

@@ -7,6 +7,7 @@
   <maintainer email="maintainers@pwa-hybrid.org">PWA hybrid-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>pwa_runtime</exec_depend>
   <exec_depend>pwa_plant</exec_depend>
   <exec_depend>pwa_controller</exec_depend>
   <exec_depend>rclpy</exec_depend>

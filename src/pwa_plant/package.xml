@@ -7,6 +7,7 @@
   <maintainer email="maintainers@pwa-hybrid.org">PWA hybrid-control maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <exec_depend>pwa_runtime</exec_depend>
   <exec_depend>rclpy</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>std_msgs</exec_depend>

@@ -1,6 +1,6 @@
 """Node ``diode_rig``: the simulated tunnel-diode rig, stepper of the lockstep protocol.
 
-Topics (relative names; protocol in :mod:`pwa_plant.topics_base`, fields in
+Topics (relative names; protocol in :mod:`pwa_runtime.topics`, fields in
 :mod:`diode_circuit.topics`):
 
 * ``measurement`` (output) [std_msgs/msg/Float64MultiArray] — ``k, t, x1, x2, r, u_src``
@@ -14,8 +14,8 @@ With ``source: command`` the rig waits for command k before integrating step k, 
 ``reference_field: r``). With ``source: pulse`` or ``sine`` there is no controller: the rig
 steps itself from its source, still one measurement per step, so the recorder gets the
 same bag layout. Parameters: :data:`PARAMS`. The circuit is :class:`diode_circuit.rig.
-DiodeRig`; the protocol's bookkeeping is ``pwa_plant.lockstep.Stepper`` and the message
-handling that of ``pwa_plant.node.PlantNode``, which this node extends.
+DiodeRig`; the protocol's bookkeeping is ``pwa_runtime.lockstep.Stepper`` and the message
+handling that of ``pwa_runtime.stepper.StepperNode``, which this node extends.
 """
 
 from __future__ import annotations
@@ -24,9 +24,9 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_plant.node import STEPPER_PARAMS, PlantNode
-from pwa_plant.node_params import Param, ParamTable
-from pwa_plant.topics_base import RunState
+from pwa_runtime.params import Param, ParamTable
+from pwa_runtime.stepper import STEPPER_PARAMS, StepperNode
+from pwa_runtime.topics import RunState
 
 from .diode import DIODE_MODELS
 from .rig import RIG_SOURCES, DiodeRig, RigSettings
@@ -88,8 +88,8 @@ def settings_from(p: dict[str, Any]) -> RigSettings:
     return RigSettings(**kw)
 
 
-class DiodeRigNode(PlantNode):
-    """The stepper participant of the diode graph (see :func:`pwa_plant.node_runtime.spin`)."""
+class DiodeRigNode(StepperNode):
+    """The stepper participant of the diode graph (see :func:`pwa_runtime.node.spin`)."""
 
     PARAMS_TABLE = PARAMS
     MEASUREMENT_SPEC = MEASUREMENT
@@ -164,7 +164,7 @@ class DiodeRigNode(PlantNode):
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``diode_rig``."""
-    from pwa_plant.node_runtime import main_wrapper
+    from pwa_runtime.node import main_wrapper
 
     def build(ctx, _stop):
         return [DiodeRigNode(ctx)]

@@ -1,4 +1,4 @@
-"""Topics of the ``diode_rig`` node (scheme and protocol: :mod:`pwa_plant.topics_base`).
+"""Topics of the ``diode_rig`` node (scheme and protocol: :mod:`pwa_runtime.topics`).
 
 ``measurement`` (output) [std_msgs/msg/Float64MultiArray] — ``k`` [1], ``t`` [s], ``x1`` [V]
 diode voltage u_D, ``x2`` [A] inductor current i_L, ``r`` [V] reference of step k (closed
@@ -7,7 +7,7 @@ loop).
 
 ``/clock`` (output) [rosgraph_msgs/msg/Clock] — simulated time of step k.
 
-``run_status`` (output) — :data:`pwa_plant.topics_base.RUN_STATUS`, the end-of-run signal.
+``run_status`` (output) — :data:`pwa_runtime.topics.RUN_STATUS`, the end-of-run signal.
 
 ``command`` (input, closed loop only) — the controller's command; the rig reads ``k``, ``t``
 and ``u`` [V] (:data:`COMMAND_FIELDS_READ`; the controller's ``state_feedback`` law with
@@ -16,7 +16,7 @@ and ``u`` [V] (:data:`COMMAND_FIELDS_READ`; the controller's ``state_feedback`` 
 
 from __future__ import annotations
 
-from pwa_plant.topics_base import CLOCK_TOPIC, RUN_STATUS, lockstep_topic
+from pwa_runtime.topics import CLOCK_TOPIC, RUN_STATUS, lockstep_topic
 
 __all__ = ['CLOCK_TOPIC', 'COMMAND_FIELDS_READ', 'MEASUREMENT', 'MEASUREMENT_FIELDS',
            'MEASUREMENT_UNITS', 'RUN_STATUS', 'TOPICS']

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import rclpy
 
-from pwa_plant.testing import isolated_ros_domain
+from pwa_runtime.testing import isolated_ros_domain
 
 
 class _Listener:
@@ -16,8 +16,8 @@ class _Listener:
         from std_msgs.msg import Float64MultiArray
 
         from diode_circuit.topics import MEASUREMENT, RUN_STATUS
-        from pwa_plant.node_runtime import create_node
-        from pwa_plant.topics_base import RunState, from_msg, lockstep_qos
+        from pwa_runtime.node import create_node
+        from pwa_runtime.topics import RunState, from_msg, lockstep_qos
 
         self.node = create_node('listener', ctx)
         self.rows = []
@@ -42,7 +42,7 @@ class _Listener:
 
 def _run(rig_args, ctl_args=None):
     from diode_circuit.node import DiodeRigNode
-    from pwa_plant.node_runtime import spin
+    from pwa_runtime.node import spin
 
     with isolated_ros_domain():
         ctx = rclpy.Context()

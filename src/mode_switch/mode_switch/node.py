@@ -1,6 +1,6 @@
 """Node ``supervisor``: answers measurement k with the mode and references of step k.
 
-Topics (relative names; protocol in :mod:`pwa_plant.topics_base`):
+Topics (relative names; protocol in :mod:`pwa_runtime.topics`):
 
 * ``measurement`` (input) — ``pwa_plant.topics.MEASUREMENT``
 * ``setpoint`` (output) — :data:`mode_switch.topics.SETPOINT`
@@ -20,8 +20,8 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_plant.node_params import Param, ParamTable
-from pwa_plant.topics_base import (
+from pwa_runtime.params import Param, ParamTable
+from pwa_runtime.topics import (
     RUN_STATUS,
     RunState,
     TopicError,
@@ -51,7 +51,7 @@ PARAMS = ParamTable('supervisor', (
     Param('delay_samples', 40, '1', 'delayed relay: delay in samples', range=(0, 100000),
           source='Fig. 3.4 (value chosen)'),
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='Appendix F: 2 kHz'),
-    Param('spin', 'fast', '', 'spin loop (pwa_plant.node_runtime.spin)',
+    Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
 ))
 
@@ -67,7 +67,7 @@ def relay_spec_from_params(p: dict, spec: Any) -> Any:
 
 
 class SupervisorNode:
-    """The supervisor participant (see :func:`pwa_plant.node_runtime.spin`)."""
+    """The supervisor participant (see :func:`pwa_runtime.node.spin`)."""
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'supervisor') -> None:
@@ -75,9 +75,9 @@ class SupervisorNode:
 
         from std_msgs.msg import Float64MultiArray
 
-        from pwa_plant.lockstep import StepGate
-        from pwa_plant.node_runtime import FaultLog, create_node, publish_run_info
         from pwa_plant.topics import MEASUREMENT
+        from pwa_runtime.lockstep import StepGate
+        from pwa_runtime.node import FaultLog, create_node, publish_run_info
 
         from .scenarios import get_spec, make_supervisor
 
@@ -106,7 +106,7 @@ class SupervisorNode:
 
     def on_measurement(self, msg: Any) -> None:
         """Measurement of step k -> setpoint of step k."""
-        from pwa_plant.lockstep import salvage_step
+        from pwa_runtime.lockstep import salvage_step
 
         try:
             data = decode_cdr(self.meas_spec, msg)
@@ -145,7 +145,7 @@ class SupervisorNode:
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``supervisor``."""
-    from pwa_plant.node_runtime import main_wrapper
+    from pwa_runtime.node import main_wrapper
 
     return main_wrapper(lambda ctx, _s: [SupervisorNode(ctx)], args,
                         lambda parts: parts[0].p['spin'])

@@ -1,4 +1,4 @@
-"""Topics of the ``supervisor`` node: mode and references (scheme: pwa_plant.topics_base).
+"""Topics of the ``supervisor`` node: mode and references (scheme: pwa_runtime.topics).
 
 ``setpoint`` (output) [std_msgs/msg/Float64MultiArray] — ``k`` [1], ``t`` [s], ``mode`` [1]
 (-1 position, +1 force), ``ref`` [m|N] reference of the active mode, ``ref_x`` [m] position
@@ -7,7 +7,7 @@ reference, ``ref_f`` [N] force reference (both plans, for logging and plots).
 
 from __future__ import annotations
 
-from pwa_plant.topics_base import lockstep_topic
+from pwa_runtime.topics import lockstep_topic
 
 __all__ = ['SETPOINT', 'TOPICS']
 

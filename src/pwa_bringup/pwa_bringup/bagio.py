@@ -71,7 +71,7 @@ def _qos_profiles(reliable: bool = True, transient_local: bool = True, depth: in
         QosTime,
     )
 
-    from pwa_plant.topics_base import QOS_DEPTH
+    from pwa_runtime.topics import QOS_DEPTH
 
     depth = depth or QOS_DEPTH
     zero = QosTime(0, 0)

@@ -49,7 +49,7 @@ class ScenarioRun:
     ``parameters(model, seed, **options) -> {node_name: {param: value}}``; ``nodes`` lists
     ``(package, executable, node_name)`` in start order (the stepper last, so the others
     are listening when it checks its subscribers); ``tables`` maps node names to their
-    :class:`~pwa_plant.node_params.ParamTable` (loaded lazily) for the checks.
+    :class:`~pwa_runtime.params.ParamTable` (loaded lazily) for the checks.
     """
 
     name: str
@@ -270,7 +270,7 @@ def run_composed(run: ScenarioRun, params_file: Path, bag: Path,
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from pwa_plant.node_runtime import StopFlag, spin
+    from pwa_runtime.node import StopFlag, spin
 
     ctx = rclpy.Context()
     rclpy.init(args=[], context=ctx, signal_handler_options=SignalHandlerOptions.NO)

@@ -1,6 +1,6 @@
 """Every node's parameter table, and the files generated from the tables and topic modules.
 
-The mechanism itself is :mod:`pwa_plant.node_params` (at the bottom of the import graph so
+The mechanism itself is :mod:`pwa_runtime.params` (at the bottom of the import graph so
 every node can use it); this module collects the tables of all nodes and generates:
 
 * ``src/<pkg>/config/<node>.yaml`` -- each node's defaults (``--params-file`` ready);
@@ -63,7 +63,7 @@ def topics_markdown() -> str:
     from mode_switch.topics import SETPOINT
     from pwa_controller.topics import COMMAND
     from pwa_plant.topics import MEASUREMENT
-    from pwa_plant.topics_base import CLOCK_TOPIC, RUN_INFO_TOPIC, RUN_STATUS, markdown_table
+    from pwa_runtime.topics import CLOCK_TOPIC, RUN_INFO_TOPIC, RUN_STATUS, markdown_table
 
     rows = markdown_table([MEASUREMENT, SETPOINT, COMMAND, RUN_STATUS],
                           {'measurement': 'hydraulic_plant', 'setpoint': 'supervisor',
@@ -72,7 +72,7 @@ def topics_markdown() -> str:
     return '\n'.join([
         '# Topics', '', _HEADER.strip('# \n'), '',
         'Every array carries its field names in `layout.dim[0].label`; the lockstep protocol '
-        'is documented in `pwa_plant/topics_base.py`. Publisher in brackets.', '', rows,
+        'is documented in `pwa_runtime/topics.py`. Publisher in brackets.', '', rows,
         f'Also: `{CLOCK_TOPIC}` (rosgraph_msgs/msg/Clock, hydraulic_plant: simulated time of '
         f'each step) and `{RUN_INFO_TOPIC}` (std_msgs/msg/String, every node once: its '
         'parameters as JSON).', '',

@@ -21,8 +21,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_plant.node_params import Param, ParamTable
-from pwa_plant.topics_base import (
+from pwa_runtime.params import Param, ParamTable
+from pwa_runtime.topics import (
     CLOCK_TOPIC,
     FLOAT64_MULTI_ARRAY,
     QOS_DEPTH,
@@ -52,7 +52,7 @@ PARAMS = ParamTable('recorder', (
           range=(0.0, 60.0)),
     Param('done_grace', 2.0, 's', 'after the end-of-run signal, wait this long at most for '
           'the last messages', range=(0.0, 60.0)),
-    Param('spin', 'fast', '', 'spin loop (pwa_plant.node_runtime.spin)',
+    Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     Param('batch_period', 0.01, 's', 'wake at most this often and take every queued message '
           '(0: wake per message); saves ~0.1 ms CPU per step (benchmarks/README.md); the '
@@ -92,14 +92,14 @@ def _msgtype(topic: str) -> str:
 
 
 class RecorderNode:
-    """The recorder participant (see :func:`pwa_plant.node_runtime.spin`)."""
+    """The recorder participant (see :func:`pwa_runtime.node.spin`)."""
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'recorder', bag: str | None = None) -> None:
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64MultiArray, String
 
-        from pwa_plant.node_runtime import create_node
+        from pwa_runtime.node import create_node
 
         from .bagio import BagWriter
 
@@ -229,7 +229,7 @@ class RecorderNode:
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``recorder``."""
-    from pwa_plant.node_runtime import main_wrapper
+    from pwa_runtime.node import main_wrapper
 
     return main_wrapper(lambda ctx, _s: [RecorderNode(ctx)], args,
                         lambda parts: parts[0].p['spin'])

@@ -34,7 +34,7 @@ class _Driver:
         from rclpy.node import Node
         from std_msgs.msg import Float64MultiArray
 
-        from pwa_plant.topics_base import TopicSpec, lockstep_qos
+        from pwa_runtime.topics import TopicSpec, lockstep_qos
 
         self.node = Node('replay_driver', context=context, start_parameter_services=False)
         qos = lockstep_qos()
@@ -60,8 +60,8 @@ class _Driver:
         self.error = ''
 
     def _send(self, i: int) -> None:
-        from pwa_plant.node_runtime import publish_status
-        from pwa_plant.topics_base import RunState, encode_cdr
+        from pwa_runtime.node import publish_status
+        from pwa_runtime.topics import RunState, encode_cdr
 
         if i >= self.n:
             publish_status(self.pub_st, i, 0.0, RunState.DONE, i, 0)
@@ -72,7 +72,7 @@ class _Driver:
             self.pub_s.publish(encode_cdr(self.sp_spec, self.setp.data[i]))
 
     def on_command(self, raw: bytes) -> None:
-        from pwa_plant.topics_base import cdr_layout
+        from pwa_runtime.topics import cdr_layout
 
         labels, count, pos = cdr_layout(raw)
         data = np.frombuffer(raw, dtype='<f8', count=count, offset=pos).copy()
@@ -104,7 +104,7 @@ def replay_bag(bag: str | Path, process: bool = False, timeout: float = 10.0,
     import yaml
     from rclpy.signals import SignalHandlerOptions
 
-    from pwa_plant.node_runtime import StopFlag, spin
+    from pwa_runtime.node import StopFlag, spin
 
     from .analyze import find_topic, run_info
     from .bagio import read_arrays

@@ -10,7 +10,7 @@ import pytest
 
 from pwa_bringup.analyze import analyze_bag, main
 from pwa_bringup.bagio import BagWriter
-from pwa_plant.topics_base import encode_cdr, lockstep_topic
+from pwa_runtime.topics import encode_cdr, lockstep_topic
 
 DT = 5e-4
 N = 2000
@@ -81,7 +81,7 @@ def test_missing_bag_is_a_clear_error(tmp_path, capsys):
 def test_replay_reproduces_a_runs_commands_bit_for_bit(tmp_path):
     from pwa_bringup.launcher import main as scenario
     from pwa_bringup.replay import replay_bag
-    from pwa_plant.testing import isolated_ros_domain
+    from pwa_runtime.testing import isolated_ros_domain
 
     bag = tmp_path / 'bag'
     with isolated_ros_domain():

@@ -20,7 +20,7 @@ from pwa_bringup.bagio import (
     reindex,
     storage_of,
 )
-from pwa_plant.topics_base import from_msg, lockstep_topic, to_msg
+from pwa_runtime.topics import from_msg, lockstep_topic, to_msg
 
 SPEC = lockstep_topic('measurement', ('x', 'f_l'), ('m', 'N'), 'test')
 
@@ -64,7 +64,7 @@ _CHILD = textwrap.dedent('''
     import sys, time
     from rclpy.serialization import serialize_message
     from pwa_bringup.bagio import BagWriter
-    from pwa_plant.topics_base import lockstep_topic, to_msg
+    from pwa_runtime.topics import lockstep_topic, to_msg
     spec = lockstep_topic('measurement', ('x', 'f_l'), ('m', 'N'), 'test')
     w = BagWriter(sys.argv[1], storage=sys.argv[2], flush_period=1e9)
     w.add_topic('measurement', spec.msg_type)

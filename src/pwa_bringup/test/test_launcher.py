@@ -71,7 +71,7 @@ def test_every_registered_run_has_checked_parameters_and_a_recorder_gate():
 
 
 def test_short_composed_run_writes_a_complete_bag_and_run_json(tmp_path):
-    from pwa_plant.testing import isolated_ros_domain
+    from pwa_runtime.testing import isolated_ros_domain
 
     bag = tmp_path / 'bag'
     with isolated_ros_domain():

@@ -14,9 +14,9 @@ import pytest
 
 from pwa_bringup.bagio import bag_counts, needs_reindex, read_arrays
 from pwa_bringup.recorder import f64_head
-from pwa_plant.graph_testing import Peer, ros_context, run
 from pwa_plant.topics import MEASUREMENT
-from pwa_plant.topics_base import RUN_STATUS, encode_cdr
+from pwa_runtime.graph_testing import Peer, ros_context, run
+from pwa_runtime.topics import RUN_STATUS, encode_cdr
 
 DT = 5e-4
 N = 500

@@ -1,6 +1,6 @@
 """Node ``controller``: answers measurement k (and setpoint k) with the command of step k.
 
-Topics (relative names; protocol in :mod:`pwa_plant.topics_base`):
+Topics (relative names; protocol in :mod:`pwa_runtime.topics`):
 
 * ``measurement`` (input) — ``pwa_plant.topics.MEASUREMENT`` (hybrid law), or any
   lockstep measurement whose labels hold ``state_fields`` and ``output_field``
@@ -32,8 +32,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_plant.node_params import Param, ParamTable
-from pwa_plant.topics_base import (
+from pwa_runtime.params import Param, ParamTable
+from pwa_runtime.topics import (
     RUN_STATUS,
     WATCHDOG_STEP,
     FieldReader,
@@ -83,7 +83,7 @@ PARAMS = ParamTable('controller', (
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='Appendix F: 2 kHz'),
     Param('watchdog_timeout', 1.0, 's', 'wall-clock time without inputs before the valve is '
           'zeroed', range=(0.001, 3600.0), dynamic=True),
-    Param('spin', 'fast', '', 'spin loop (pwa_plant.node_runtime.spin)',
+    Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
 ))
 
@@ -150,14 +150,14 @@ def build_hybrid(p: dict):
 
 
 class ControllerNode:
-    """The controller participant (see :func:`pwa_plant.node_runtime.spin`)."""
+    """The controller participant (see :func:`pwa_runtime.node.spin`)."""
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'controller') -> None:
         from std_msgs.msg import Float64MultiArray
 
-        from pwa_plant.lockstep import StepJoin
-        from pwa_plant.node_runtime import FaultLog, create_node, publish_run_info
+        from pwa_runtime.lockstep import StepJoin
+        from pwa_runtime.node import FaultLog, create_node, publish_run_info
 
         self.node = create_node(name, context, cli_args=cli_args)
         self.p = p = PARAMS.declare(self.node, on_change=self._on_change)
@@ -266,7 +266,7 @@ class ControllerNode:
                 data = self.reader.read(msg)
                 k = step_index(self.reader.spec, data)
         except TopicError as exc:
-            from pwa_plant.lockstep import salvage_step
+            from pwa_runtime.lockstep import salvage_step
 
             spec = self.meas_spec or self.reader.spec
             k = (salvage_step(spec, msg) if spec is not None else None)
@@ -287,7 +287,7 @@ class ControllerNode:
             data = self.sp_reader.read(msg)
             k = step_index(self.sp_reader.spec, data)
         except TopicError as exc:
-            from pwa_plant.lockstep import salvage_step
+            from pwa_runtime.lockstep import salvage_step
 
             spec = self.sp_reader.spec
             k = salvage_step(spec, msg) if spec is not None else None
@@ -337,7 +337,7 @@ class ControllerNode:
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``controller``."""
-    from pwa_plant.node_runtime import main_wrapper
+    from pwa_runtime.node import main_wrapper
 
     return main_wrapper(lambda ctx, _s: [ControllerNode(ctx)], args,
                         lambda parts: parts[0].p['spin'])

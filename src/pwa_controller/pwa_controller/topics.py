@@ -1,4 +1,4 @@
-"""Topics of the ``controller`` node: the valve command (scheme: pwa_plant.topics_base).
+"""Topics of the ``controller`` node: the valve command (scheme: pwa_runtime.topics).
 
 ``command`` (output) [std_msgs/msg/Float64MultiArray] — ``k`` [1], ``t`` [s], ``u`` [1]
 valve command after compensator, low-pass and saturation, ``u_c`` [1] law output before the
@@ -8,7 +8,7 @@ valve zeroed), :data:`STATUS_WATCHDOG` 2 (inputs missing, valve zeroed).
 
 from __future__ import annotations
 
-from pwa_plant.topics_base import lockstep_topic
+from pwa_runtime.topics import lockstep_topic
 
 __all__ = ['COMMAND', 'STATUS_FAULT', 'STATUS_OK', 'STATUS_WATCHDOG', 'TOPICS']
 

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from pwa_plant.graph_testing import Peer, ros_context, run
-from pwa_plant.topics_base import RUN_STATUS, encode_cdr, lockstep_topic
+from pwa_runtime.graph_testing import Peer, ros_context, run
+from pwa_runtime.topics import RUN_STATUS, encode_cdr, lockstep_topic
 
 DT = 5e-4
 N = 30

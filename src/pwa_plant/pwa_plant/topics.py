@@ -1,4 +1,4 @@
-"""Topics of the ``hydraulic_plant`` node (scheme and protocol: :mod:`pwa_plant.topics_base`).
+"""Topics of the ``hydraulic_plant`` node (scheme and protocol: :mod:`pwa_runtime.topics`).
 
 ``measurement`` (output) [std_msgs/msg/Float64MultiArray] — ``k`` [1], ``t`` [s], then
 ``pwa_plant.hydraulics.MEASUREMENT_FIELDS`` with their SI units: ``x`` [m], ``x_dot`` [m/s],
@@ -7,7 +7,7 @@ models: quantisation, noise).
 
 ``/clock`` (output) [rosgraph_msgs/msg/Clock] — simulated time of step k.
 
-``run_status`` (output) — :data:`pwa_plant.topics_base.RUN_STATUS`, the end-of-run signal.
+``run_status`` (output) — :data:`pwa_runtime.topics.RUN_STATUS`, the end-of-run signal.
 
 ``command`` (input) — :data:`pwa_controller.topics.COMMAND` (the plant reads its ``k`` and
 ``u``; pwa_plant does not import pwa_controller, so :data:`COMMAND_FIELDS_READ` names what
@@ -16,8 +16,9 @@ it needs and the node checks the received labels against it).
 
 from __future__ import annotations
 
+from pwa_runtime.topics import CLOCK_TOPIC, RUN_STATUS, lockstep_topic
+
 from .hydraulics.sensors import MEASUREMENT_FIELDS, MEASUREMENT_UNITS
-from .topics_base import CLOCK_TOPIC, RUN_STATUS, lockstep_topic
 
 __all__ = ['CLOCK_TOPIC', 'COMMAND_FIELDS_READ', 'MEASUREMENT', 'RUN_STATUS', 'TOPICS']
 

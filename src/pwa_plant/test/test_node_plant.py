@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pwa_plant.graph_testing import Peer, ros_context, run
-from pwa_plant.topics_base import encode_cdr, lockstep_topic
+from pwa_runtime.graph_testing import Peer, ros_context, run
+from pwa_runtime.topics import encode_cdr, lockstep_topic
 
 CMD = lockstep_topic('command', ('u', 'u_c', 'status'), ('1', '1', '1'), 'command')
 DT = 5e-4

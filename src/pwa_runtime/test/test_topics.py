@@ -1,4 +1,4 @@
-"""Field-name scheme of the Float64MultiArray topics (pwa_plant.topics_base)."""
+"""Field-name scheme of the Float64MultiArray topics (pwa_runtime.topics)."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from pwa_plant.topics_base import (
+from pwa_runtime.topics import (
     QOS_DEPTH,
     RUN_STATUS,
     RunState,
@@ -125,7 +125,7 @@ def test_markdown_table_lists_fields_with_units():
 
 
 def test_field_reader_adopts_the_first_layout():
-    from pwa_plant.topics_base import FieldReader
+    from pwa_runtime.topics import FieldReader
 
     cmd = lockstep_topic('command', ('u', 'u_c', 'status'), ('1', '1', '1'), 'cmd')
     r = FieldReader('command', ('k', 't', 'u'))
@@ -146,7 +146,7 @@ def test_field_reader_adopts_the_first_layout():
 def test_cdr_fast_path_equals_rclpy_serialisation(fields):
     from rclpy.serialization import serialize_message
 
-    from pwa_plant.topics_base import cdr_layout, decode_cdr, encode_cdr
+    from pwa_runtime.topics import cdr_layout, decode_cdr, encode_cdr
 
     spec = lockstep_topic('a', fields, ('1',) * len(fields), '')
     vals = [17.0, 0.0085] + [0.1 * (i + 1) for i in range(len(fields))]
@@ -166,7 +166,7 @@ def test_cdr_fast_path_equals_rclpy_serialisation(fields):
 def test_cdr_decode_rejects_like_from_msg():
     from rclpy.serialization import serialize_message
 
-    from pwa_plant.topics_base import decode_cdr, encode_cdr
+    from pwa_runtime.topics import decode_cdr, encode_cdr
 
     other = lockstep_topic('measurement', ('x',), ('m',), '')
     with pytest.raises(TopicError, match='differ from'):

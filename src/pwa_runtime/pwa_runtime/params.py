@@ -10,7 +10,7 @@ the same checks without ROS (the launcher validates the YAML files before starti
 processes), and :meth:`ParamTable.markdown` writes the README/docs table.
 
 The module imports rclpy only inside :meth:`ParamTable.declare`, so tables can be imported,
-checked and documented without ROS. It lives in ``pwa_plant`` (the bottom of the import
+checked and documented without ROS. It lives in ``pwa_runtime`` (the bottom of the import
 graph) so that every package's node can use it; ``pwa_bringup.params`` collects the tables.
 """
 

@@ -25,7 +25,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from .topics_base import RUN_INFO_TOPIC, RUN_STATUS, RunState, lockstep_qos, to_msg
+from .topics import RUN_INFO_TOPIC, RUN_STATUS, RunState, lockstep_qos, to_msg
 
 __all__ = ['FaultLog', 'SpinStats', 'StopFlag', 'create_node', 'publish_run_info',
            'publish_status', 'main_wrapper', 'spin']
@@ -92,7 +92,7 @@ def publish_run_info(node: Any, parameters: dict[str, Any]) -> Any:
 
 def publish_status(pub: Any, k: int, dt: float, state: RunState, steps: int,
                    faults: int, wall_s: float = float('nan')) -> None:
-    """Publish one ``run_status`` message (:data:`~pwa_plant.topics_base.RUN_STATUS`).
+    """Publish one ``run_status`` message (:data:`~pwa_runtime.topics.RUN_STATUS`).
 
     ``wall_s``: wall-clock seconds from step 0 to now (NaN if the run never started).
     """

@@ -1,12 +1,12 @@
-"""Lockstep protocol bookkeeping (pwa_plant.lockstep), no ROS."""
+"""Lockstep protocol bookkeeping (pwa_runtime.lockstep), no ROS."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from pwa_plant.lockstep import AHEAD, OK, STALE, StepGate, StepJoin, Stepper, salvage_step
-from pwa_plant.topics_base import lockstep_topic, to_msg
+from pwa_runtime.lockstep import AHEAD, OK, STALE, StepGate, StepJoin, Stepper, salvage_step
+from pwa_runtime.topics import lockstep_topic, to_msg
 
 CMD = lockstep_topic('command', ('u',), ('1',), 'test command')
 

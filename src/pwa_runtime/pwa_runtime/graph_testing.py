@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from .topics_base import cdr_layout, lockstep_qos
+from .topics import cdr_layout, lockstep_qos
 
 __all__ = ['Peer', 'ros_context', 'run']
 
@@ -113,7 +113,7 @@ class Peer:
 
 def run(context: Any, parts: list, timeout: float = 30.0) -> None:
     """Spin ``parts`` until all are finished; ``TimeoutError`` after ``timeout`` s."""
-    from .node_runtime import spin
+    from .node import spin
 
     class _Deadline:
         def __init__(self) -> None:

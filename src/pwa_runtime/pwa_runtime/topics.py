@@ -91,20 +91,19 @@ topic           publisher        fields (first two always ``k``, ``t``)
    recorder first writes it and closes the bag). ABORTED (``state = 2``) ends a run the
    same way with ``steps`` = steps integrated, and the stepper exits 1.
 
-Writing another stepper (the diode rig)
----------------------------------------
-Reuse, do not re-implement: :class:`pwa_plant.lockstep.Stepper` (``step(u, dt)``,
-``measure()``, ``dt``, ``steps``) does the bookkeeping of rules 1, 4, 5 and 7;
-:mod:`pwa_plant.node_runtime` has ``create_node``, ``spin`` (the fast loop), ``main_wrapper``,
-``publish_status``, ``publish_run_info`` and ``FaultLog``; :func:`encode_cdr` /
-:func:`decode_cdr` are the per-message fast path (raw subscriptions, ``publish(bytes)``);
-:class:`pwa_plant.node_params.ParamTable` declares the parameters. ``pwa_plant.node``
-(``PlantNode``) is the worked example: the diode rig is the same class with its own core and
-topic spec. The generic controller answers it with ``law: state_feedback``,
-``with_setpoint: false``; the command's ``u`` is the rig's input. Register a launcher run in
-``pwa_bringup.launcher.SCENARIO_RUNS`` (a :class:`~pwa_bringup.launcher.ScenarioRun`: the
-per-node parameters and the executables; give the recorder ``expect: [measurement,
-command]``).
+Writing another stepper
+-----------------------
+Reuse, do not re-implement: subclass :class:`pwa_runtime.stepper.StepperNode` (set its
+parameter table, measurement spec and command fields; give it ``build_plant`` returning an
+object with ``step(u, dt)`` and ``measure()``). It does rules 1 and 3-7 with
+:class:`pwa_runtime.lockstep.Stepper`; :mod:`pwa_runtime.node` has ``create_node``, ``spin``
+(the fast loop), ``main_wrapper``, ``publish_status``, ``publish_run_info`` and
+``FaultLog``; :func:`encode_cdr` / :func:`decode_cdr` are the per-message fast path (raw
+subscriptions, ``publish(bytes)``); :class:`pwa_runtime.params.ParamTable` declares the
+parameters. ``hydraulic_plant`` (``pwa_plant.node``) and ``diode_rig``
+(``diode_circuit.node``) are the two steppers of this workspace. The generic controller
+answers a stepper with ``law: state_feedback``, ``with_setpoint: false``; the command's
+``u`` is the rig's input.
 """
 
 from __future__ import annotations

@@ -1,11 +1,11 @@
-"""The parameter-table mechanism (pwa_plant.node_params), with and without a ROS node."""
+"""The parameter-table mechanism (pwa_runtime.params), with and without a ROS node."""
 
 from __future__ import annotations
 
 import pytest
 
-from pwa_plant.node_params import Param, ParamTable
-from pwa_plant.testing import isolated_ros_domain
+from pwa_runtime.params import Param, ParamTable
+from pwa_runtime.testing import isolated_ros_domain
 
 TABLE = ParamTable('demo', (
     Param('model', 'full_order', '', 'plant model', choices=('full_order', 'reduced', 'pwa')),

@@ -1,4 +1,4 @@
-"""Bookkeeping of the lockstep protocol (see :mod:`pwa_plant.topics_base`), without ROS.
+"""Bookkeeping of the lockstep protocol (see :mod:`pwa_runtime.topics`), without ROS.
 
 The node callbacks only convert messages and call these objects, so the protocol's rules
 (which step is expected, what a stale or early message is, when a step may be taken,
@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .topics_base import (
+from .topics import (
     WATCHDOG_STEP,
     TopicError,
     TopicSpec,

@@ -1,0 +1,215 @@
+"""The stepper side of the lockstep protocol as an rclpy participant, generic over the plant.
+
+:class:`StepperNode` owns simulated time: it publishes ``measurement`` k and ``/clock``,
+waits for ``command`` k, integrates the plant over one period and goes on, until the run's
+``steps`` are done or it must abort (protocol: :mod:`pwa_runtime.topics`; bookkeeping:
+:class:`pwa_runtime.lockstep.Stepper`). The plant is any object with ``step(u, dt)`` and
+``measure()``; the node knows nothing of hydraulics or diodes.
+
+:data:`STEPPER_PARAMS` are the protocol's own parameters, shared by every stepper node's
+parameter table.
+"""
+
+from __future__ import annotations
+
+import struct
+import time
+from collections.abc import Sequence
+from typing import Any
+
+from .params import Param, ParamTable
+from .topics import (
+    CLOCK_TOPIC,
+    RUN_STATUS,
+    FieldReader,
+    RunState,
+    TopicError,
+    TopicSpec,
+    clock_qos,
+    encode_cdr,
+    lockstep_qos,
+    step_index,
+)
+
+__all__ = ['STEPPER_PARAMS', 'StepperNode']
+
+_CDR_HEADER = b'\x00\x01\x00\x00'
+_CLOCK = struct.Struct('<iI')
+
+# the lockstep stepper's own parameters, shared by every stepper node
+STEPPER_PARAMS = (
+    Param('start_timeout', 30.0, 's', 'wall-clock wait for the other nodes before giving up',
+          range=(0.1, 3600.0)),
+    Param('command_timeout', 5.0, 's', 'wall-clock wait for the command of a step before '
+          'stopping the run', range=(0.01, 3600.0), dynamic=True),
+    Param('real_time_factor', 0.0, '1', 'pace simulated time to the wall clock at this '
+          'factor; 0 = as fast as possible', range=(0.0, 100.0), dynamic=True),
+    Param('clock_every', 1, '1', 'publish /clock every n-th step', range=(1, 100000)),
+    Param('linger', 2.0, 's', 'at the end, wait at most this long for the other nodes to '
+          'leave', range=(0.0, 60.0)),
+    Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
+          choices=('fast', 'executor')),
+)
+
+
+class StepperNode:
+    """The stepper participant of the lockstep protocol (see :func:`pwa_runtime.node.spin`).
+
+    Knows nothing of the plant: a rig node subclasses it and sets
+
+    * ``PARAMS_TABLE`` -- a :class:`~pwa_runtime.params.ParamTable` that includes
+      :data:`STEPPER_PARAMS` and the rig's own rows, among them ``dt``, ``t_end`` and
+      ``min_subscribers``;
+    * ``MEASUREMENT_SPEC`` -- the lockstep :class:`~pwa_runtime.topics.TopicSpec` it publishes;
+    * ``COMMAND_FIELDS`` -- the fields of ``command`` it reads (``k``, ``t``, ``u``);
+
+    and overrides :meth:`build_plant` (an object with ``step(u, dt)`` and ``measure()``) and
+    :meth:`describe`. ``hydraulic_plant`` (pwa_plant.node) and ``diode_rig``
+    (diode_circuit.node) are the two users.
+    """
+
+    PARAMS_TABLE: ParamTable
+    MEASUREMENT_SPEC: TopicSpec
+    COMMAND_FIELDS: tuple[str, ...] = ('k', 't', 'u')
+
+    def build_plant(self, p: dict) -> Any:
+        """The plant (``step(u, dt)``, ``measure()``) the parameters ``p`` describe."""
+        raise NotImplementedError(f'{type(self).__name__} must define build_plant')
+
+    def describe(self, steps: int) -> str:
+        """The start-up log line."""
+        return (f'{self.MEASUREMENT_SPEC.name}: {steps} steps of {self.dt * 1e3:g} ms; '
+                f'waiting for {self.p["min_subscribers"]} subscribers on '
+                f'{self.MEASUREMENT_SPEC.name}')
+
+    def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
+                 name: str | None = None, plant: Any = None) -> None:
+        from rosgraph_msgs.msg import Clock
+        from std_msgs.msg import Float64MultiArray
+
+        from .lockstep import Stepper
+        from .node import FaultLog, create_node, publish_run_info
+
+        self.node = create_node(name or self.PARAMS_TABLE.node, context, cli_args=cli_args)
+        self.p = p = self.PARAMS_TABLE.declare(self.node, on_change=self._on_change)
+        self.plant = plant if plant is not None else self.build_plant(p)
+        self.dt = p['dt']
+        steps = int(round(p['t_end'] / self.dt))
+        self.stepper = Stepper(self.plant.step, self.plant.measure, self.dt, steps)
+        self.log = self.node.get_logger()
+        self.faults = FaultLog(self.log)
+        qos = lockstep_qos()
+        self.pub_meas = self.node.create_publisher(Float64MultiArray,
+                                                   self.MEASUREMENT_SPEC.name, qos)
+        self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
+        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
+        self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
+                                                     self.on_command, qos, raw=True)
+        self.reader = FieldReader('command', self.COMMAND_FIELDS)
+        self._info = publish_run_info(self.node, dict(p, steps=steps))
+        self.fast = [(self.sub_cmd, self.on_command)]
+        self.state = 'waiting'
+        self.finished = False
+        self.exit_code = 0
+        self._t_created = time.monotonic()
+        self._t_progress = self._t_created
+        self._t_end_linger = 0.0
+        self._wall0 = 0.0
+        self._due: float | None = None
+        self.wall_run = float('nan')
+        self.log.info(self.describe(steps))
+
+    def _on_change(self, name: str, value: Any) -> str | None:
+        self.p[name] = value
+        return None
+
+    # ------------------------------------------------------------------ protocol
+    def _publish_step(self) -> None:
+        # measurement first: it starts the lockstep chain (supervisor, controller); /clock
+        # k goes out while they work. Published before it, /clock's delivery to every
+        # node's time source (~190 us wall here) sat on the chain's critical path. The
+        # nodes' lockstep logic never reads its ROS clock (in fast spin mode /clock is only
+        # taken in the executor passes, every 50 ms), and the bag stamps each message with
+        # its own t, so the order changes no result.
+        s = self.stepper
+        k = s.k
+        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, s.measurement()))
+        if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
+            sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
+            self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))
+
+    def _finish(self, state: RunState, reason: str) -> None:
+        from .node import publish_status
+
+        s = self.stepper
+        self.wall_run = time.monotonic() - self._wall0 if self._wall0 else float('nan')
+        publish_status(self.pub_status, s.k, self.dt, state, s.k, self.faults.count,
+                       self.wall_run)
+        if state == RunState.DONE:
+            rtf = s.k * self.dt / self.wall_run if self.wall_run > 0 else float('nan')
+            self.log.info(f'run done: {s.k} steps, {s.k * self.dt:g} s simulated in '
+                          f'{self.wall_run:.2f} s wall (real-time factor {rtf:.3f}), '
+                          f'{self.faults.count} messages rejected')
+        else:
+            self.exit_code = 1
+            self.log.error(reason)
+        self.state = 'linger'
+        self._t_end_linger = time.monotonic() + self.p['linger']
+
+    def on_command(self, msg: bytes) -> None:
+        """Command of step k (serialised): check it, integrate, publish the next measurement."""
+        if self.state != 'running':
+            return
+        try:
+            data = self.reader.read(msg)
+            k = step_index(self.reader.spec, data)
+        except TopicError as exc:
+            self.faults('invalid', str(exc))
+            return
+        verdict = self.stepper.on_command(k, data[self.reader.index('u')])
+        if verdict != 'ok':
+            self.faults(verdict, f'command for step {k} while waiting for step '
+                                 f'{self.stepper.k}')
+            return
+        self._t_progress = time.monotonic()
+        if self.stepper.done:
+            self._finish(RunState.DONE, '')
+            return
+        rtf = self.p['real_time_factor']
+        if rtf > 0:
+            self._due = self._wall0 + self.stepper.t / rtf
+            if self._due > self._t_progress:
+                return
+            self._due = None
+        self._publish_step()
+
+    def tick(self, now: float) -> None:
+        """Start, pacing, command timeout, linger."""
+        if self.state == 'running':
+            if self._due is not None:
+                if now >= self._due:
+                    self._due = None
+                    self._t_progress = now
+                    self._publish_step()
+                return
+            if now - self._t_progress > self.p['command_timeout']:
+                self._finish(RunState.ABORTED,
+                             f'no valid command for step {self.stepper.k} within '
+                             f'{self.p["command_timeout"]:g} s: stopping the run after '
+                             f'{self.stepper.k} steps (is the controller running?)')
+        elif self.state == 'waiting':
+            n_sub = self.pub_meas.get_subscription_count()
+            n_pub = self.sub_cmd.get_publisher_count()
+            if n_sub >= self.p['min_subscribers'] and n_pub >= 1:
+                self.state = 'running'
+                self._wall0 = self._t_progress = now
+                self.log.info(f'{n_sub} subscribers, {n_pub} command publisher: step 0')
+                self._publish_step()
+            elif now - self._t_created > self.p['start_timeout']:
+                self._finish(RunState.ABORTED,
+                             f'gave up after {self.p["start_timeout"]:g} s: measurement has '
+                             f'{n_sub} of {self.p["min_subscribers"]} subscribers, command '
+                             f'has {n_pub} of 1 publishers')
+        elif self.state == 'linger':
+            if now >= self._t_end_linger or self.pub_status.get_subscription_count() == 0:
+                self.finished = True
