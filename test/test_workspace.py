@@ -73,3 +73,110 @@ def test_runtime_package_imports_no_rig_package():
                 if top not in allowed and top not in sys.stdlib_module_names:
                     bad.append((f.name, m))
     assert bad == []
+
+
+# --- package manifests, rosdep keys and pins (issue 14) ---
+
+def _package_xmls():
+    return {p: ROOT / 'src' / p / 'package.xml' for p in PACKAGES}
+
+
+@pytest.fixture(scope='module')
+def format3_schema():
+    import xmlschema
+
+    return xmlschema.XMLSchema(str(ROOT / 'docs' / 'schema' / 'package_format3.xsd'))
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_package_xml_matches_format3_schema(pkg, format3_schema):
+    errors = [f'{e.path}: {e.reason}' for e in format3_schema.iter_errors(
+        str(_package_xmls()[pkg]))]
+    assert errors == []
+
+
+def test_format3_schema_rejects_broken_manifests(format3_schema):
+    # the schema test can fail: each edit below breaks one REP 149 rule
+    good = _package_xmls()['pwa_runtime'].read_text()
+    assert format3_schema.is_valid(good)
+    broken = {
+        'format 2': good.replace('format="3"', 'format="2"'),
+        'two-part version': good.replace('<version>0.1.0</version>', '<version>0.1</version>'),
+        'no maintainer e-mail': good.replace(' email="maintainers@pwa-hybrid.org"', ''),
+        'upper-case name': good.replace('<name>pwa_runtime</name>', '<name>PWA_runtime</name>'),
+        'dependency before license': good.replace(
+            '<license>', '<exec_depend>rclpy</exec_depend>\n  <license>', 1),
+        'unknown element': good.replace('<export>', '<run_depend>x</run_depend>\n  <export>'),
+    }
+    assert {k for k, xml in broken.items() if format3_schema.is_valid(xml)} == set()
+
+
+@pytest.mark.parametrize('pkg', PACKAGES)
+def test_package_xml_parses_cleanly_with_catkin_pkg(pkg):
+    # catkin_pkg is the parser rosdep, colcon-ros and bloom read package.xml with
+    from catkin_pkg.package import parse_package
+
+    warnings = []
+    manifest = parse_package(str(_package_xmls()[pkg]), warnings=warnings)
+    manifest.validate(warnings=warnings)
+    assert (manifest.name, manifest.package_format, warnings) == (pkg, 3, [])
+
+
+def _rosdep_list():
+    import yaml
+
+    return yaml.safe_load((ROOT / 'docs' / 'rosdep_keys.yaml').read_text())
+
+
+def _dependencies():
+    tags = ('depend', 'build_depend', 'build_export_depend', 'buildtool_depend',
+            'buildtool_export_depend', 'exec_depend', 'test_depend', 'doc_depend')
+    deps = {}
+    for pkg, path in _package_xmls().items():
+        root = ET.parse(path).getroot()
+        for tag in tags:
+            for el in root.findall(tag):
+                deps.setdefault(el.text.strip(), set()).add(pkg)
+    return deps
+
+
+def test_every_package_dependency_is_known():
+    known = _rosdep_list()
+    deps = _dependencies()
+    unknown = {d: sorted(p) for d, p in deps.items()
+               if d not in PACKAGES and d not in known['ros_packages']
+               and d not in known['rosdep_keys']}
+    assert unknown == {}, f'dependencies neither a workspace package, a ROS package nor a ' \
+                          f'rosdep key of docs/rosdep_keys.yaml: {unknown}'
+    stale = sorted(set(known["ros_packages"]) | set(known["rosdep_keys"]))
+    assert [k for k in stale if k not in deps] == [], 'docs/rosdep_keys.yaml lists unused names'
+    assert set(known['pip_only']).isdisjoint(deps), 'a pip-only package is named in package.xml'
+
+
+def _pins(name):
+    pins = {}
+    for line in (ROOT / name).read_text().splitlines():
+        line = line.split('#')[0].strip()
+        if line:
+            req, _, marker = line.partition(';')
+            pkg, _, version = req.partition('==')
+            assert version, f'{name}: {line!r} is not pinned with =='
+            pins[(pkg.strip().lower(), marker.strip())] = version.strip()
+    return pins
+
+
+def test_every_pip_rosdep_key_and_pip_only_package_is_pinned():
+    known = _rosdep_list()
+    pinned = {pkg for pkg, _ in _pins('requirements-no-ros.txt')}
+    wanted = {v['pip'] for v in known['rosdep_keys'].values() if 'pip' in v}
+    wanted |= set(known['pip_only'])
+    assert wanted - pinned == set()
+
+
+def test_requirement_files_pin_the_same_versions():
+    full, no_ros = _pins('requirements.txt'), _pins('requirements-no-ros.txt')
+    assert {k: v for k, v in full.items() if not k[0].startswith('ros-jazzy-')} == no_ros
+    # colcon-core >= 0.20 declares setuptools < 80 (its --symlink-install needs it)
+    major = int(no_ros[('setuptools', '')].split('.')[0])
+    colcon = tuple(int(x) for x in no_ros[('colcon-core', '')].split('.')[:2])
+    assert major < 80 and colcon >= (0, 20)

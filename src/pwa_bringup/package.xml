@@ -20,8 +20,9 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-rosbags</exec_depend>
-  <exec_depend>python3-mcap</exec_depend>
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- mcap (PyPI, the independent MCAP reader): pip-only, no rosdep key in the rosdistro
+       snapshot we read; requirements-no-ros.txt installs it (docs/rosdep_keys.yaml) -->
 
   <test_depend>python3-pytest</test_depend>
 

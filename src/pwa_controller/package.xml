@@ -16,8 +16,8 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-control</exec_depend>
-  <exec_depend>python3-cvxpy</exec_depend>
+  <exec_depend>python-control-pip</exec_depend>
+  <exec_depend>python3-cvxpy-pip</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 
