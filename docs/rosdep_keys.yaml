@@ -49,6 +49,12 @@ rosdep_keys:
 # no mcap); ros/rosdistro PR #46833 (2025-07) mentions an mcap key as "already available" but we
 # could not read its name, so package.xml names none. requirements-no-ros.txt installs them.
 pip_only:
+  ruff:
+    used_by: every package's test/test_lint.py (pwa_runtime.lint_testing) and scripts/ws.sh
+  xmlschema:
+    used_by: >-
+      test/test_workspace.py (package.xml against docs/schema/package_format3.xsd); rosdistro
+      has python3-xmlschema (ubuntu: pip xmlschema), not named since no package needs it
   mcap:
     used_by: >-
       pwa_bringup (bagio: opens every recorded MCAP file with the independent reader)

@@ -86,10 +86,13 @@ build() {
 }
 
 pick_ros_domain() {
-  # A ROS_DOMAIN_ID no other test session on this machine holds (flock on a file per id).
+  # A ROS_DOMAIN_ID no other test session on this machine holds (flock on a file per id), from
+  # 215-232: safe on Linux (ROS 2 docs "The ROS_DOMAIN_ID": 0-101 and 215-232 keep DDS ports out
+  # of the ephemeral range) and disjoint from the ids 1-101 the tests' isolated_ros_domain() and
+  # launch_testing's domain_coordinator (1-100) hand out.
   mkdir -p /tmp/pwa_hybrid_domains
   local id
-  for id in $(shuf -i 1-100); do
+  for id in $(shuf -i 215-232); do
     exec {PWA_DOMAIN_FD}>"/tmp/pwa_hybrid_domains/$id.lock"
     if flock -n "$PWA_DOMAIN_FD"; then
       export ROS_DOMAIN_ID=$id
@@ -100,7 +103,7 @@ pick_ros_domain() {
     fi
     exec {PWA_DOMAIN_FD}>&-
   done
-  log "no free ROS domain id in 1..100"; exit 2
+  log "no free ROS domain id in 215..232"; exit 2
 }
 
 cmd_test() {

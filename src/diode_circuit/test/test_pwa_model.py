@@ -6,7 +6,12 @@ import numpy as np
 import pytest
 
 from diode_circuit.circuit import CircuitPlant, load_circuit
-from diode_circuit.closed_loop import LoopGains, classify, run_closed_loop, simulate_continuous_loop
+from diode_circuit.closed_loop import (
+    LoopGains,
+    classify,
+    run_closed_loop,
+    simulate_continuous_loop,
+)
 from diode_circuit.diode import load_pwa_diode
 from diode_circuit.pwa_model import (
     DIODE_DOMAIN,
