@@ -180,3 +180,16 @@ def test_requirement_files_pin_the_same_versions():
     major = int(no_ros[('setuptools', '')].split('.')[0])
     colcon = tuple(int(x) for x in no_ros[('colcon-core', '')].split('.')[:2])
     assert major < 80 and colcon >= (0, 20)
+
+
+def test_readme_apt_section_has_the_checked_steps():
+    text = (ROOT / 'README.md').read_text()
+    assert '### On a ROS 2 Jazzy apt install' in text
+    section = text.split('### On a ROS 2 Jazzy apt install', 1)[1].split('\n## ', 1)[0]
+    for line in ('python3 -m venv --system-site-packages .venv', 'touch .venv/COLCON_IGNORE',
+                 'rosdep install --from-paths src -i', 'pip install -r requirements-no-ros.txt',
+                 'colcon build --symlink-install', 'docs/rosdep_keys.yaml'):
+        assert line in section, line
+    for key in _rosdep_list()['rosdep_keys']:
+        if key.endswith('-pip'):
+            assert f'`{key}`' in section, key
