@@ -175,6 +175,11 @@ def test_every_pip_rosdep_key_and_pip_only_package_is_pinned():
 
 def test_requirement_files_pin_the_same_versions():
     full, no_ros = _pins('requirements.txt'), _pins('requirements-no-ros.txt')
+    # the one deliberate difference: on the apt path's Python (3.12) numpy is the distro's
+    # 1.26.4, which apt Jazzy's message extensions are built against
+    assert no_ros.pop(('numpy', 'python_version == "3.12"')) == '1.26.4'
+    no_ros[('numpy', 'python_version >= "3.11"')] = no_ros.pop(
+        ('numpy', 'python_version >= "3.11" and python_version != "3.12"'))
     assert {k: v for k, v in full.items() if not k[0].startswith('ros-jazzy-')} == no_ros
     # colcon-core >= 0.20 declares setuptools < 80 (its --symlink-install needs it)
     major = int(no_ros[('setuptools', '')].split('.')[0])
