@@ -33,7 +33,7 @@ from .relays import DelayedRelay, HysteresisRelay, Relay
 from .scenarios import DT, ScenarioResult, get_spec, run_scenario
 
 __all__ = ['switching_signal', 'count_switches', 'switching_study', 'repeat_scenario',
-           'error_statistics', 'run_fig36', 'run_table_d2', 'run_fig_e8_e9',
+           'error_statistics', 'filtered_error', 'run_fig36', 'run_table_d2', 'run_fig_e8_e9',
            'run_fig_e10_e13', 'run_ff_limit_cycle']
 
 
@@ -155,6 +155,20 @@ def _lowpass(sig: np.ndarray) -> np.ndarray:
     return f.filter(sig)
 
 
+def filtered_error(y: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``LPF(y) - LPF(ref)``: measurement and reference through the same 100 Hz filter.
+
+    E.4.1: "the mean values and standard deviations of the control errors are evaluated from
+    the signals processed by the second-order LPF with 100 Hz cutoff". Filtering only the
+    measurement would add the filter's group delay times the ramp slope (2 zeta / omega_f =
+    2.2 ms, 0.067 mm at the 30 mm/s of E.4.1) as a fake error. The filter is linear with its
+    state reset to the first sample, so this equals the filtered error ``LPF(y - ref)``; samples where the
+    reference is undefined (NaN) enter as zero error (they are outside the mode's window).
+    """
+    e = np.asarray(y, dtype=float) - np.asarray(ref, dtype=float)
+    return _lowpass(np.where(np.isfinite(e), e, 0.0))
+
+
 def _force_settle_window(res: ScenarioResult) -> tuple[float, float, float] | None:
     """(t0, t1, level) of the window where the held force has settled."""
     ind = res.indicators
@@ -173,9 +187,9 @@ def _force_settle_window(res: ScenarioResult) -> tuple[float, float, float] | No
 def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     """The E.8/E.9 (E.12/E.13) numbers of repeated runs.
 
-    The measured position and force are low-pass filtered (100 Hz, second order, as E.4.1
-    does for its plots), the errors ``x - r(-1)`` and ``F_L - r(1)`` taken where every run is
-    in the respective mode, then averaged over runs sample by sample.
+    The errors ``x - r(-1)`` and ``F_L - r(1)`` of measurement and reference both low-pass
+    filtered (100 Hz, second order, as E.4.1 evaluates them; :func:`filtered_error`), taken
+    where every run is in the respective mode, then averaged over runs sample by sample.
 
     Returns
     -------
@@ -183,7 +197,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
         ``switches_to_force``, ``switches_to_position`` (maxima over runs),
         ``runs_once_each_way`` (runs with exactly one switch each way),
         ``t_switch_force_s``, ``t_switch_position_s`` (means), ``pos_err_mean_mm`` (time
-        average of |mean over runs|), ``pos_err_std_mm`` (time average of the std over
+        average of |mean over runs|), ``pos_err_bias_mm`` (time average of the signed mean),
+        ``pos_err_std_mm`` (time average of the std over
         runs), ``pos_err_max_mm`` (largest |mean|), the same for force in N,
         ``force_settle_error_pct`` (mean over runs of |mean F_L - level| / level in the
         settle window, measured signal), ``force_settle_error_true_pct`` (same, noise-free),
@@ -193,8 +208,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
         raise ValueError('error_statistics: no runs')
     n = min(r.loop.t.size for r in results)
     t = results[0].loop.t[:n]
-    ep = np.array([_lowpass(r.loop['x'][:n]) - r.loop.ref_position[:n] for r in results])
-    ef = np.array([_lowpass(r.loop['f_l'][:n]) - r.loop.ref_force[:n] for r in results])
+    ep = np.array([filtered_error(r.loop['x'][:n], r.loop.ref_position[:n]) for r in results])
+    ef = np.array([filtered_error(r.loop['f_l'][:n], r.loop.ref_force[:n]) for r in results])
     modes = np.array([r.loop.mode[:n] for r in results])
     in_pos = np.all(modes == -1, axis=0)
     in_force = np.all(modes == 1, axis=0)
@@ -204,7 +219,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     out['switches_to_position'] = int(max(i['switches_to_position'] for i in inds))
     out['runs_once_each_way'] = int(sum(i['switches_to_force'] == 1 and
                                         i['switches_to_position'] == 1 for i in inds))
-    out['t_switch_force_s'] = float(np.nanmean([i['t_switch_force_s'] for i in inds]))
+    tfs = [i['t_switch_force_s'] for i in inds if np.isfinite(i['t_switch_force_s'])]
+    out['t_switch_force_s'] = float(np.mean(tfs)) if tfs else float('nan')
     tp = [i['t_switch_position_s'] for i in inds if np.isfinite(i['t_switch_position_s'])]
     out['t_switch_position_s'] = float(np.mean(tp)) if tp else float('nan')
     for key, e, sel, scale in (('pos', ep, in_pos, 1e3), ('force', ef, in_force, 1.0)):
@@ -213,10 +229,12 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
             m = e[:, sel].mean(axis=0) * scale
             s = e[:, sel].std(axis=0) * scale
             out[f'{key}_err_mean_{unit}'] = float(np.mean(np.abs(m)))
+            out[f'{key}_err_bias_{unit}'] = float(np.mean(m))
             out[f'{key}_err_std_{unit}'] = float(np.mean(s))
             out[f'{key}_err_max_{unit}'] = float(np.max(np.abs(m)))
         else:
             out[f'{key}_err_mean_{unit}'] = out[f'{key}_err_std_{unit}'] = float('nan')
+            out[f'{key}_err_bias_{unit}'] = float('nan')
             out[f'{key}_err_max_{unit}'] = float('nan')
     errs, errs_true = [], []
     for r in results:
@@ -318,7 +336,9 @@ def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
              'see mode_switch.scenarios), one run per seed (quick: 2 seeds). Only the force '
              'sensor is noisy (D.3.4 gives no other noise level), so the outbound ramp is '
              'the same in every run (zero spread); runs differ after the contact. Errors of '
-             'the 100 Hz low-passed measured signals, mean/std over runs sample by sample; '
+             'measurement and reference both 100 Hz low-passed (E.4.1; filtering only the '
+             'measurement showed its 2.2 ms group delay as a 0.067 mm error on the ramps), '
+             'mean/std over runs sample by sample; *_bias = time average of the signed mean, '
              '*_mean = time average of |mean|, *_std = time average of std, *_max = largest '
              '|mean|. The thesis prints no numbers for Figs. E.8/E.9; it reports one switch '
              'each way, the switch back near 8.5 s (Fig. E.6 zoom) and a return to the start '

@@ -18,3 +18,29 @@ def test_fig36_counts():
         first_del = r['t'][r['h_delayed'] > 0][0]
         first_rel = r['t'][r['h_relay'] > 0][0]
         assert first_del >= first_rel + 0.02 - 1e-12
+
+
+def test_error_statistics_filters_measurement_and_reference_alike():
+    """On the E.4.1 outbound ramp (30 mm/s) the position error is ~1e-4 mm, not the 100 Hz
+    filter's group delay times the slope (~0.07 mm) that filtering only x would show."""
+    import numpy as np
+
+    from mode_switch.scenarios import run_scenario
+    from mode_switch.studies import _lowpass, error_statistics, filtered_error
+
+    r = run_scenario('e41', seed=0, t_end=3.0, record_true=True)
+    stats = error_statistics([r])
+    t = stats['_t']
+    on_ramp = t >= 1.0                      # past the start transient, before the contact
+    e_mm = stats['_ep'][0][on_ramp] * 1e3
+    assert abs(np.mean(e_mm)) < 3e-4
+    assert np.mean(np.abs(e_mm)) < 5e-3
+    assert abs(stats['pos_err_bias_mm']) < 2e-3
+    assert stats['pos_err_mean_mm'] < 0.01
+    # the artefact the old statistic measured: only the measurement filtered
+    lag_mm = (_lowpass(r.loop['x']) - r.loop.ref_position)[r.loop.t >= 1.0] * 1e3
+    assert -0.09 < np.mean(lag_mm) < -0.05          # x lags r by ~2.2 ms at 30 mm/s
+    # filtering the error equals filtering both signals (linear filter, same reset)
+    both = _lowpass(r.loop['x']) - _lowpass(r.loop.ref_position)
+    np.testing.assert_allclose(filtered_error(r.loop['x'], r.loop.ref_position), both,
+                               atol=1e-12)
