@@ -162,8 +162,9 @@ def filtered_error(y: np.ndarray, ref: np.ndarray) -> np.ndarray:
     the signals processed by the second-order LPF with 100 Hz cutoff". Filtering only the
     measurement would add the filter's group delay times the ramp slope (2 zeta / omega_f =
     2.2 ms, 0.067 mm at the 30 mm/s of E.4.1) as a fake error. The filter is linear with its
-    state reset to the first sample, so this equals the filtered error ``LPF(y - ref)``; samples where the
-    reference is undefined (NaN) enter as zero error (they are outside the mode's window).
+    state reset to the first sample, so this equals the filtered error ``LPF(y - ref)``;
+    samples where the reference is undefined (NaN) enter as zero error (they are outside the
+    mode's window).
     """
     e = np.asarray(y, dtype=float) - np.asarray(ref, dtype=float)
     return _lowpass(np.where(np.isfinite(e), e, 0.0))
