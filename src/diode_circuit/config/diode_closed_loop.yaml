@@ -6,7 +6,7 @@
 diode_rig:
   ros__parameters:
     circuit: V.3            # Table A.4
-    model: polynomial       # identified (2.7); 'pwa' for Table B.6
+    model: physical         # the smooth true diode; polynomial (identified 2.7), pwa (B.6)
     source: command
     reference: 0.2          # V, Table B.5 (0.025, 0.2, 0.5)
     reference_width: 0.5    # Table B.5

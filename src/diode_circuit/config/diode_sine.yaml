@@ -3,7 +3,7 @@
 diode_rig:
   ros__parameters:
     circuit: V.3
-    model: polynomial
+    model: physical         # the smooth true diode (physical_diode); polynomial, pwa
     source: sine
     offset: 5.0             # V, A.5
     amplitude: 5.0          # V, A.5

@@ -1,5 +1,7 @@
-"""The tunnel-diode characteristic ``h(x1)``: the fifth-order polynomial (2.7) and the
-four-cell PWA model of Table B.6, plus the data-sheet points of Table A.2.
+"""The tunnel-diode characteristic ``h(x1)``: the smooth physical characteristic of the
+simulated rig (:mod:`diode_circuit.physical_diode`, the "true" diode), the fifth-order
+polynomial (2.7) identified from it, the four-cell PWA model of Table B.6, plus the
+data-sheet points of Table A.2.
 
 Both models are callables ``h(v) -> i`` (V in, A out, arrays welcome) with ``slope(v)``
 (``dh/dv`` in A/V), so the circuit, the identification and the closed loop take either.
@@ -101,12 +103,17 @@ def load_kappa(name: str = 'identified') -> DiodePolynomial:
     return DiodePolynomial(tuple(d[name]['kappa']))
 
 
-DIODE_MODELS = ('polynomial', 'pwa', 'pwa_continuous')
+DIODE_MODELS = ('physical', 'polynomial', 'pwa', 'pwa_continuous')
 
 
 def diode_model(kind: str = 'polynomial'):
-    """``'polynomial'`` (the identified (2.7), the default full-order model), ``'pwa'``
-    (Table B.6, d_II fixed) or ``'pwa_continuous'`` (:func:`load_pwa_diode` ``continuous``)."""
+    """``'physical'`` (the smooth fitted characteristic, the rig's truth:
+    :func:`diode_circuit.physical_diode.load_physical_diode`), ``'polynomial'`` (the (2.7)
+    identified from it, the default full-order model), ``'pwa'`` (Table B.6, d_II fixed) or
+    ``'pwa_continuous'`` (:func:`load_pwa_diode` ``continuous``)."""
+    if kind == 'physical':
+        from .physical_diode import load_physical_diode
+        return load_physical_diode()
     if kind == 'polynomial':
         return load_kappa()
     if kind == 'pwa':

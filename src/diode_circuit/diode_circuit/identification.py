@@ -23,7 +23,8 @@ import numpy as np
 import yaml
 from scipy import signal
 
-from .diode import DIODE_RANGE, DiodePolynomial, load_datasheet, load_pwa_diode
+from .diode import DIODE_RANGE, DiodePolynomial, load_datasheet
+from .physical_diode import load_physical_diode
 
 __all__ = ['IdentificationResult', 'RigConfig', 'RunConfig', 'bin_average', 'datasheet_error',
            'fit_polynomial',
@@ -255,18 +256,19 @@ def identify(h, run: RunConfig, rig: RigConfig, trials: int | None = None) -> Id
                                 example)
 
 
-def project_kappa(trials: int | None = None, rig: RigConfig | None = None
+def project_kappa(trials: int | None = None, rig: RigConfig | None = None, truth=None
                   ) -> tuple[IdentificationResult, dict[str, IdentificationResult]]:
-    """The project's kappa: the pipeline on EM.1-EM.3 with the Table B.6 characteristic
-    (misprint fixed) as the diode that generates the "measurements"; the run whose fit lies
-    closest to the data-sheet points is chosen, as the thesis chose (B.4).
+    """The project's kappa: the pipeline on EM.1-EM.3 with the smooth physical characteristic
+    (:func:`diode_circuit.physical_diode.load_physical_diode`, default ``truth``) as the
+    diode that generates the "measurements"; the run whose fit lies closest to the
+    data-sheet points is chosen, as the thesis chose (B.4).
 
     Returns
     -------
     best, all_runs : IdentificationResult, dict
     """
     runs, rig0 = load_runs()
-    h = load_pwa_diode()
+    h = load_physical_diode() if truth is None else truth
     results = {name: identify(h, run, rig or rig0, trials) for name, run in runs.items()}
     best = min(results.values(), key=lambda r: datasheet_error(r.polynomial))
     return best, results
@@ -275,7 +277,7 @@ def project_kappa(trials: int | None = None, rig: RigConfig | None = None
 def _main() -> None:   # pragma: no cover - regenerates data/diode_kappa.yaml
     best, results = project_kappa()
     _, rig = load_runs()
-    h = load_pwa_diode()
+    h = load_physical_diode()
     doc = {'identified': {
         'kappa': [float(f'{k:.8g}') for k in best.polynomial.kappa],
         'units': 'A/V, A/V^2, A/V^3, A/V^4, A/V^5',
@@ -284,8 +286,9 @@ def _main() -> None:   # pragma: no cover - regenerates data/diode_kappa.yaml
             'python -m diode_circuit.identification: the A.4 pipeline (identify) on the '
             'simulated rig of data/identification_runs.yaml, runs EM.1-EM.3, '
             f'{rig.trials} trials x {rig.periods} periods each, seed {rig.seed}; generating '
-            'characteristic: Table B.6 with d_II = 0.0048 A (misprint fixed); the run closest '
-            'to the data-sheet points (Table A.2) is kept. kappa are not printed in the thesis.'),
+            'characteristic: the smooth physical diode of data/diode_physical.yaml '
+            '(diode_circuit.physical_diode); the run closest to the data-sheet points '
+            '(Table A.2) is kept. kappa are not printed in the thesis.'),
         'max_error_a': float(f'{best.max_error(h):.4g}'),
         'datasheet_rms_a': {k: float(f'{datasheet_error(r.polynomial):.4g}')
                             for k, r in results.items()},

@@ -1,9 +1,11 @@
 """The simulated tunnel-diode rig behind the ``diode_rig`` node (ROS-free).
 
-:class:`DiodeRig` holds the circuit model (the identified polynomial with a stiff solver, or
-the PWA model exact per cell), the rig's input stage and its measurement, as the plant of
-the lockstep protocol: ``measure()`` gives ``diode_circuit.topics.MEASUREMENT_FIELDS`` of
-the current step, ``step(u, dt)`` holds the input for one period.
+:class:`DiodeRig` holds the circuit model (by default the smooth physical diode of
+:mod:`diode_circuit.physical_diode`, the rig's truth; or the identified polynomial, both
+with a stiff solver; or the PWA model exact per cell), the rig's input stage and its
+measurement, as the plant of the lockstep protocol: ``measure()`` gives
+``diode_circuit.topics.MEASUREMENT_FIELDS`` of the current step, ``step(u, dt)`` holds the
+input for one period.
 
 Input sources
 -------------
@@ -40,7 +42,8 @@ class RigSettings:
     """Settings of :class:`DiodeRig` (the node's parameters, same names)."""
 
     circuit: str = 'V.3'            # component set, data/components.yaml
-    model: str = 'polynomial'       # diode.DIODE_MODELS: identified (2.7), Table B.6, continuous
+    model: str = 'physical'         # diode.DIODE_MODELS: the smooth truth (default), identified
+    #                                 (2.7), Table B.6, its continuous variant
     source: str = 'command'         # one of RIG_SOURCES
     reference: float = 0.2          # V, pulse amplitude of r (Table B.5: 0.025, 0.2, 0.5)
     reference_width: float = 0.5    # 1, Table B.5
@@ -77,8 +80,8 @@ class DiodeRig:
         circuit = load_circuit(s.circuit)
         if s.model not in DIODE_MODELS:
             raise ValueError(f'DiodeRig: model = {s.model!r}; one of {DIODE_MODELS}')
-        if s.model == 'polynomial':
-            self.plant = CircuitPlant(circuit, diode_model('polynomial'))
+        if s.model in ('physical', 'polynomial'):
+            self.plant = CircuitPlant(circuit, diode_model(s.model))
         else:
             from .pwa_model import PWAPlant
             self.plant = PWAPlant(circuit, diode_model(s.model))

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .closed_loop import DT, REF_PERIOD, TABLE_B5, LoopGains
+from .diode import DIODE_MODELS
 from .experiments import PULSE_PERIOD
 
 __all__ = ['DIODE_SCENARIOS', 'DiodeScenario', 'scenario_nodes', 'scenario_parameters']
@@ -81,17 +82,18 @@ def scenario_nodes(name: str) -> tuple[tuple[str, str, str], ...]:
     return tuple(nodes)
 
 
-def scenario_parameters(name: str, model: str = 'polynomial', seed: int | None = None,
+def scenario_parameters(name: str, model: str = 'physical', seed: int | None = None,
                         t_end: float | None = None, real_time_factor: float = 0.0,
                         storage: str = 'mcap', spin: str = 'fast',
                         **_ignored: Any) -> dict[str, dict[str, Any]]:
     """Per-node parameters of a diode scenario (checked by the nodes' parameter tables).
 
-    ``model``: ``'polynomial'`` (identified, default) or ``'pwa'``; the hydraulic model
-    names the launcher may pass (``full_order``) mean the polynomial.
+    ``model``: a :data:`diode_circuit.diode.DIODE_MODELS` name: ``'physical'`` (the rig's
+    smooth true diode, default), ``'polynomial'`` (identified) or ``'pwa'``; the hydraulic
+    model names the launcher may pass (``full_order``, ``reduced``) mean the true diode.
     """
     s = _get(name)
-    diode = 'pwa' if model == 'pwa' else 'polynomial'
+    diode = model if model in DIODE_MODELS else 'physical'
     closed = s.source == 'command'
     rig = {'circuit': 'V.3', 'model': diode, 'source': s.source, 'dt': DT, 'spin': spin,
            't_end': float(s.t_end if t_end is None else t_end),

@@ -33,9 +33,11 @@ from .experiments import (
     switching_table,
 )
 from .identification import datasheet_error, project_kappa
+from .physical_diode import fit_residuals, load_physical_diode
 
-__all__ = ['diode_benchmark', 'study_bench_diode', 'study_fig_a10', 'study_fig_b6',
-           'study_fig_b10_b12', 'study_fig_b17_b20', 'study_lmi_pwa', 'study_table_a5']
+__all__ = ['TABLE_A5', 'diode_benchmark', 'static_thresholds', 'study_bench_diode',
+           'study_fig_a10', 'study_fig_b6', 'study_fig_b10_b12', 'study_fig_b17_b20',
+           'study_lmi_pwa', 'study_table_a5']
 
 UNSTABLE = LoopGains(ki=-30000.0)   # B.8, Fig. B.20
 
@@ -52,11 +54,23 @@ def _say(msg: str) -> None:
 
 
 # --------------------------------------------------------------------------- Fig. B.6
+def static_thresholds(h, R: float = 1500.0, v_split: float = 0.2) -> tuple[float, float]:
+    """Static switch voltages of the circuit with series resistance ``R``: the input
+    ``u = v + R h(v)`` at its local maximum before ``v_split`` (switch up) and its local
+    minimum after it (switch down) [V]."""
+    v = np.linspace(0.0, 0.5, 50001)
+    u = v + R * np.asarray(h(v))
+    lo = v < v_split
+    return float(np.max(u[lo])), float(np.min(u[~lo]))
+
+
 def study_fig_b6(out_dir: Path, quick: bool) -> StudyResult:
     """Identification (A.4 / B.4): EM.1-EM.3 on the simulated rig, kappa by least squares."""
     best, results = project_kappa(trials=2 if quick else None)
-    h_gen = load_pwa_diode()
+    h_true = load_physical_diode()
+    h_b6 = load_pwa_diode()
     pv = peak_valley(best.polynomial)
+    pv_true = peak_valley(h_true)
     ds = load_datasheet()
     plt = _plt()
     plots = []
@@ -74,8 +88,9 @@ def study_fig_b6(out_dir: Path, quick: bool) -> StudyResult:
     ax[0, 1].legend()
     v = np.linspace(0, 0.5, 501)
     ax[1, 1].plot(best.v, 1e3 * best.i, '.', ms=2, label='binned, shifted')
-    ax[1, 1].plot(v, 1e3 * best.polynomial(v), label='fitted (2.7)')
-    ax[1, 1].plot(v, 1e3 * h_gen(v), '--', label='generating (Table B.6)')
+    ax[1, 1].plot(v, 1e3 * h_true(v), 'k', lw=1.2, label='true (smooth, physical_diode)')
+    ax[1, 1].plot(v, 1e3 * best.polynomial(v), label='identified (2.7)')
+    ax[1, 1].plot(v, 1e3 * h_b6(v), '--', label='Table B.6 (PWA)')
     ax[1, 1].plot([ds.peak_v, ds.valley_v, ds.forward_v],
                   [1e3 * ds.peak_i, 1e3 * ds.valley_i, 1e3 * ds.forward_i], 'kx', ms=9,
                   label='data sheet')
@@ -86,47 +101,70 @@ def study_fig_b6(out_dir: Path, quick: bool) -> StudyResult:
     fig.savefig(out_dir / name, dpi=110)
     plt.close(fig)
     plots.append(name)
+    up_t, dn_t = static_thresholds(h_true)
+    up_p, dn_p = static_thresholds(best.polynomial)
     ours = {
         'kappa': [float(k) for k in best.polynomial.kappa],
-        'max_error_ma': 1e3 * best.max_error(h_gen),
+        'max_error_ma': 1e3 * best.max_error(h_true),
         'peak_v': pv.peak_v, 'peak_ma': 1e3 * pv.peak_i,
         'valley_v': pv.valley_v, 'valley_ma': 1e3 * pv.valley_i,
+        'true_peak_v': pv_true.peak_v, 'true_peak_ma': 1e3 * pv_true.peak_i,
+        'true_valley_v': pv_true.valley_v, 'true_valley_ma': 1e3 * pv_true.valley_i,
+        'true_fit_residual_max_ma': float(1e3 * np.max(np.abs(fit_residuals(h_true)))),
+        'switch_up_static_true_v': up_t, 'switch_down_static_true_v': dn_t,
+        'switch_up_static_identified_v': up_p, 'switch_down_static_identified_v': dn_p,
         'chosen_run': best.run.name,
         'zero_shift_v': best.shift,
     }
     for k, r in results.items():
         ours[f'datasheet_rms_ma_{k.replace(".", "")}'] = 1e3 * datasheet_error(r.polynomial)
-        ours[f'max_error_ma_{k.replace(".", "")}'] = 1e3 * r.max_error(h_gen)
+        ours[f'max_error_ma_{k.replace(".", "")}'] = 1e3 * r.max_error(h_true)
     thesis = {'peak_v': ds.peak_v, 'peak_ma': 1e3 * ds.peak_i, 'valley_v': ds.valley_v,
               'valley_ma': 1e3 * ds.valley_i, 'chosen_run': 'EM.2'}
-    notes = ('Simulated rig (data/identification_runs.yaml): the diode is the Table B.6 '
-             'characteristic (d_II fixed), the thesis pipeline (FIR 512 / 3 f cut-off, 1 mV '
-             'bins, shift to start at 0 V, least squares) fits kappa. The thesis prints no '
-             'kappa; its "thesis" numbers here are the data-sheet points it compares with '
+    R = 1500.0
+    expected = {'switch_up_static_true_v': ds.peak_v + R * ds.peak_i,
+                'switch_down_static_true_v': ds.valley_v + R * ds.valley_i}
+    derivation = {
+        'switch_up_static_true_v': 'V_P + R I_P with the data sheet (Table A.2) and R = 1500 '
+                                   'ohm (V.3): 0.065 + 1500 * 4.7e-3 = 7.115 V',
+        'switch_down_static_true_v': 'V_V + R I_V: 0.35 + 1500 * 0.6e-3 = 1.25 V'}
+    notes = ('Simulated rig (data/identification_runs.yaml): the diode is the smooth physical '
+             'characteristic of diode_circuit.physical_diode (Sze/Roy form fitted to the '
+             'data-sheet points and the Table B.6 vertices, data/diode_physical.yaml; '
+             'true_* are its peak and valley), the thesis pipeline (FIR 512 / 3 f cut-off, '
+             '1 mV bins, shift to start at 0 V, least squares) fits kappa. The thesis prints '
+             'no kappa; its "thesis" numbers here are the data-sheet points it compares with '
              '(Table A.2). The run closest to the data sheet is kept, as the thesis did: here '
              'EM.1 (the thesis chose EM.2; with an integrator of 100 1/s the 10 Hz sweep '
-             'lags to 85 % amplitude and never reaches 0.04 V, so the zero shift is wrong '
-             'by 37 mV). A quintic cannot follow the sharp PWA peak: peak 3.3 mA at 78 mV.'
+             'lags to 85 % amplitude and never reaches 0.04 V, so the zero shift is wrong). '
+             'The quintic still rounds the peak off (peak_ma below the true 4.70 mA). The '
+             'true valley (0.30 mA at 0.39 V) lies below both sources, which disagree there '
+             '(data sheet 0.6 mA at 0.35 V, Table B.6 0.4 mA): the fitted form has no freedom '
+             'for a wider valley (the excess current goes to its bound, ~0). Static '
+             'thresholds: u = v + R h(v) at its extrema (static_thresholds).'
              + (' Quick: 2 trials per run.' if quick else ''))
-    return StudyResult(ours, thesis, notes, plots)
+    return StudyResult(ours, thesis, notes, plots, expected, derivation)
 
 
 # --------------------------------------------------------------------------- Fig. A.10
 def study_fig_a10(out_dir: Path, quick: bool) -> StudyResult:
-    """The 10 Hz, 5 V / 5 V sine sweep on V.3 with the identified diode (A.5)."""
-    p, h = load_circuit(), load_kappa()
-    s = hysteresis_sweep(p, h)
+    """The 10 Hz, 5 V / 5 V sine sweep on V.3 (A.5): the rig's true diode, and the
+    identified polynomial and Table B.6 models beside it."""
+    p = load_circuit()
+    s = hysteresis_sweep(p, load_physical_diode())
+    s_poly = hysteresis_sweep(p, load_kappa())
     s_pwa = hysteresis_sweep(p, load_pwa_diode())
     plt = _plt()
     fig, ax = plt.subplots(1, 2, figsize=(11, 4))
     last = s.t >= s.t[-1] / 2
-    ax[0].plot(s.u[last], s.x[last, 0], label='polynomial (identified)')
+    ax[0].plot(s.u[last], s.x[last, 0], 'k', label='true (smooth diode)')
+    ax[0].plot(s_poly.u[last], s_poly.x[last, 0], label='polynomial (identified)')
     ax[0].plot(s_pwa.u[last], s_pwa.x[last, 0], '--', label='PWA (Table B.6)')
     ax[0].axhline(0.1, color='k', lw=0.5)
     ax[0].axhline(0.4, color='k', lw=0.5)
     ax[0].set(xlabel='u [V]', ylabel='u_D [V]', title='input-output hysteresis (Fig. A.10)')
     ax[0].legend()
-    ax[1].plot(s.t, s.x[:, 0], label='u_D')
+    ax[1].plot(s.t, s.x[:, 0], label='u_D (true)')
     ax[1].plot(s.t, s.u / 20, label='u / 20')
     ax[1].set(xlabel='t [s]', ylabel='V')
     ax[1].legend()
@@ -134,39 +172,68 @@ def study_fig_a10(out_dir: Path, quick: bool) -> StudyResult:
     name = 'fig-a10_hysteresis.png'
     fig.savefig(out_dir / name, dpi=110)
     plt.close(fig)
+    up, dn = static_thresholds(load_physical_diode())
     ours = {'switch_up_v': s.switch_up_v, 'switch_down_v': s.switch_down_v,
             'low_v': s.low_v, 'high_v': s.high_v,
+            'switch_up_static_v': up, 'switch_down_static_v': dn,
+            'hysteresis_centre_static_v': 0.5 * (up + dn),
+            'poly_switch_up_v': s_poly.switch_up_v, 'poly_switch_down_v': s_poly.switch_down_v,
             'pwa_switch_up_v': s_pwa.switch_up_v, 'pwa_switch_down_v': s_pwa.switch_down_v}
     thesis = {'low_v': 0.1, 'high_v': 0.4}
-    notes = ('Circuit V.3, identified polynomial, u = 5 - 5 cos(2 pi 10 t) V from rest; '
-             'second period. The thesis prints only the levels: low below 0.1 V, high above '
-             '0.4 V (upper and lower bounds, not values). With C = 47 uF the 10 Hz sweep is '
-             'fast for the slow high branch (RC = 70 ms in cell III): the jumps lie outside '
-             'the static thresholds (5.06 V up, 1.57 V down).')
-    return StudyResult(ours, thesis, notes, [name])
+    ds = load_datasheet()
+    centre = 0.5 * (ds.peak_v + 1500 * ds.peak_i + ds.valley_v + 1500 * ds.valley_i)
+    expected = {'hysteresis_centre_static_v': centre}
+    derivation = {'hysteresis_centre_static_v': (
+        'mean of the data-sheet thresholds V_P + R I_P = 7.115 V and V_V + R I_V = 1.25 V '
+        '(R = 1500 ohm); A.6 calls its offset 4.1 V "the middle of the hysteresis"')}
+    notes = ('Circuit V.3, the rig\'s true diode (smooth, diode_circuit.physical_diode), '
+             'u = 5 - 5 cos(2 pi 10 t) V from rest; second period. The thesis prints only '
+             'the levels: low below 0.1 V, high above 0.4 V (bounds, not values). With '
+             'C = 47 uF the 10 Hz sweep is fast for the slow high branch: the up jump lies '
+             'far past the static threshold (switch_up_v against switch_up_static_v), the '
+             'down jump near it. poly_* / pwa_*: the same sweep on the identified polynomial '
+             'and on Table B.6.')
+    return StudyResult(ours, thesis, notes, [name], expected, derivation)
 
 
 # --------------------------------------------------------------------------- Table A.5
+#: Table A.5's four settings (offset, amplitude [V]) x widths, with the figure each shows.
+TABLE_A5 = (((5.0, 5.0), 0.32, 'A.12'), ((5.0, 5.0), 0.18, 'A.13'),
+            ((4.1, 3.4), 0.32, 'A.14'), ((4.1, 3.4), 0.18, 'A.15'))
+
+
+def _a5_key(offset: float, amplitude: float, width: float) -> str:
+    return (f'switches_{int(round(100 * width))}pct_{str(amplitude).replace(".", "v")}'
+            f'_offset_{str(offset).replace(".", "v")}')
+
+
 def study_table_a5(out_dir: Path, quick: bool) -> StudyResult:
-    """Pulse trains of Table A.5: switching over pulse width and amplitude (A.6)."""
-    p, h = load_circuit(), load_kappa()
+    """Pulse trains of Table A.5 at its printed settings (A.6), on the rig's true diode."""
+    p, h = load_circuit(), load_physical_diode()
     w_min = min_width(p, h, amplitude=5.0, offset=5.0)
-    a_min = min_amplitude(p, h, width=0.32, offset=5.0)
-    corners = {(w, a): pulse_switching(p, h, 5.0, a, w) for w in (0.32, 0.18)
-               for a in (5.0, 3.4)}
+    a_min = min_amplitude(p, h, width=0.32, offset=4.1)
+    corners = {(o, a, w, fig): pulse_switching(p, h, o, a, w) for (o, a), w, fig in TABLE_A5}
     ours = {'min_width_pct_5v': 100 * w_min, 'min_amplitude_v_32pct': a_min,
             'pulse_period_s': PULSE_PERIOD, 'min_pulse_ms_5v': 1e3 * w_min * PULSE_PERIOD}
-    for (w, a), r in corners.items():
-        ours[f'switches_{int(100 * w)}pct_{str(a).replace(".", "v")}'] = \
-            'yes' if r.success else 'no'
+    for (o, a, w, _), r in corners.items():
+        ours[_a5_key(o, a, w)] = 'yes' if r.success else 'no'
+        ours[_a5_key(o, a, w) + '_up_pulses'] = 'yes' if all(r.switched[0::2]) else 'no'
+    if not quick:
+        for label, hm in (('poly', load_kappa()), ('pwa', load_pwa_diode())):
+            ours[f'{label}_min_width_pct_5v'] = 100 * min_width(p, hm, 5.0, 5.0)
+            ours[f'{label}_min_amplitude_v_32pct'] = min_amplitude(p, hm, 0.32, 4.1)
+            for (o, a), w, _ in TABLE_A5:
+                ours[f'{label}_{_a5_key(o, a, w)}'] = \
+                    'yes' if pulse_switching(p, hm, o, a, w).success else 'no'
     plt = _plt()
     plots = []
     fig, axs = plt.subplots(2, 2, figsize=(11, 6), sharex=True)
-    for ax, ((w, a), r) in zip(axs.ravel(), corners.items()):
+    for ax, ((o, a, w, fg), r) in zip(axs.T.ravel(), corners.items()):
         ax.plot(r.t, r.u / 20, lw=0.8, label='u / 20')
         ax.plot(r.t, r.x[:, 0], label='u_D')
-        ax.set(title=f'amplitude {a} V, offset 5 V, width {100 * w:.0f} %: '
+        ax.set(title=f'Fig. {fg}: amplitude {a} V, offset {o} V, width {100 * w:.0f} %: '
                      f'{"switches" if r.success else "fails"}', ylabel='V')
+        ax.title.set_fontsize(8)
     axs[1, 0].set_xlabel('t [s]')
     axs[1, 1].set_xlabel('t [s]')
     axs[0, 0].legend()
@@ -179,28 +246,38 @@ def study_table_a5(out_dir: Path, quick: bool) -> StudyResult:
         widths = np.round(np.arange(0.04, 0.501, 0.02), 3)
         amps = np.round(np.arange(1.0, 5.001, 0.2), 3)
         _say(f'table-a5: {widths.size} x {amps.size} pulse trains')
-        ok = switching_table(p, h, widths, amps)
+        ok = switching_table(p, h, widths, amps, offset=4.1)
         ours['table_widths_pct'] = [float(100 * w) for w in widths]
         ours['table_amplitudes_v'] = [float(a) for a in amps]
         ours['table_switches'] = ok.astype(int).tolist()
         fig, ax = plt.subplots(figsize=(7, 5))
         ax.pcolormesh(amps, 100 * widths, ok.astype(float), shading='nearest', cmap='RdYlGn')
         ax.set(xlabel='pulse amplitude [V]', ylabel='pulse width [% of period]',
-               title='switches both ways (green), offset 5 V, period '
+               title='switches both ways (green), offset 4.1 V, period '
                      f'{PULSE_PERIOD * 1e3:.0f} ms')
         name = 'table-a5_map.png'
         fig.savefig(out_dir / name, dpi=110)
         plt.close(fig)
         plots.append(name)
-    thesis = {'min_width_pct_5v': 19.0, 'min_amplitude_v_32pct': 3.5}
-    notes = ('Circuit V.3, identified polynomial, bipolar pulses around 5 V offset; the pulse '
-             f'period is not printed (project: {PULSE_PERIOD} s). The minimum width scales '
-             'with that choice (the slow down-switch needs ~12 ms at 0 V input). Thesis: '
-             'switching fails below 19 % (1 % steps) and at 3.4 V amplitude (0.1 V steps, '
-             'so 3.5 V is the last that switched; its offset was 4.1-4.2 V). Here the '
-             'amplitude limit is set by the static switch-down voltage: 5 V - A must fall '
-             'below ~1.6 V.')
-    return StudyResult(ours, thesis, notes, plots)
+    thesis = {'min_width_pct_5v': 19.0, _a5_key(5.0, 5.0, 0.32): 'yes',
+              _a5_key(5.0, 5.0, 0.18): 'no', _a5_key(4.1, 3.4, 0.32): 'no',
+              _a5_key(4.1, 3.4, 0.18): 'no'}
+    expected = {'min_amplitude_v_32pct': 3.5}
+    derivation = {'min_amplitude_v_32pct': (
+        'A.6 lowers the amplitude in 0.1 V steps at 32 % and offset 4.1 V until 3.4 V fails '
+        '(Fig. A.14), so 3.5 V is the last amplitude that switched')}
+    notes = ('Circuit V.3, the rig\'s true diode (smooth, diode_circuit.physical_diode), '
+             'bipolar pulses at the printed settings of Table A.5: offset 5 V with 5 V '
+             'amplitude (Figs. A.12/A.13), offset 4.1 V with 3.4 V (A.14/A.15); the minimum '
+             'amplitude is searched at 4.1 V, the minimum width at 5 V / 5 V, in the '
+             'thesis\' 0.1 V and 1 % steps. The pulse period is not printed (project: '
+             f'{PULSE_PERIOD} s); the minimum width scales with it (the slow down-switch of '
+             'the 47 uF circuit takes a fixed time). *_up_pulses: whether the up pulses '
+             'alone switched (at 3.4 V the down pulse to 0.7 V is what fails: the true '
+             'valley needs u below ~0.85 V statically, and the pulse is too short to '
+             'discharge C that far). poly_* / pwa_* (full run): the identified polynomial '
+             'and Table B.6 in place of the true diode.')
+    return StudyResult(ours, thesis, notes, plots, expected, derivation)
 
 
 # --------------------------------------------------------------------------- Figs. B.10-B.12
@@ -217,6 +294,14 @@ def study_fig_b10_b12(out_dir: Path, quick: bool) -> StudyResult:
     pos = run_closed_loop(p, h, 0.2, t_end=min(t_end, 0.1), positive_only=True)
     v_pos = classify(pos)
     ours = {f'outcome_{k}': v.outcome for k, v in verdicts.items()}
+    h_true = load_physical_diode()   # the rig (B.13-B.15 were measured on it)
+    true_runs = {}
+    for key, r in (('0025', 0.025), ('0200', 0.2), ('0500', 0.5)):
+        _say(f'fig-b10-b12: true diode, r = {r} V')
+        true_runs[key] = run_closed_loop(p, h_true, r, TABLE_B5, t_end=t_end)
+        vt = classify(true_runs[key])
+        ours[f'true_outcome_{key}'] = vt.outcome
+        ours[f'true_amplitude_{key}_v'] = vt.amplitude
     t_on = runs['0200'].meta['t_on']
     cycle = (runs['0200'].t >= 0.6 * t_on) & (runs['0200'].t < t_on)   # the settled cycle
     ours.update({
@@ -231,12 +316,15 @@ def study_fig_b10_b12(out_dir: Path, quick: bool) -> StudyResult:
         'period_0200_positive_only_s': v_pos.period,
         'diverged_after_s': float(runs['unstable'].t[-1]),
     })
+    ours = {k: ('none' if isinstance(v, float) and not np.isfinite(v) else v)
+            for k, v in ours.items()}   # e.g. no period when the quick run shows no cycle
     plt = _plt()
     fig, axs = plt.subplots(2, 3, figsize=(14, 7))
     for ax, key in zip(axs[0], ('0025', '0200', '0500')):
         res = runs[key]
         ax.plot(res.t, res.r, 'k--', lw=0.8, label='r')
-        ax.plot(res.t, res.x[:, 0], label='x1')
+        ax.plot(res.t, res.x[:, 0], label='x1 (identified polynomial)')
+        ax.plot(true_runs[key].t, true_runs[key].x[:, 0], lw=0.8, label='x1 (true diode)')
         ax.set(title=f'r = {res.meta["amplitude"]} V: {verdicts[key].outcome}',
                xlabel='t [s]', ylabel='x1 [V]')
     axs[0, 0].legend()
@@ -259,12 +347,15 @@ def study_fig_b10_b12(out_dir: Path, quick: bool) -> StudyResult:
     thesis = {'outcome_0025': 'converged', 'outcome_0200': 'limit_cycle',
               'outcome_0500': 'converged', 'outcome_unstable': 'diverged',
               'u_max_0200_v': 12.0, 'u_min_0200_v': -6.0}
-    notes = ('Circuit V.3, identified polynomial, Table B.5 gains, controller '
+    notes = ('Circuit V.3, identified polynomial (the thesis simulated its identified (2.7); '
+             'ours is identified from the smooth true diode), Table B.5 gains, controller '
              'pwa_controller.IntegralStateFeedback at 2 kHz, reference pulses of 50 % width '
              f'and period {REF_PERIOD} s (not printed). The thesis prints no amplitude, '
              'period or overshoot; it reports u between about 12 V and -6 V in the limit '
              'cycle (its text); u_max/u_min here are taken over the settled cycle. Outcomes '
-             'and amplitudes are classified on the last 40 % of the first pulse.'
+             'and amplitudes are classified on the last 40 % of the first pulse. true_*: '
+             'the same loop on the rig\'s true diode (smooth, physical_diode), the '
+             'counterpart of the measured Figs. B.13-B.15 (but with a bipolar command).'
              + (' Quick: 0.1 s.' if quick else ''))
     return StudyResult(ours, thesis, notes, [name])
 

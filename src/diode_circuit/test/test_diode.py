@@ -13,6 +13,7 @@ from diode_circuit.diode import (
     load_pwa_diode,
     peak_valley,
 )
+from diode_circuit.physical_diode import load_physical_diode
 
 
 def test_pwa_characteristic_is_continuous_with_the_misprint_fixed():
@@ -42,14 +43,20 @@ def test_identified_polynomial_is_a_tunnel_diode_near_the_datasheet():
     ds = load_datasheet()
     pv = peak_valley(h)
     assert h(0.0) == 0.0
-    assert abs(pv.peak_v - ds.peak_v) < 0.02 and abs(pv.peak_i - ds.peak_i) < 1.5e-3
-    assert abs(pv.valley_v - ds.valley_v) < 0.05 and abs(pv.valley_i - ds.valley_i) < 0.3e-3
+    assert abs(pv.peak_v - ds.peak_v) < 0.02 and abs(pv.peak_i - ds.peak_i) < 1.0e-3
+    assert abs(pv.valley_v - ds.valley_v) < 0.07 and abs(pv.valley_i - ds.valley_i) < 0.3e-3
+    # against the smooth characteristic that generated it: the quintic rounds the peak off
+    # (3.9 mA at 75 mV against 4.70 mA at 68 mV) and sits within 1 mA everywhere
+    truth = load_physical_diode()
+    pt = peak_valley(truth)
+    assert abs(pv.peak_v - pt.peak_v) < 0.01 and 0.5e-3 < pt.peak_i - pv.peak_i < 1.0e-3
+    assert abs(pv.valley_v - pt.valley_v) < 0.02 and abs(pv.valley_i - pt.valley_i) < 0.2e-3
     # negative differential resistance in cell II's range, steeper than the loop needs (B.6)
     assert h.slope(0.2) < -11.0 / 1505.0
-    assert h(ds.forward_v) == pytest.approx(ds.forward_i, abs=0.5e-3)
-    # the identified curve is within 1.5 mA of the characteristic that generated it
+    # at the end of the 0-0.5 V fit range the quintic falls short (4.06 against 4.69 mA)
+    assert h(ds.forward_v) == pytest.approx(ds.forward_i, abs=0.7e-3)
     v = np.linspace(0, 0.5, 501)
-    assert np.max(np.abs(h(v) - load_pwa_diode()(v))) < 1.5e-3
+    assert np.max(np.abs(h(v) - truth(v))) < 1.0e-3
 
 
 def test_polynomial_slope_is_its_derivative():

@@ -52,10 +52,10 @@ def test_table_a5_corners():
 
 def test_minimum_pulse_width_and_amplitude():
     w = min_width(P, H, amplitude=5.0)
-    assert w == pytest.approx(0.12, abs=0.005)
+    assert w == pytest.approx(0.14, abs=0.005)
     assert not pulse_switching(P, H, 5.0, 5.0, w - 0.01).success
     a = min_amplitude(P, H, width=0.32)
-    assert a == pytest.approx(3.8, abs=0.05)
+    assert a == pytest.approx(4.2, abs=0.05)     # offset 5 V: 5 - a below ~1.1 V
     assert a > 3.4     # the thesis' 3.4 V fails too (A.6)
 
 

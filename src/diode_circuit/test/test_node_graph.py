@@ -74,7 +74,7 @@ def _p(**kw):
 def test_closed_loop_graph_matches_in_process_loop():
     from diode_circuit.circuit import load_circuit
     from diode_circuit.closed_loop import run_closed_loop
-    from diode_circuit.diode import load_kappa
+    from diode_circuit.physical_diode import load_physical_diode
 
     rows, code = _run(
         _p(t_end=0.03, min_subscribers=2, reference=0.2, start_timeout=20.0),
@@ -84,7 +84,7 @@ def test_closed_loop_graph_matches_in_process_loop():
     assert code == 0
     assert rows.shape == (60, 6)
     np.testing.assert_array_equal(rows[:, 0], np.arange(60))
-    ref = run_closed_loop(load_circuit(), load_kappa(), 0.2, t_end=0.03)
+    ref = run_closed_loop(load_circuit(), load_physical_diode(), 0.2, t_end=0.03)
     np.testing.assert_allclose(rows[:, 2], ref.x[:60, 0], atol=1e-12)
     assert np.all(rows[:, 4] == 0.2)
 

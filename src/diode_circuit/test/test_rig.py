@@ -7,9 +7,9 @@ import pytest
 
 from diode_circuit.circuit import load_circuit
 from diode_circuit.closed_loop import make_controller, run_closed_loop
-from diode_circuit.diode import load_kappa
 from diode_circuit.experiments import pulse_switching
 from diode_circuit.node import PARAMS, settings_from
+from diode_circuit.physical_diode import load_physical_diode
 from diode_circuit.rig import DiodeRig, RigSettings
 from diode_circuit.topics import MEASUREMENT, MEASUREMENT_FIELDS
 
@@ -22,7 +22,7 @@ def test_rig_closed_loop_is_the_in_process_loop():
         y = rig.measure()
         x1.append(y[0])
         rig.step(ctl.step(y[:2], y[0], y[2], 5e-4), 5e-4)
-    ref = run_closed_loop(load_circuit(), load_kappa(), 0.2, t_end=0.02)
+    ref = run_closed_loop(load_circuit(), load_physical_diode(), 0.2, t_end=0.02)
     np.testing.assert_allclose(x1, ref.x[:40, 0], atol=1e-12)
 
 
@@ -35,7 +35,7 @@ def test_rig_positive_only_clips_the_command():
 def test_rig_pulse_source_switches_like_the_experiment():
     s = RigSettings(source='pulse', offset=5.0, amplitude=5.0, width=0.32, period=0.1)
     rig = DiodeRig(s)
-    x0 = pulse_switching(load_circuit(), load_kappa(), 5.0, 5.0, 0.32).x[0]
+    x0 = pulse_switching(load_circuit(), load_physical_diode(), 5.0, 5.0, 0.32).x[0]
     rig.plant.reset(x0)
     xs = []
     for _ in range(100):

@@ -78,6 +78,9 @@ def run_entry(entry: Entry, out_dir: Path, quick: bool = False) -> dict[str, Any
         'description': entry.description,
         'ours': ours,
         'thesis': _jsonable(result.thesis),
+        'expected': _jsonable(result.expected),
+        'expected_derivation': dict(result.expected_derivation),
+        'circular': entry.circular,
         'notes': result.notes,
         'plots': list(result.plots),
         'quick': quick,
@@ -107,13 +110,23 @@ def write_index(records: list[dict[str, Any]], failures: dict[str, str], out_dir
         lines += [f'## {rec["name"]} — {rec["source"]}', '']
         if rec.get('description'):
             lines += [rec['description'], '']
-        lines += ['| quantity | ours | thesis |', '| --- | --- | --- |']
+        if rec.get('circular'):
+            lines += [f'**Inputs are the compared numbers:** {rec["circular"]}', '']
+        exp = rec.get('expected', {})
+        lines += ['| quantity | ours | thesis (printed) | expected (derived) |',
+                  '| --- | --- | --- | --- |']
         for key, value in rec['ours'].items():
-            lines.append(f'| {key} | {_fmt(value)} | {_fmt(rec["thesis"].get(key))} |')
-        extra = [k for k in rec['thesis'] if k not in rec['ours']]
-        for key in extra:
-            lines.append(f'| {key} |  | {_fmt(rec["thesis"][key])} |')
+            lines.append(f'| {key} | {_fmt(value)} | {_fmt(rec["thesis"].get(key))} | '
+                         f'{_fmt(exp.get(key))} |')
+        for key in [k for k in rec['thesis'] if k not in rec['ours']]:
+            lines.append(f'| {key} |  | {_fmt(rec["thesis"][key])} | {_fmt(exp.get(key))} |')
+        for key in [k for k in exp if k not in rec['ours'] and k not in rec['thesis']]:
+            lines.append(f'| {key} |  |  | {_fmt(exp[key])} |')
         lines.append('')
+        for key, how in rec.get('expected_derivation', {}).items():
+            lines.append(f'- expected {key}: {how}')
+        if rec.get('expected_derivation'):
+            lines.append('')
         if rec['notes']:
             lines += [rec['notes'], '']
         for plot in rec['plots']:
@@ -144,7 +157,8 @@ def main(argv: list[str] | None = None) -> int:
     if args.list or not args.names:
         width = max((len(n) for n in entries), default=4)
         for name, entry in entries.items():
-            print(f'{name:<{width}}  {entry.source:<22}  {entry.description}')
+            mark = '  [circular: ' + entry.circular + ']' if entry.circular else ''
+            print(f'{name:<{width}}  {entry.source:<22}  {entry.description}{mark}')
         if not args.list and not args.names:
             parser.print_usage()
             return 2

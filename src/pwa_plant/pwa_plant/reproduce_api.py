@@ -8,8 +8,13 @@ writes ``DIR/NAME.json``::
      "plots": ["fig-1.5_trajectories.png"], "quick": false, "seconds": 1.2}
 
 ``ours`` is a flat object of named numbers (or lists of numbers, or short strings for
-categorical outcomes such as ``converged``); ``thesis`` holds the printed numbers it can be
-compared with, under the same keys where a printed counterpart exists.
+categorical outcomes such as ``converged``); ``thesis`` holds only the numbers the thesis
+prints, under the same keys where a printed counterpart exists; ``expected`` holds values
+derived from printed ones (a bound read as a value, a ratio, a sum), each with its derivation
+under ``expected_derivation`` (same key).
+
+An :class:`Entry` whose inputs are the very numbers it compares with (a printed table fed
+into a model and identified back) says so in ``circular`` (shown by ``reproduce --list``).
 """
 
 from __future__ import annotations
@@ -31,6 +36,14 @@ class StudyResult:
     thesis: dict[str, Any] = field(default_factory=dict)
     notes: str = ''
     plots: list[str] = field(default_factory=list)
+    expected: dict[str, Any] = field(default_factory=dict)
+    expected_derivation: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        missing = [k for k in self.expected if k not in self.expected_derivation]
+        if missing:
+            raise ValueError(f'StudyResult: expected values {missing} lack a derivation '
+                             '(expected_derivation[key])')
 
 
 @dataclass(frozen=True)
@@ -47,6 +60,7 @@ class Entry:
     source: str
     run: Callable[[Path, bool], StudyResult]
     description: str = ''
+    circular: str = ''   # non-empty: which of its inputs are the numbers it compares with
 
 
 def _is_number(v: Any) -> bool:
