@@ -14,7 +14,10 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
 ``paper-d-003``, ``paper-d-007`` (D.4, Table D.2)
     Paper D parameters and Table D.1 gains (no FF); ramp 0.03 / 0.07 m/s from x = 0 into the
     hard stop at 0.11 m, then a constant 3500 / 7000 N; relay (D.12), alpha/beta
-    +-1500 N, xi = 2000 N. *Chosen*: run length 3.3 s past the nominal contact time.
+    +-1500 N, xi = 2000 N. Run length: the nominal contact time (0.11 m / slope) plus the
+    force phase whose sample count Table D.2 implies, ISE / MSE at 2 kHz
+    (:data:`TABLE_D2_SAMPLES`): 1.25e9 / 178e3 = 7022 samples (3.51 s) at 3500 N, 3.72e9 / 197e3 = 18883 (9.44 s) at
+    7000 N.
 ``e41`` (E.4.1, Figs. E.6-E.9)
     Paper E parameters, Table E.2 gains with FF; ramp 0.03 m/s to the hard stop, 3500 N held,
     then a slow half cosine to zero, switch back at F_L <= 500 N (F_H <= beta), -0.03 m/s
@@ -57,14 +60,15 @@ from pwa_controller.controller import HybridController
 from pwa_controller.gains import GAIN_PRESETS
 from pwa_controller.loop import LoopResult, run_loop
 from pwa_controller.lpf import SecondOrderLowPass
+from pwa_plant.hydraulics.sensors import FORCE_NOISE_STD
 
 from .indicators import indicators
 from .references import ForceHold, ForceSteps, HoldThenCosine, Ramp, RampThenSine
 from .relays import DelayedRelay, HysteresisRelay, Relay
 from .supervisor import Supervisor
 
-__all__ = ['SCENARIOS', 'ScenarioSpec', 'RelaySpec', 'RampSpec', 'RampSineSpec',
-           'ForceHoldSpec', 'HoldCosineSpec', 'ForceStepsSpec', 'ScenarioResult',
+__all__ = ['SCENARIOS', 'TABLE_D2_SAMPLES', 'ScenarioSpec', 'RelaySpec', 'RampSpec',
+           'RampSineSpec', 'ForceHoldSpec', 'HoldCosineSpec', 'ForceStepsSpec', 'ScenarioResult',
            'make_supervisor', 'make_controller', 'make_plant', 'run_scenario', 'get_spec',
            'scenario_params', 'make_sensors']
 
@@ -217,7 +221,7 @@ class ScenarioSpec:
     t_end: float
     feed_forward: bool | None = None
     param_overrides: tuple[tuple[str, float], ...] = ()
-    force_noise: float = 350.0  # N, derived from D.3.4 (module docstring)
+    force_noise: float = FORCE_NOISE_STD  # N, 350, derived from D.3.4 (module docstring)
     other_noise: tuple[tuple[str, float], ...] = ()
     sensors: bool = True
     lpf_cutoff_hz: float = 100.0
@@ -254,16 +258,29 @@ class ScenarioSpec:
 
 _HYST = RelaySpec()
 
+#: Samples per phase implied by Table D.2 (ISE as a sample sum over MSE):
+#: ``(position, force)`` for 0.03 m/s / 3500 N and 0.07 m/s / 7000 N.
+TABLE_D2_SAMPLES = {'003': (round(0.012 / 5.65e-7), round(1.25e9 / 178e3)),
+                    '007': (round(0.0237 / 2.65e-6), round(3.72e9 / 197e3))}
+
+
+def _paper_d_t_end(slope: float, tag: str) -> float:
+    """Nominal contact (x_s = 0.11 m, D.4) plus the Table D.2 force phase at 2 kHz [s]."""
+    return round(0.11 / slope + TABLE_D2_SAMPLES[tag][1] * DT, 3)
+
+
 SCENARIOS: dict[str, ScenarioSpec] = {
     'paper-d-003': ScenarioSpec(
         name='paper-d-003', source='Paper D, D.4, Figs. D.6-D.7, Table D.2',
         params='paper_d', environment='hard_stop', gains='paper_d', relay=_HYST,
-        position=RampSpec(0.03), force=ForceHoldSpec(3500.0), t_end=7.0,
+        position=RampSpec(0.03), force=ForceHoldSpec(3500.0),
+        t_end=_paper_d_t_end(0.03, '003'),
         description='0.03 m/s ramp into the hard stop, then 3500 N (Table D.1 gains, no FF)'),
     'paper-d-007': ScenarioSpec(
         name='paper-d-007', source='Paper D, D.4, Figs. D.8-D.10, Table D.2',
         params='paper_d', environment='hard_stop', gains='paper_d', relay=_HYST,
-        position=RampSpec(0.07), force=ForceHoldSpec(7000.0), t_end=4.9,
+        position=RampSpec(0.07), force=ForceHoldSpec(7000.0),
+        t_end=_paper_d_t_end(0.07, '007'),
         description='0.07 m/s ramp into the hard stop, then 7000 N (Table D.1 gains, no FF)'),
     'e41': ScenarioSpec(
         name='e41', source='Paper E, E.4.1, Figs. E.6-E.9',

@@ -30,7 +30,7 @@ from pwa_plant.reproduce_api import StudyResult
 from .indicators import indicators
 from .references import ForceSteps, HoldThenCosine
 from .relays import DelayedRelay, HysteresisRelay, Relay
-from .scenarios import DT, ScenarioResult, get_spec, run_scenario
+from .scenarios import DT, TABLE_D2_SAMPLES, ScenarioResult, get_spec, run_scenario
 
 __all__ = ['switching_signal', 'count_switches', 'switching_study', 'repeat_scenario',
            'error_statistics', 'filtered_error', 'run_fig36', 'run_table_d2', 'run_fig_e8_e9',
@@ -460,6 +460,8 @@ def run_table_d2(out_dir: Path, quick: bool) -> StudyResult:
         ours[f'ise_integral_force_{tag}'] = ind['ise_force']
         ours[f'mse_position_{tag}'] = ind['mse_position']
         ours[f'mse_force_{tag}'] = ind['mse_force']
+        ours[f'samples_position_{tag}'] = ind['n_position']
+        ours[f'samples_force_{tag}'] = ind['n_force']
         ours[f'sse_position_signed_m_{tag}'] = ind['sse_position']
         ours[f'sse_force_signed_n_{tag}'] = ind['sse_force']
         ours[f't_switch_force_s_{tag}'] = ind['t_switch_force_s']
@@ -490,5 +492,21 @@ def run_table_d2(out_dir: Path, quick: bool) -> StudyResult:
              'a sample count (e.g. 1.25e9 / 178e3 = 7022 samples); the integral int e^2 dt of '
              '(D.17) is under ise_integral_*. The thesis indicators come from rig '
              'measurements, ours from the simulated rig.')
+    expected, derivation = {}, {}
+    for tag in ('003', '007'):
+        for i, phase in enumerate(('position', 'force')):
+            key = f'samples_{phase}_{tag}'
+            expected[key] = TABLE_D2_SAMPLES[tag][i]
+            derivation[key] = (f'Table D.2 ise_{phase}_{tag} / mse_{phase}_{tag} = '
+                               f'{TABLE_D2[f"ise_{phase}_{tag}"]:g} / '
+                               f'{TABLE_D2[f"mse_{phase}_{tag}"]:g}')
+    notes += (' The force phase lasts the sample count Table D.2 implies (expected '
+              'samples_force_*; the run ends at nominal contact + that count, see '
+              'mode_switch.scenarios.TABLE_D2_SAMPLES). The position counts (21239 and 8943 '
+              'samples, 10.6 s and 4.5 s) are longer than the ramps to the stop (3.7 s, '
+              '1.6 s): the thesis\' position phase must include time before the ramp, '
+              'which it does not describe, so ours cover the ramp only.')
+    if quick:
+        notes += ' Quick: runs end 1 s after the nominal contact, so counts are short.'
     return StudyResult(ours=_finite_or_none(ours), thesis=dict(TABLE_D2), notes=notes,
-                       plots=plots)
+                       plots=plots, expected=expected, expected_derivation=derivation)

@@ -64,7 +64,7 @@ class ScenarioD:
     force: float = 3500.0  # N, (D.16)
     params: str = 'paper_d'
     model: str = 'pwa'
-    sensors: str = 'ideal'   # 'ideal' (true values) or 'rig' (SensorConfig.rig(): force noise)
+    sensors: str = 'ideal'   # 'ideal' (true values) or 'rig' (SensorConfig.rig(): 350 N noise)
     seed: int = 0            # noise seed, the same in every run (common random numbers)
 
 
@@ -321,41 +321,47 @@ def plot_convergence(results: Sequence[OptimisationResult], path, title: str = '
 def optimisation_study(out_dir: Path, quick: bool):
     """The ``fig-d3-d4`` reproduce entry: both modes from the printed start points.
 
-    Full run: with the rig's sensor noise (``SensorConfig.rig()``, force noise of D.3.4,
-    fixed seed) from the D.3.5 start points - the primary numbers - and noise-free from
-    four start points (D.3.5, x0.5, x2, Table D.1) to show how flat the minimum is.
-    Quick run: noise-free from D.3.5 with a budget of 12 simulations (not converged).
+    Headline (primary keys): noise-free from the D.3.5 start points, since sensor noise puts
+    a floor under the (D.16) cost that no gain can remove. Full run also: with the rig's force
+    noise (``SensorConfig.rig()``: the one derived value, 350 N std, fixed seed) from D.3.5
+    (``*_noise_350n``), and noise-free from x0.5, x2 and Table D.1 to show how flat the
+    minimum is. Quick run: noise-free from D.3.5 with a budget of 12 simulations (not
+    converged).
     """
+    from pwa_plant.hydraulics.sensors import FORCE_NOISE_STD
     from pwa_plant.reproduce_api import StudyResult
 
     out_dir = Path(out_dir)
     nfev = 12 if quick else 150
     primary = {}
+    noisy = {}
     ideal_runs = {}
     plots = []
     for mode in (dm.POSITION, dm.FORCE):
         base = SCENARIOS_D[mode]
         label = dm.mode_name(mode)
-        if quick:
-            primary[mode] = optimise_mode(mode, start='paper', max_nfev=nfev, progress=False,
-                                          scenario=base)
-            runs = [primary[mode]]
-        else:
-            print(f'fig-d3-d4: {label}, rig sensor noise, D.3.5 start', file=sys.stderr)
-            primary[mode] = optimise_mode(mode, start='paper', max_nfev=nfev, progress=True,
-                                          scenario=replace(base, sensors='rig'))
+        print(f'fig-d3-d4: {label}, noise-free, D.3.5 start', file=sys.stderr)
+        primary[mode] = optimise_mode(mode, start='paper', max_nfev=nfev, progress=not quick,
+                                      scenario=base)
+        runs = [primary[mode]]
+        if not quick:
+            print(f'fig-d3-d4: {label}, rig force noise {FORCE_NOISE_STD:g} N, D.3.5 start',
+                  file=sys.stderr)
+            noisy[mode] = optimise_mode(mode, start='paper', max_nfev=nfev, progress=True,
+                                        scenario=replace(base, sensors='rig'))
             ideal_runs[mode] = []
-            for st in ('paper', 'x0.5', 'x2', 'table'):
+            for st in ('x0.5', 'x2', 'table'):
                 print(f'fig-d3-d4: {label}, noise-free, start {st}', file=sys.stderr)
                 ideal_runs[mode].append(optimise_mode(mode, start=_named_start(mode, st),
                                                       max_nfev=nfev, progress=True,
                                                       scenario=base))
-            runs = [primary[mode], *ideal_runs[mode]]
+            runs = [primary[mode], noisy[mode], *ideal_runs[mode]]
         name = f'fig-d3-d4_{label}_convergence.png'
         plot_convergence(runs, out_dir / name,
                          title=f'{label}: cost and normalised gains '
                                f'({"D.15" if mode == dm.POSITION else "D.16"})'
-                               + ('' if quick else '; first column with sensor noise'))
+                               + ('' if quick else '; noise-free, then with force noise, '
+                                  'then other starts'))
         plots.append(name)
     pos, force = primary[dm.POSITION], primary[dm.FORCE]
     ours = {
@@ -364,15 +370,25 @@ def optimisation_study(out_dir: Path, quick: bool):
         'cost_position': pos.cost, 'cost_force': force.cost,
         'cost_start_position': pos.cost_start, 'cost_start_force': force.cost_start,
         'cost_table_d1_position': pos.cost_table_d1, 'cost_table_d1_force': force.cost_table_d1,
+        'table_d1_costs_more_than_start_position':
+            'yes' if pos.cost_table_d1 > pos.cost_start else 'no',
+        'table_d1_costs_more_than_start_force':
+            'yes' if force.cost_table_d1 > force.cost_start else 'no',
         'iterations': [pos.iterations, force.iterations],
         'nfev': [pos.nfev, force.nfev],
-        'sensors': 'ideal' if quick else 'rig',
+        'sensors': 'ideal',
     }
+    tag = f'noise_{FORCE_NOISE_STD:.0f}n'
     for mode, label in ((dm.POSITION, 'position'), (dm.FORCE, 'force')):
-        for r, st in zip(ideal_runs.get(mode, []), ('paper', 'x05', 'x2', 'table')):
+        if mode in noisy:
+            r = noisy[mode]
+            ours[f'gains_{label}_{tag}'] = table_d1_order(r.gains)
+            ours[f'cost_{label}_{tag}'] = r.cost
+            ours[f'cost_start_{label}_{tag}'] = r.cost_start
+            ours[f'cost_table_d1_{label}_{tag}'] = r.cost_table_d1
+        for r, st in zip(ideal_runs.get(mode, []), ('x05', 'x2', 'table')):
             ours[f'gains_{label}_noise_free_from_{st}'] = table_d1_order(r.gains)
             ours[f'cost_{label}_noise_free_from_{st}'] = r.cost
-            ours[f'cost_table_d1_{label}_noise_free'] = r.cost_table_d1
     thesis = {'gains_position': table_d1_order(TABLE_D1[dm.POSITION]),
               'gains_force': table_d1_order(TABLE_D1[dm.FORCE])}
     notes = ('Least squares (scipy trf, FD Jacobian, variables gains/start) of (D.15)/(D.16) '
@@ -380,15 +396,22 @@ def optimisation_study(out_dir: Path, quick: bool):
              "saturation, no FF) around the PWA plant (HydraulicPlant model='pwa', params "
              'paper_d): position 2 s of the 0.05 m/s ramp in free motion, force 1.5 s at '
              '3500 N in contact; gains in Table D.1 order (Ki, K1, K2, K3, K4). Budget '
-             f'{nfev} simulations per run'
-             + (' (quick run: noise-free, few iterations, not converged).' if quick else
-                '; primary keys with the rig force noise (500 N std, seed 0, the same in '
-                'every run); *_noise_free_from_*: no noise, start points D.3.5, x0.5, x2, '
-                'Table D.1.'))
+             f'{nfev} simulations per run. Primary keys: noise-free from the D.3.5 start '
+             '(noise puts a floor under the (D.16) cost)'
+             + (' (quick run: few iterations, not converged).' if quick else
+                f'; *_{tag}: with the rig force noise ({FORCE_NOISE_STD:g} N std, the value '
+                'every scenario uses, seed 0, the same in every run); '
+                '*_noise_free_from_*: start points x0.5, x2, Table D.1.'))
     for label, r in (('position', pos), ('force', force)):
         notes += (f' {label}: S {r.cost_start:.4g} -> {r.cost:.4g} '
                   f'({100 * (1 - r.cost / r.cost_start):.3g} % lower) in {r.iterations} '
-                  f'iterations; Table D.1 gains give {r.cost_table_d1:.4g}.')
+                  f'iterations; Table D.1 gains give {r.cost_table_d1:.4g}')
+        if r.cost_table_d1 > r.cost_start:
+            notes += (f', {r.cost_table_d1 / r.cost_start:.3g} times the D.3.5 start point\'s '
+                      'cost: in our model the printed optimum is worse than where the thesis '
+                      'started (the thesis\' cost on its rig model is not printed).')
+        else:
+            notes += '.'
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 
 

@@ -17,7 +17,7 @@ C.5), :mod:`fit_stribeck` (the fit behind the YAML Stribeck values), :mod:`pwa_m
 :mod:`bench`, :mod:`studies` (reproduce entries).
 
 Sensors: ``sensors=None`` is ideal (true values); ``SensorConfig()`` is 16-bit quantised and
-noise-free; ``SensorConfig.rig()`` adds the force noise of D.3.4 (std 500 N).
+noise-free; ``SensorConfig.rig()`` adds the force noise of D.3.4 (std 350 N).
 """
 
 from .friction import StribeckParams, stribeck

@@ -1,10 +1,12 @@
 """The rig's sensors: 16-bit A/D over each sensor's range (C.5, Table F.3), settable noise.
 
 ``SensorConfig()`` (the default) is quantised but noise-free; ``SensorConfig.rig()`` adds the
-force noise of D.3.4 (peaks of about +-1500 N: Gaussian, standard deviation 500 N, so that
-+-3 sigma = +-1500 N); ``SensorConfig.ideal()`` passes the true values through (this is what
-``HydraulicPlant(sensors=None)`` uses). ``p_l`` is not a sensor of its own: it is the
-difference of the two measured chamber pressures, as on the rig.
+force noise of D.3.4 (Gaussian, standard deviation :data:`FORCE_NOISE_STD` = 350 N: D.3.4
+reports peaks "of up to 1500 N in either direction"; the largest of the ~2e4 samples of a run
+is about 4.3 standard deviations, so 1500 / 4.3 = 350 N); ``SensorConfig.ideal()`` passes
+the true values through (this is what ``HydraulicPlant(sensors=None)`` uses). ``p_l`` is not
+a sensor of its own: it is the difference of the two measured chamber pressures, as on the
+rig.
 """
 
 from __future__ import annotations
@@ -14,7 +16,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ['MEASUREMENT_FIELDS', 'MEASUREMENT_UNITS', 'SensorConfig', 'DEFAULT_RANGES']
+__all__ = ['FORCE_NOISE_STD', 'MEASUREMENT_FIELDS', 'MEASUREMENT_UNITS', 'SensorConfig',
+           'DEFAULT_RANGES']
+
+#: N, force-sensor noise std derived from D.3.4 (module docstring); the one value every
+#: noisy run uses (scenarios, the Paper D optimisation).
+FORCE_NOISE_STD = 350.0
 
 MEASUREMENT_FIELDS = ('x', 'x_dot', 'p_a', 'p_b', 'p_l', 'f_l', 'spool')
 MEASUREMENT_UNITS = ('m', 'm/s', 'Pa', 'Pa', 'Pa', 'N', '1')
@@ -77,7 +84,7 @@ class SensorConfig:
         return cls(bits=0, ranges=tuple((-1e30, 1e30) for _ in MEASUREMENT_FIELDS))
 
     @classmethod
-    def rig(cls, force_noise: float = 500.0, **noise: float) -> SensorConfig:
+    def rig(cls, force_noise: float = FORCE_NOISE_STD, **noise: float) -> SensorConfig:
         """16-bit channels with the force noise of D.3.4 (std ``force_noise`` N).
 
         Other channels' noise by keyword, e.g. ``p_a=2e4``.
