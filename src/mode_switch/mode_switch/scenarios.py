@@ -16,8 +16,8 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
     hard stop at 0.11 m, then a constant 3500 / 7000 N; relay (D.12), alpha/beta
     +-1500 N, xi = 2000 N. Run length: the nominal contact time (0.11 m / slope) plus the
     force phase whose sample count Table D.2 implies, ISE / MSE at 2 kHz
-    (:data:`TABLE_D2_SAMPLES`): 1.25e9 / 178e3 = 7022 samples (3.51 s) at 3500 N, 3.72e9 / 197e3 = 18883 (9.44 s) at
-    7000 N.
+    (:data:`TABLE_D2_SAMPLES`): 1.25e9 / 178e3 = 7022 samples (3.51 s) at 3500 N,
+    3.72e9 / 197e3 = 18883 (9.44 s) at 7000 N.
 ``e41`` (E.4.1, Figs. E.6-E.9)
     Paper E parameters, Table E.2 gains with FF; ramp 0.03 m/s to the hard stop, 3500 N held,
     then a slow half cosine to zero, switch back at F_L <= 500 N (F_H <= beta), -0.03 m/s
