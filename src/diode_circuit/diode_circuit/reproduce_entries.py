@@ -46,6 +46,6 @@ ENTRIES: list[Entry] = [
           'piecewise-quadratic Lyapunov SDPs: linear, switched (1.14), Paper E, diode loop'),
     Entry('bench-diode', 'B.7-B.8 (speed)', studies.study_bench_diode,
           'cost per simulated second, polynomial vs PWA, closed loop at 0.2 V'),
-    Entry('bench-pwa', '(5.2), Ch. 2.4', _bench_pwa,
+    Entry('bench-pwa', 'section 5.2, Ch. 2.4', _bench_pwa,
           'nonlinear over PWA cost at equal error: mass-spring-damper and tunnel diode'),
 ]

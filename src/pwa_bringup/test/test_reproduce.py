@@ -54,3 +54,28 @@ def test_list_and_unknown_name(capsys):
     assert reproduce.main(['--list']) == 0
     assert reproduce.main(['no-such-entry', '--out', '/tmp/x']) == 2
     assert 'unknown entries' in capsys.readouterr().err
+
+
+def _toy_expected(out, quick):
+    return StudyResult(ours={'n': 7000}, thesis={'ise': 1.25e9, 'mse': 178e3},
+                       expected={'n': 7022}, expected_derivation={'n': 'ise / mse'})
+
+
+def test_expected_values_carry_their_derivation(tmp_path):
+    entry = Entry('toy2', 'Table X.2', _toy_expected, circular='fed Table X.2, read back')
+    rec = reproduce.run_entry(entry, tmp_path)
+    assert rec['expected'] == {'n': 7022} and rec['expected_derivation'] == {'n': 'ise / mse'}
+    assert rec['circular'] == 'fed Table X.2, read back'
+    index = reproduce.write_index([rec], {}, tmp_path).read_text()
+    assert '| n | 7000 |  | 7022 |' in index
+    assert '- expected n: ise / mse' in index
+    assert 'Inputs are the compared numbers' in index
+    with pytest.raises(ValueError, match=r"\['n'\] lack a derivation"):
+        StudyResult(ours={'n': 1}, expected={'n': 2})
+
+
+def test_list_marks_circular_entries(capsys):
+    assert reproduce.main(['--list']) == 0
+    lines = {ln.split()[0]: ln for ln in capsys.readouterr().out.splitlines() if ln.strip()}
+    assert '[circular:' in lines['table-c2']
+    assert '[circular:' not in lines['table-d2']

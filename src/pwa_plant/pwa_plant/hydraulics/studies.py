@@ -95,8 +95,8 @@ def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
     return StudyResult(
         ours=ours,
         thesis={'full_order_drifts_positive': 'yes'},
-        notes=('Quick mode: 20 % and 60 % at 3 Hz only. '
-               'Drifts in mm/s: mean rod velocity over the last five of six periods, free '
+        notes=(('Quick mode: 20 % and 60 % at 3 Hz only. ' if quick else '')
+               + 'Drifts in mm/s: mean rod velocity over the last five of six periods, free '
                'motion from x0 = 5 mm, paper_c parameters at P_S = 100 bar (the thesis fed '
                'the measured, sagging supply; it prints no drift numbers, only Figs. '
                'C.10-C.13). Finding reproduced: the full-order model drifts positive '
@@ -235,7 +235,7 @@ def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
     ax1.plot(pl / 1e5, cq_exact(pl, p.K, p.P_S) * 1e3, label='(C.18)')
     ax1.plot(pl / 1e5, cq(pl) * 1e3, '--', label='cells (C.20)')
     ax1.set_xlabel('P_L [bar]')
-    ax1.set_ylabel('C_q [1e-3 m^3/(s sqrt(Pa))]')
+    ax1.set_ylabel('C_q [1e-3 m^3/s]')   # K [m^3/(s sqrt(Pa))] times sqrt(Pa)
     ax1.legend()
     ax1.set_title('cf. Fig. C.1, P_S = 100 bar')
     pn = pl[pl < 0.995 * p.P_S]
@@ -281,10 +281,14 @@ ENTRIES += [
     Entry('fig-c10', 'Figs. C.10-C.13, C.7', _fig_c10,
           'Open-loop sinusoids on the full-order, reduced and PWA models: drift per run'),
     Entry('table-c2', 'Table C.2, C.6.1', _table_c2,
-          'Valve FRFs on the simulated rig and the identified omega0, zeta'),
-    Entry('fig-c6', 'Fig. C.6, C.6.2', _fig_c6, 'Dead-zone sweep and the identified dead band'),
+          'Valve FRFs on the simulated rig and the identified omega0, zeta',
+          circular='the valve model is built from Table C.2 (omega0, zeta) and identified '
+                   'back: agreement checks the identification, not the thesis'),
+    Entry('fig-c6', 'Fig. C.6, C.6.2', _fig_c6, 'Dead-zone sweep and the identified dead band',
+          circular='the dead zone of the plant is Table C.4 (beta = 10 %), swept back'),
     Entry('fig-c8', 'Fig. C.8, C.6.3', _fig_c8,
-          'Stribeck sweep against a counter-force and the (C.11) fit'),
+          'Stribeck sweep against a counter-force and the (C.11) fit',
+          circular='the plant friction is (C.11) fitted to Table C.5, swept and fitted back'),
     Entry('table-c6-c9', 'Tables C.6-C.9, (C.18)-(C.21)', _table_c6_c9,
           'C_q and C_qp cells regenerated for 100 bar beside the printed tables'),
     Entry('bench-hydraulics', 'issue 4 (speed)', _bench,
