@@ -30,14 +30,21 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
     force steps 3375 -> 4500 -> 3150 N; the position reference is recomputed on the fly after
     switching back. *Chosen*: ramp to 0.05 m, sinusoid amplitude 0.02 m and period 6 s; force
     steps at 0, 2.0 and 3.5 s after the switch; end at 14 s (before the next PRV pulse).
-    Experiment setting of the antagonist (not printed): PRV high level 27.5 bar, i.e. about
-    3.6 kN on A_C, above the 3.5 kN switching level and between the force references, so the
-    rod retracts at 3375 / 3150 N and extends at 4500 N (E.4.2: relative motion while the
-    force is held). Known difference: with the plant's fully open BDCV the rod moves at up to
-    ~0.1 m/s in the force phase and touches the stroke ends, which E.4.2 says the chosen
-    steps avoided; a smaller BDCV opening keeps it inside the stroke but then the force
-    controller follows the yielding antagonist after 10 s and the release (F_L <= 500 N)
-    is missed in most runs (0 of 6 seeds with K_bdcv = 1e-7, 3 of 6 with 1.5e-7).
+    Experiment settings of the antagonist (E.4.2 and Appendix F describe them, print no
+    values): the BDCV is driven open loop at a fixed feed-forward opening that "continuously
+    drives" the left cylinder against the right one, the PRV before it is pulsed. *Chosen*:
+    PRV high 27.8 bar (3.6 kN on A_C: above the 3.5 kN switching level and between the force
+    references, so the rod retracts at 3375 / 3150 N and extends at 4500 N, E.4.2's
+    relative motion while the force is held; 27.8 rather than 27.5 bar centres the net
+    excursion, which is retracting); BDCV opening 0.14 of the assumed full K_bdcv (1.4e-7
+    m^3/(s sqrt(Pa))): the force-phase speed of the rod is proportional to it; 0.14 is the
+    smallest opening with which the antagonist yields fast enough at 10 s (with the 10 ms PRV
+    lag of the parameter set) for the load force to drop below the release threshold in
+    every seed tried (0.12: 2 of 4 seeds, 0.08: 1 of 10), and it keeps the rod off both
+    stroke ends (x 5-103 mm over the force phase, 4 seeds; 0.2 and more reach them). With
+    the old fully open BDCV (K_bdcv 1e-6) the rod ran into both stroke ends and F_L spiked
+    to 9.8 kN. Both values are in the ``paper_e`` parameter set (only E.4.2 uses its
+    antagonist), so the ROS graph and the in-process loop run the same plant.
 
 All use force-sensor noise on 16-bit channels (``SensorConfig.rig``) and the 100 Hz LPF. The
 noise level is derived, not printed: D.3.4 reports peaks "of up to 1500 N in either
@@ -293,7 +300,6 @@ SCENARIOS: dict[str, ScenarioSpec] = {
         params='paper_e', environment='antagonist', gains='paper_e', relay=_HYST,
         position=RampSineSpec(x1=0.05, t_ramp=1.5, amplitude=0.02, period=6.0),
         force=ForceStepsSpec((0.0, 2.0, 3.5), (3375.0, 4500.0, 3150.0)), t_end=14.0,
-        param_overrides=(('prv_high', 2.75e6),),
         description='dynamic environment: antagonist cylinder, PRV pulse 4-10 s, force steps'),
 }
 

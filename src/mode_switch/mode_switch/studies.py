@@ -349,18 +349,31 @@ def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
 
 
 def run_fig_e10_e13(out_dir: Path, quick: bool) -> StudyResult:
-    ours, plots, _ = _repeated_study('e42', 'fig-e10-e13', out_dir, quick,
-                                     'E.4.2 dynamic environment', 11.0, quick_seeds=1)
-    notes = ('E.4.2 on the full-order model with the antagonist environment of pwa_plant '
-             '(PRV high 4-10 s); quick: 1 seed, 11 s. The position reference after the '
-             'switch back is recomputed from the measured position (offset fading over 2 s). '
-             'Ramp amplitude, sinusoid and force-step timing are chosen (not printed). The '
-             'thesis reports a switch to force after 4 s and back after 10 s. Known '
-             'difference: with the plant\'s fully open BDCV the rod retracts at ~0.06 m/s '
-             'against the 3.6 kN antagonist and reaches the stroke end x = 0 within ~1.5 s '
-             'of the 3375 N step, so force_settle_error_pct (window 1.5-2.0 s after the '
-             'switch) measures the end-stop contact (~4.5 %), not the force loop; E.4.2 says '
-             'the steps kept the rod off the ends. See mode_switch.scenarios.')
+    ours, plots, results = _repeated_study('e42', 'fig-e10-e13', out_dir, quick,
+                                           'E.4.2 dynamic environment', 11.0, quick_seeds=1)
+    lo, hi, fmax = [], [], []
+    for r in results:
+        sw = r.indicators
+        t0, t1 = sw['t_switch_force_s'], sw['t_switch_position_s']
+        if np.isfinite(t0) and np.isfinite(t1):
+            w = (r.loop.t >= t0) & (r.loop.t < t1)
+            lo.append(r.loop.true('x')[w].min())
+            hi.append(r.loop.true('x')[w].max())
+            fmax.append(r.loop.true('f_l')[w].max())
+    ours['x_force_min_mm'] = 1e3 * min(lo) if lo else 'none'
+    ours['x_force_max_mm'] = 1e3 * max(hi) if hi else 'none'
+    ours['f_l_force_max_true_n'] = max(fmax) if fmax else 'none'
+    notes = ('E.4.2 on the full-order model with the antagonist environment of pwa_plant: '
+             'the BDCV at a fixed feed-forward opening (0.14 of the assumed full K_bdcv), '
+             'the PRV before it pulsed to 27.8 bar from 4 s to 10 s with a 10 ms lag '
+             '(hydraulics_paper_e.yaml; reasoning in mode_switch.scenarios); quick: 1 seed, '
+             '11 s. The position reference after the switch back is recomputed from the '
+             'measured position (offset fading over 2 s). Ramp amplitude, sinusoid and '
+             'force-step timing are chosen (not printed). The thesis reports a switch to '
+             'force after 4 s and back after 10 s, and that the rod stays off the stroke ends '
+             'while the force is held (x_force_min_mm / x_force_max_mm: extremes over the '
+             'runs between the two switches). force_settle_error_pct: window 1.5-2.0 s after '
+             'the switch, i.e. the end of the 3375 N step, while the antagonist still yields.')
     thesis = {'switches_to_force': 1, 'switches_to_position': 1}
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 

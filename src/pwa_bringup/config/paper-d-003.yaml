@@ -15,7 +15,7 @@ hydraulic_plant:
     seed: 0
     sensors: true
     spin: fast
-    t_end: 7.0
+    t_end: 7.178
 recorder:
   ros__parameters: {spin: fast, storage: mcap}
 supervisor:

@@ -15,7 +15,7 @@ hydraulic_plant:
     seed: 0
     sensors: true
     spin: fast
-    t_end: 4.9
+    t_end: 11.013
 recorder:
   ros__parameters: {spin: fast, storage: mcap}
 supervisor:

@@ -40,11 +40,12 @@ parameters:
   V_C: {value: 0.0007, unit: "m^3", source: "assumed: as V_A"}
   V_D: {value: 0.0007, unit: "m^3", source: "assumed: as V_B"}
   K_bdcv: {value: 1.0e-06, unit: "m^3/(s sqrt(Pa))", source: "assumed: BDCV (WRL 43) fully open, not printed; chosen so that the left rod chamber, drawing oil from tank, stays above -1 bar at 0.1 m/s"}
+  bdcv_opening: {value: 1.0, unit: "1", source: "default: BDCV fully open; E.4.2 drives it open loop at a fixed feed-forward opening, set by scenario e42 (mode_switch.scenarios)"}
   prv_low: {value: 200000.0, unit: "Pa", source: "chosen: low PRV level; 2 bar * A_C = 260 N stays below the relay release (F_L < 500 N, (E.24))"}
   prv_high: {value: 4000000.0, unit: "Pa", source: "chosen: high PRV level; 40 bar * A_C = 5.2 kN exceeds the switching threshold (3.5 kN) and the 4.5 kN force reference (E.4.2: relative motion while the force is held)"}
   prv_period: {value: 10.0, unit: "s", source: "E.4.2: pulsed with 10 s period"}
   prv_width: {value: 0.6, unit: "1", source: "E.4.2: 60 % pulse width (high from 4 s to 10 s of each period)"}
-  prv_tau: {value: 0.05, unit: "s", source: "assumed: first-order lag of the PRV pressure (not printed)"}
+  prv_tau: {value: 0.01, unit: "s", source: "assumed (not printed): first-order lag of the PRV pressure; direct-operated proportional pressure-reducing valves of size 6 settle in some 30-50 ms (3 tau). E.4.2 needs the antagonist to collapse faster than the force loop reacts at 10 s (the load force then drops below the release threshold): with 20-50 ms the true force stays at 1.4-2.0 kN and the release is left to the noise (scenario e42, mode_switch.scenarios)"}
   omega_position: {value: 2230.0, unit: "sqrt(Pa)", source: "E.3.5"}
   k_s_position: {value: 1015.1, unit: "N s/m", source: "E.3.5"}
   d_s_position: {value: 30.755, unit: "N", source: "E.3.5"}

@@ -149,7 +149,8 @@ def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
     x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
     mass = p.m + (p.m_left if ant else 0.0)
     inv_m = 1.0 / mass
-    A_C, A_D, V_C, V_D, K_b = p.A_C, p.A_D, p.V_C, p.V_D, p.K_bdcv
+    A_C, A_D, V_C, V_D = p.A_C, p.A_D, p.V_C, p.V_D
+    K_b = p.K_bdcv * p.bdcv_opening   # the BDCV at its feed-forward opening (E.4.2)
     g0 = GAMMA
     sqrt = math.sqrt
 
@@ -289,7 +290,8 @@ def _reduced_core(p: HydraulicParams, environment: str, flow, dflow, fric, fslop
     x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
     mass = p.m + (p.m_left if ant else 0.0)
     inv_m = 1.0 / mass
-    A_C, A_D, V_C, V_D, K_b = p.A_C, p.A_D, p.V_C, p.V_D, p.K_bdcv
+    A_C, A_D, V_C, V_D = p.A_C, p.A_D, p.V_C, p.V_D
+    K_b = p.K_bdcv * p.bdcv_opening   # the BDCV at its feed-forward opening (E.4.2)
     c4 = 4.0 * E / V_t
     sqrt = math.sqrt
 
@@ -985,7 +987,8 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
     reg2 = p.dp_reg ** 2
     x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
     inv_m = 1.0 / (p.m + p.m_left)
-    A_C, A_D, V_C, V_D, K_b = p.A_C, p.A_D, p.V_C, p.V_D, p.K_bdcv
+    A_C, A_D, V_C, V_D = p.A_C, p.A_D, p.V_C, p.V_D
+    K_b = p.K_bdcv * p.bdcv_opening   # the BDCV at its feed-forward opening (E.4.2)
     VC0 = V_C + A_C * x_s           # V_C + A_C (x_s - x) = VC0 - A_C x
     VD0 = V_D + A_D * (L - x_s)     # V_D + A_D (L - x_s + x) = VD0 + A_D x
     j_va = A_A * inv_m
@@ -1203,7 +1206,8 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
     reg2 = p.dp_reg ** 2
     x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
     inv_m = 1.0 / (p.m + p.m_left)
-    A_C, A_D, V_C, V_D, K_b = p.A_C, p.A_D, p.V_C, p.V_D, p.K_bdcv
+    A_C, A_D, V_C, V_D = p.A_C, p.A_D, p.V_C, p.V_D
+    K_b = p.K_bdcv * p.bdcv_opening   # the BDCV at its feed-forward opening (E.4.2)
     VC0 = V_C + A_C * x_s
     VD0 = V_D + A_D * (L - x_s)
     j_pv = -c4 * A

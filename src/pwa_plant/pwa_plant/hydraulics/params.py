@@ -158,6 +158,7 @@ class HydraulicParams:
     V_C: float               # m^3
     V_D: float               # m^3
     K_bdcv: float            # m^3/(s sqrt(Pa)), BDCV fully open
+    bdcv_opening: float      # 1, BDCV feed-forward opening (E.4.2): K_bdcv times this
     prv_low: float           # Pa
     prv_high: float          # Pa
     prv_period: float        # s
@@ -191,6 +192,9 @@ class HydraulicParams:
         if not 0 < self.x_s < self.stroke:
             raise ValueError(f'HydraulicParams: x_s ({self.x_s}) must lie inside the stroke '
                              f'(0, {self.stroke})')
+        if not 0 < self.bdcv_opening <= 1:
+            raise ValueError(f'HydraulicParams: bdcv_opening must be in (0, 1], got '
+                             f'{self.bdcv_opening}')
         if not 0 < self.prv_width < 1:
             raise ValueError(f'HydraulicParams: prv_width must be in (0, 1), got {self.prv_width}')
         if self.prv_low >= self.prv_high:
