@@ -34,6 +34,10 @@ def _bench_pwa(out_dir: Path, quick: bool) -> StudyResult:
 ENTRIES: list[Entry] = [
     Entry('fig-b6', 'Fig. B.6 / A.6, Tables A.2, A.3, B.3', studies.study_fig_b6,
           'diode identification on a simulated rig: kappa, error, peak and valley'),
+    Entry('fig-a7-a9', 'Figs. A.7-A.9 / B.7-B.9, Tables A.1, A.4', studies.study_fig_a7_a9,
+          'step responses of the reference circuit and V.1-V.3, small-signal FRF of V.3'),
+    Entry('fig-b16', 'Fig. B.16 / 2.8, Table B.6', studies.study_fig_b16,
+          'Table B.6 against the identified characteristic; its secants re-derived'),
     Entry('fig-a10', 'Fig. A.10', studies.study_fig_a10,
           '10 Hz sine sweep on V.3: two-level hysteresis, switch voltages'),
     Entry('table-a5', 'Table A.5, Figs. A.12-A.15', studies.study_table_a5,

@@ -8,13 +8,14 @@ them. Plots are matplotlib (Agg) PNGs named after the entry.
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from pwa_plant.reproduce_api import StudyResult
 
-from .circuit import CircuitPlant, load_circuit
+from .circuit import CircuitPlant, equilibria, load_circuit, simulate_open_loop
 from .closed_loop import (
     REF_PERIOD,
     TABLE_B5,
@@ -23,7 +24,7 @@ from .closed_loop import (
     run_closed_loop,
     simulate_continuous_loop,
 )
-from .diode import load_datasheet, load_kappa, load_pwa_diode, peak_valley
+from .diode import DIODE_RANGE, load_datasheet, load_kappa, load_pwa_diode, peak_valley
 from .experiments import (
     PULSE_PERIOD,
     hysteresis_sweep,
@@ -35,7 +36,8 @@ from .experiments import (
 from .identification import datasheet_error, project_kappa
 from .physical_diode import fit_residuals, load_physical_diode
 
-__all__ = ['TABLE_A5', 'diode_benchmark', 'static_thresholds', 'study_bench_diode',
+__all__ = ['TABLE_A5', 'diode_benchmark', 'linear_frf', 'rise_time', 'secant_cells',
+           'static_thresholds', 'study_bench_diode', 'study_fig_a7_a9', 'study_fig_b16',
            'study_fig_a10', 'study_fig_b6', 'study_fig_b10_b12', 'study_fig_b17_b20',
            'study_lmi_pwa', 'study_table_a5']
 
@@ -558,3 +560,153 @@ def study_bench_diode(out_dir: Path, quick: bool) -> StudyResult:
              'solution. model_difference_v is how far the two models (identified polynomial '
              'and Table B.6) drift apart on this run: the limit cycles differ in shape.')
     return StudyResult(ours, {}, notes, [])
+
+
+# --------------------------------------------------------------------------- Figs. A.7-A.9
+def rise_time(t: np.ndarray, y: np.ndarray, lo: float = 0.1, hi: float = 0.9) -> float:
+    """10-90 % rise time [s] of ``y`` from ``y[0]`` to ``y[-1]`` (first crossings)."""
+    y0, y1 = float(y[0]), float(y[-1])
+    if y1 == y0:
+        raise ValueError('rise_time: the response does not move')
+    f = (np.asarray(y, float) - y0) / (y1 - y0)
+    return float(t[np.argmax(f >= hi)] - t[np.argmax(f >= lo)])
+
+
+def linear_frf(p, h, u0: float, x1: float, f: np.ndarray) -> tuple[np.ndarray, float]:
+    """Small-signal FRF ``x1 / u`` of (A.6)-(A.7) at the equilibrium ``x1`` (input ``u0``),
+    and its -3 dB frequency [Hz]: ``1 / (L C s^2 + (R C + L g) s + 1 + R g)``, ``g = h'(x1)``.
+    """
+    g = float(h.slope(x1))
+    s = 2j * np.pi * np.asarray(f, float)
+    H = 1.0 / (p.L * p.C * s ** 2 + (p.R * p.C + p.L * g) * s + 1.0 + p.R * g)
+    mag = np.abs(H) / abs(H[0])
+    i3 = np.flatnonzero(mag < 10 ** (-3 / 20))
+    return H, float(f[i3[0]]) if i3.size else float('nan')
+
+
+def study_fig_a7_a9(out_dir: Path, quick: bool) -> StudyResult:
+    """Figs. A.7 / B.7 (transient of the Table A.1 reference circuit), A.8 / B.8 (step
+    responses of V.1-V.3, Table A.4) and A.9 / B.9 (FRF of V.3), on the rig's true diode."""
+    h = load_physical_diode()
+    plt = _plt()
+    u_step = 10.0   # V: above the up threshold (7.1 V), so every circuit ends on the high branch
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4))
+    ours: dict = {}
+    for ax, name, t_end in ((axs[0], 'reference', 20e-9), (axs[1], 'V.1', 100e-9),
+                            (axs[2], 'V.3', 0.5)):
+        p = load_circuit(name)
+        t, x = simulate_open_loop(p, h, lambda tt: u_step, t_end,
+                                  t_eval=np.linspace(0.0, t_end, 4001))
+        key = name.replace('.', '').lower()
+        ours[f'rise_time_{key}_s'] = rise_time(t, x[:, 0])
+        ours[f'final_x1_{key}_v'] = float(x[-1, 0])
+        scale, unit = (1e9, 'ns') if t_end < 1e-6 else (1e3, 'ms')
+        ax.plot(t * scale, x[:, 0], label='x1 = u_D [V]')
+        ax.plot(t * scale, 100 * x[:, 1], label='100 x2 [A]')
+        ax.set(title=f'{name}: step to {u_step:g} V, rise {ours[f"rise_time_{key}_s"] * scale:.3g}'
+                     f' {unit}', xlabel=f't [{unit}]')
+        ax.title.set_fontsize(9)
+        ax.legend(fontsize=8)
+    axs[0].set_ylabel('V, A')
+    fig.tight_layout()
+    names = ['fig-a7-a9_transients.png']
+    fig.savefig(out_dir / names[0], dpi=110)
+    plt.close(fig)
+    p = load_circuit('V.2')
+    t, x = simulate_open_loop(p, h, lambda tt: u_step, 0.3, t_eval=np.linspace(0, 0.3, 4001))
+    ours['rise_time_v2_s'] = rise_time(t, x[:, 0])
+    # FRF of V.3 at the two stable branches for u = 5 V (the A.5 offset)
+    p = load_circuit('V.3')
+    eq = equilibria(p, h, 5.0)
+    f = np.logspace(0, 4, 801)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
+    for x1, label in ((eq[0], 'low'), (eq[-1], 'high')):
+        H, f3 = linear_frf(p, h, 5.0, x1, f)
+        ours[f'bandwidth_{label}_hz'] = f3
+        ours[f'x1_{label}_v'] = float(x1)
+        a1.semilogx(f, 20 * np.log10(np.abs(H) / abs(H[0])), label=f'{label} branch, x1 = '
+                    f'{x1:.3f} V: -3 dB at {f3:.0f} Hz')
+        a2.semilogx(f, np.degrees(np.unwrap(np.angle(H))))
+    a1.axvline(100.0, color='k', lw=0.5)
+    a1.set(ylabel='|x1/u| (normalised) [dB]', title='V.3 small-signal FRF (cf. Fig. A.9)')
+    a1.legend(fontsize=8)
+    a2.set(xlabel='f [Hz]', ylabel='phase [deg]')
+    fig.tight_layout()
+    names.append('fig-a7-a9_frf.png')
+    fig.savefig(out_dir / names[1], dpi=110)
+    plt.close(fig)
+    thesis: dict = {}
+    expected = {'rise_time_v3_s': 100e-6}
+    derivation = {'rise_time_v3_s': (
+        'A.4: the circuit must respond slower than about 100 us to be sampled (a lower '
+        'bound, not a value); V.3 was chosen as slow enough')}
+    notes = ('Open-loop responses on the smooth true diode (diode_circuit.physical_diode) to a '
+             f'step of u from 0 to {u_step:g} V (the pulse amplitude of Fig. A.7 is not '
+             'printed; 10 V is above the up threshold, so the state ends on the high branch). '
+             'Table A.1 reference circuit: "time constants ... a few nanoseconds" (A.4); V.1 '
+             '(= the experimental set) in nanoseconds too; V.2/V.3 in milliseconds, above the '
+             '~100 us A.4 asks for. FRF: the circuit linearised at the two stable equilibria '
+             'for u = 5 V (the thesis simulated the full op-amp circuit in Multisim with a '
+             '1N3715, so its phase goes beyond -180 deg; ours cannot); A.9 reads "starting '
+             'from about 100 Hz, a magnitude decrease is already observable".')
+    return StudyResult(ours, thesis, notes, names, expected, derivation)
+
+
+# --------------------------------------------------------------------------- Fig. B.16 / 2.8
+def secant_cells(h, points: Sequence[float]) -> tuple[list[float], list[float]]:
+    """Slopes and offsets of the secants of ``h`` between consecutive ``points`` [V]."""
+    v = np.asarray(points, float)
+    i = np.asarray(h(v), float)
+    k = np.diff(i) / np.diff(v)
+    d = i[:-1] - k * v[:-1]
+    return [float(a) for a in k], [float(b) for b in d]
+
+
+def study_fig_b16(out_dir: Path, quick: bool) -> StudyResult:
+    """Fig. B.16 / 2.8: Table B.6 against the identified characteristic, and Table B.6
+    re-derived as the secants of the identified polynomial through its printed breaks."""
+    d = load_pwa_diode()
+    poly, truth = load_kappa(), load_physical_diode()
+    breaks = list(d.breaks)
+    pts = [0.0, *breaks, DIODE_RANGE[1]]
+    k_poly, d_poly = secant_cells(poly, pts)
+    k_true, d_true = secant_cells(truth, pts)
+    v = np.linspace(*DIODE_RANGE, 1001)
+    ours = {'k_from_identified': k_poly, 'd_from_identified': d_poly,
+            'k_from_true': k_true, 'd_from_true': d_true,
+            'max_diff_b6_identified_ma': float(1e3 * np.max(np.abs(d(v) - poly(v)))),
+            'max_diff_b6_true_ma': float(1e3 * np.max(np.abs(d(v) - truth(v)))),
+            'rms_diff_b6_identified_ma': float(1e3 * np.sqrt(np.mean((d(v) - poly(v)) ** 2)))}
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    ax.plot(v, 1e3 * truth(v), 'k', lw=1.2, label='true (smooth)')
+    ax.plot(v, 1e3 * poly(v), label='identified (2.7)')
+    ax.plot(v, 1e3 * d(v), '--', label='Table B.6 (d_II = 0.0048)')
+    ax.plot(pts, 1e3 * np.asarray(poly(np.array(pts))), 'o', mfc='none',
+            label='secant points on (2.7)')
+    for w in breaks:
+        ax.axvline(w, color='k', ls='-.', lw=0.6)
+    ax.set(xlabel='u_D [V]', ylabel='i_D [mA]', title='Fig. B.16 / 2.8: PWA characteristic')
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    name = 'fig-b16_characteristic.png'
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    b6 = _b6_printed()
+    thesis = {'k_from_identified': b6['slopes'], 'd_from_identified': b6['printed_offsets']}
+    expected = {'d_from_identified': b6['offsets']}
+    derivation = {'d_from_identified': 'Table B.6 offsets with d_II read as 0.0048 A '
+                                       '(docs/misprints.md)'}
+    notes = ('Fig. 2.8: the cells are secants through points of the measured characteristic '
+             '(circles at the cell boundaries). Here the secants of our identified '
+             'polynomial through 0, the printed W1-W3 and 0.5 V (k/d_from_identified), and '
+             'of the smooth true diode (k/d_from_true), beside the printed Table B.6. Our '
+             'identified quintic rounds the peak off, so cell I is flatter than printed and '
+             'cell II less steep; the true diode, fitted to the B.6 vertices, gives back cells '
+             'close to the print.')
+    return StudyResult(ours, thesis, notes, [name], expected, derivation)
+
+
+def _b6_printed() -> dict:
+    from .diode import _load_yaml
+    return _load_yaml('diode_pwa_table_b6.yaml')
