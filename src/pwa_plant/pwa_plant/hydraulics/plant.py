@@ -55,6 +55,7 @@ retracted (``x >= x_s``) its end cap acts as the hard stop.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import warnings
 from bisect import bisect_left, bisect_right
@@ -310,6 +311,20 @@ class HydraulicPlant:
         self._check_range(s)
 
     # ------------------------------------------------------------------ public API
+    def set_supply_pressure(self, p_s: float) -> None:
+        """Move the supply pressure ``P_S`` [Pa] (a sagging supply, :mod:`supply`): the
+        parameters are replaced (and validated) and the step kernels rebuilt; the state is
+        kept. About 0.2 ms, so callers quantise ``p_s`` rather than call it every step."""
+        p_s = float(p_s)
+        if p_s == self.params.P_S:
+            return
+        self.params = dataclasses.replace(self.params, P_S=p_s)
+        self._unpack_params()
+        self._pl_max = p_s + 2.0 * self.params.p_min_report
+        self.step = self._build_fast_step()
+        if self.sensors is None:
+            self.measure_values, self.measure = self._build_ideal_measure()
+
     @property
     def state(self) -> np.ndarray:
         """A copy of the internal state vector (order :attr:`state_names`)."""

@@ -264,6 +264,85 @@ def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
                'crossings coincide with the C_q cells.'))
 
 
+def supply_means_from_table_c6() -> list[float]:
+    """The four Paper C runs' mean supply pressures [Pa] implied by the printed d_o of cell I
+    (Table C.6/C.7: d_o = K sqrt(P_S / 2), so P_S = 2 (d_o / K)^2)."""
+    K = load_params('paper_c').K
+    return [2.0 * (d / K) ** 2 for d in THESIS_D_O[0]]
+
+
+def _fig_c9(out_dir: Path, quick: bool) -> StudyResult:
+    """Fig. C.9: the supply sags during the sinusoids; C.10 rerun with it (full order on the
+    sagging supply, reduced and PWA at each run's average, as C.7 describes)."""
+    from .pwa_model import PWAFlow
+    from .supply import LPM, Supply, fit_line_conductance
+    from .validation import open_loop_run
+    plt = _plt()
+    p = load_params('paper_c')
+    corners = ((0.2, 3.0), (0.6, 3.0)) if quick else ((0.2, 1.0), (0.6, 1.0), (0.2, 3.0),
+                                                       (0.6, 3.0))
+    means = supply_means_from_table_c6()
+    target_60 = 0.5 * (sorted(means)[0] + sorted(means)[1])   # the two larger sags
+    target_20 = 0.5 * (sorted(means)[2] + sorted(means)[3])
+    limit_only = Supply(p.P_S, 40.0 * LPM)
+    nominal = {c: open_loop_run(p, 'full_order', *c, supply=limit_only) for c in corners}
+    high = [c for c in corners if c[0] == 0.6]
+    c_tr = np.concatenate([nominal[c].demand[:, 0] for c in high])
+    px_tr = np.concatenate([nominal[c].demand[:, 1] for c in high])
+    k_line = fit_line_conductance(p, c_tr, px_tr, target_60)
+    supply = Supply(p.P_S, 40.0 * LPM, k_line)
+    ours: dict = {'k_line': k_line, 'q_max_lpm': 40.0,
+                  'peak_valve_flow_lpm_60pct': float(max(
+                      np.max(nominal[c].demand[:, 0] * np.sqrt(np.maximum(
+                          p.P_S - nominal[c].demand[:, 1], 0.0))) for c in high) / LPM)}
+    fig, axes = plt.subplots(len(corners), 1, figsize=(8, 2.2 * len(corners)), sharex=False)
+    groups = {0.2: [], 0.6: []}
+    for ax, (a, f) in zip(np.atleast_1d(axes), corners):
+        tag = f'{round(a * 100)}_{round(f)}'
+        sag = open_loop_run(p, 'full_order', a, f, supply=supply)
+        p_avg = float(np.mean(sag.p_s))
+        groups[a].append(p_avg)
+        p_mean = p.replace(P_S=p_avg)
+        red = open_loop_run(p_mean, 'reduced', a, f)
+        pw = open_loop_run(p_mean, 'pwa', a, f, pwa_flow=PWAFlow.for_supply(p_mean))
+        ours[f'mean_p_s_bar_{tag}'] = p_avg / 1e5
+        ours[f'min_p_s_bar_{tag}'] = float(np.min(sag.p_s)) / 1e5
+        ours[f'drift_full_order_sag_{tag}'] = sag.drift * 1e3
+        ours[f'drift_full_order_100bar_{tag}'] = nominal[a, f].drift * 1e3
+        ours[f'drift_reduced_avg_{tag}'] = red.drift * 1e3
+        ours[f'drift_pwa_avg_{tag}'] = pw.drift * 1e3
+        ax.plot(sag.t, sag.p_s / 1e5, lw=0.8, label='P_S (sagging supply)')
+        ax.axhline(p_avg / 1e5, color='k', ls='--', lw=0.8, label=f'mean {p_avg / 1e5:.1f} bar')
+        ax.set(ylabel='P_S [bar]', title=f'{a:.0%} at {f:g} Hz (cf. Fig. C.9)')
+        ax.title.set_fontsize(9)
+        ax.legend(fontsize=7, loc='lower right')
+    np.atleast_1d(axes)[-1].set_xlabel('t [s]')
+    fig.tight_layout()
+    name = 'fig-c9_supply.png'
+    fig.savefig(out_dir / name, dpi=90)
+    plt.close(fig)
+    ours['mean_p_s_bar_60pct'] = float(np.mean(groups[0.6])) / 1e5
+    ours['mean_p_s_bar_20pct'] = float(np.mean(groups[0.2])) / 1e5
+    expected = {'mean_p_s_bar_60pct': target_60 / 1e5, 'mean_p_s_bar_20pct': target_20 / 1e5}
+    how = ('Table C.6 d_o of cell I = K sqrt(P_S / 2) gives the four runs\' mean supplies '
+           f'{", ".join(f"{m / 1e5:.1f}" for m in means)} bar (table-c6-c9); the table does not '
+           'say which run is which: the two larger sags are taken as the 60 % runs')
+    derivation = {k: how for k in expected}
+    notes = ('Supply (pwa_plant.hydraulics.supply): pump at 100 bar with its flow limited to '
+             '40 l/min (printed for Paper E, E.4) and a line conductance k_line (hoses, '
+             'filter, compensator droop; not printed) fitted (fit_line_conductance, '
+             'quasi-static, along the 60 % runs\' valve demand) so that the 60 % runs average '
+             'the supply Table C.6 implies; no lag (tau = 0: Fig. C.9\'s time scale is not '
+             'printed). The flow limit alone never acts: the valve draws at most '
+             'peak_valve_flow_lpm_60pct at 60 %, so a 40 l/min pump holds 100 bar; the sag '
+             'needs the line loss. The full-order model runs on the sagging supply, the '
+             'reduced and PWA models at each run\'s average supply, as C.7 did. The static '
+             'line cannot reproduce the different sags of the two 60 % runs (81.9 and 86.8 '
+             'bar): its sag depends on the opening, not the frequency.'
+             + (' Quick: the 3 Hz corners only.' if quick else ''))
+    return StudyResult(ours, {}, notes, [name], expected, derivation)
+
+
 def _bench(out_dir: Path, quick: bool) -> StudyResult:
     from .bench import benchmark
     res = benchmark(seconds=0.25 if quick else 2.0, repeats=1 if quick else 5,
@@ -280,6 +359,8 @@ def _bench(out_dir: Path, quick: bool) -> StudyResult:
 ENTRIES += [
     Entry('fig-c10', 'Figs. C.10-C.13, C.7', _fig_c10,
           'Open-loop sinusoids on the full-order, reduced and PWA models: drift per run'),
+    Entry('fig-c9', 'Fig. C.9, C.7 (C.10 rerun)', _fig_c9,
+          'Sagging supply (40 l/min limit, line loss) and the C.10 drifts on it'),
     Entry('table-c2', 'Table C.2, C.6.1', _table_c2,
           'Valve FRFs on the simulated rig and the identified omega0, zeta',
           circular='the valve model is built from Table C.2 (omega0, zeta) and identified '

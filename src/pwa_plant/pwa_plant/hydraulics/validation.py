@@ -37,6 +37,8 @@ class OpenLoopRun:
     x_dot: np.ndarray
     p_l: np.ndarray
     violations: list
+    p_s: np.ndarray | None = None   # Pa, supply pressure per step (runs with a Supply)
+    demand: np.ndarray | None = None  # (N, 2): valve supply edge c = K |z|, fed chamber P_x
 
     @property
     def drift(self) -> float:
@@ -46,10 +48,13 @@ class OpenLoopRun:
 
 
 def open_loop_run(params: HydraulicParams, model: str, amplitude: float, frequency: float,
-                  periods: int = 6, x0: float = 0.005, pwa_flow=None) -> OpenLoopRun:
+                  periods: int = 6, x0: float = 0.005, pwa_flow=None, supply=None,
+                  p_s_step: float = 5e3) -> OpenLoopRun:
     """Simulate one C.7 run (command sampled at mid-step, held for ``DT``).
 
     ``pwa_flow`` selects the PWA flow variant (default :meth:`PWAFlow.for_supply`).
+    ``supply`` (a :class:`~pwa_plant.hydraulics.supply.Supply`, full-order model only) moves
+    ``P_S`` every step from the valve's demand, quantised to ``p_s_step`` [Pa] (0.05 bar).
     """
     if model not in MODELS:
         raise ValueError(f'open_loop_run: model must be one of {MODELS}, got {model!r}')
@@ -63,15 +68,37 @@ def open_loop_run(params: HydraulicParams, model: str, amplitude: float, frequen
     t = (np.arange(n) + 1) * DT
     u = amplitude * np.sin(2.0 * math.pi * frequency * (np.arange(n) + 0.5) * DT)
     out = np.empty((n, 3))
-    step, true = plant.step, plant.true_output
+    true = plant.true_output
+    if supply is None:
+        step = plant.step
+        for k in range(n):
+            step(u[k], DT)
+            y = true()
+            out[k, 0] = y[0]
+            out[k, 1] = y[1]
+            out[k, 2] = y[4]
+        return OpenLoopRun(model, amplitude, frequency, t, u, out[:, 0], out[:, 1],
+                           out[:, 2], list(plant.violations))
+    if model != 'full_order':
+        raise ValueError('open_loop_run: a sagging supply needs the full-order model (the '
+                         'reduced and PWA models take P_S as a constant, C.4)')
+    from .supply import valve_demand
+    p_s = params.P_S
+    p_s_trace = np.empty(n)
+    demand = np.empty((n, 2))
     for k in range(n):
-        step(u[k], DT)
+        c, p_x = valve_demand(plant.params, plant._s)
+        demand[k] = c, p_x
+        p_s = supply.step(p_s, c, p_x, DT)
+        plant.set_supply_pressure(round(p_s / p_s_step) * p_s_step)
+        p_s_trace[k] = plant.params.P_S
+        plant.step(u[k], DT)
         y = true()
         out[k, 0] = y[0]
         out[k, 1] = y[1]
         out[k, 2] = y[4]
     return OpenLoopRun(model, amplitude, frequency, t, u, out[:, 0], out[:, 1], out[:, 2],
-                       list(plant.violations))
+                       list(plant.violations), p_s_trace, demand)
 
 
 def drift_table(params: HydraulicParams, amplitudes=AMPLITUDES, frequencies=FREQUENCIES,
