@@ -220,6 +220,10 @@ def study_table_a5(out_dir: Path, quick: bool) -> StudyResult:
     for (o, a, w, _), r in corners.items():
         ours[_a5_key(o, a, w)] = 'yes' if r.success else 'no'
         ours[_a5_key(o, a, w) + '_up_pulses'] = 'yes' if all(r.switched[0::2]) else 'no'
+    # the list of figures captions A.14/A.15 with offset 4.2 V (Table A.5: 4.1 V)
+    for w in (0.32, 0.18):
+        ours[_a5_key(4.2, 3.4, w)] = 'yes' if pulse_switching(p, h, 4.2, 3.4, w).success \
+            else 'no'
     if not quick:
         for label, hm in (('poly', load_kappa()), ('pwa', load_pwa_diode())):
             ours[f'{label}_min_width_pct_5v'] = 100 * min_width(p, hm, 5.0, 5.0)
@@ -278,7 +282,8 @@ def study_table_a5(out_dir: Path, quick: bool) -> StudyResult:
              'alone switched (at 3.4 V the down pulse to 0.7 V is what fails: the true '
              'valley needs u below ~0.85 V statically, and the pulse is too short to '
              'discharge C that far). poly_* / pwa_* (full run): the identified polynomial '
-             'and Table B.6 in place of the true diode.')
+             'and Table B.6 in place of the true diode. *_offset_4v2: the list of figures '
+             'captions A.14/A.15 with offset 4.2 V, Table A.5 prints 4.1 V.')
     return StudyResult(ours, thesis, notes, plots, expected, derivation)
 
 

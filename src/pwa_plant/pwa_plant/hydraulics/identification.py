@@ -19,7 +19,7 @@ Every run uses the rig's sensors (16-bit, :class:`SensorConfig`), noise-free by 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -177,6 +177,7 @@ class StribeckSweep:
     v: np.ndarray
     f: np.ndarray
     fit: FitResult
+    traces: list = field(default_factory=list)   # (t [s], x [m]) of each run (Fig. C.7)
 
 
 def stribeck_sweep(params: HydraulicParams, openings=None, counter_force: float = 1000.0,
@@ -192,7 +193,7 @@ def stribeck_sweep(params: HydraulicParams, openings=None, counter_force: float 
     openings = np.arange(0.05, 0.5001, 0.01) if openings is None else np.asarray(openings)
     sensors = SensorConfig() if sensors is None else sensors
     p = params
-    us, vs, fs = [], [], []
+    us, vs, fs, traces = [], [], [], []
     n_max = int(round(max_time / DT))
     for sign in (1.0, -1.0):
         for a in openings:
@@ -215,7 +216,8 @@ def stribeck_sweep(params: HydraulicParams, openings=None, counter_force: float 
             us.append(sign * a)
             vs.append(v)
             fs.append(f)
+            traces.append((t, y[:, _IX['x']].copy()))
     v = np.array(vs)
     f = np.array(fs)
     fit = fit_stribeck(v, f, x0=p.stribeck.as_tuple())
-    return StribeckSweep(np.array(us), v, f, fit)
+    return StribeckSweep(np.array(us), v, f, fit, traces)

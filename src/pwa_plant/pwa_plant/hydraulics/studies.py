@@ -198,20 +198,42 @@ def _fig_c8(out_dir: Path, quick: bool) -> StudyResult:
     inp = p.stribeck
     sel = np.abs(vv) >= 0.002
     err = float(np.max(np.abs(stribeck(vv[sel], q) - stribeck(vv[sel], inp))))
+    # Fig. C.7: position over normed drive time, all runs; the deviation from a straight line
+    fig, ax = plt.subplots(figsize=(7, 4))
+    dev = []
+    for (t, x), u_run in zip(sweep.traces, sweep.u):
+        tn = t / t[-1]
+        xn = (x - x[0]) / (x[-1] - x[0])
+        mid = (tn >= 0.2) & (tn <= 0.8)
+        dev.append(float(np.max(np.abs(xn[mid] - np.polyval(np.polyfit(tn[mid], xn[mid], 1),
+                                                           tn[mid])))))
+        ax.plot(tn, np.sign(u_run) * xn, lw=0.6, color='C0' if u_run > 0 else 'C1')
+    ax.set(xlabel='normed drive time [1]', ylabel='normed position (signed by direction)',
+           title=f'cf. Fig. C.7: {len(sweep.traces)} runs (extending blue, retracting orange)')
+    fig.tight_layout()
+    fig.savefig(out_dir / 'fig-c8_normed_time.png', dpi=90)
+    plt.close(fig)
     return StudyResult(
         ours={'f_c': q.f_c, 'f_s': q.f_s, 'sigma': q.sigma, 'chi': q.chi, 'delta': q.delta,
               'gamma': q.gamma, 'fit_rms_N': sweep.fit.rms,
               'max_curve_error_vs_model_N': err,
               'model_f_c': inp.f_c, 'model_f_s': inp.f_s, 'model_sigma': inp.sigma,
-              'model_chi': inp.chi, 'model_delta': inp.delta, 'model_gamma': inp.gamma},
+              'model_chi': inp.chi, 'model_delta': inp.delta, 'model_gamma': inp.gamma,
+              'runs': len(sweep.traces),
+              'normed_nonlinearity_max': max(dev)},
         thesis={},
-        plots=['fig-c8_stribeck.png'],
+        plots=['fig-c8_stribeck.png', 'fig-c8_normed_time.png'],
         notes=('The thesis prints no (C.11) parameters. model_* are those in the YAML, '
                'fitted (fit_stribeck.py) to 91 points regenerated from Table C.5 with the '
                'cell IV slope read as 1.833e4; the sweep (5-50 % in 1 % steps, 5 % quick, '
                'against a 1 kN counter-force, not printed) on the simulated rig then '
                'recovers them: f_c, f_s, ... are the fit to the sweep; '
-               'max_curve_error_vs_model_N compares the two curves for |v| >= 2 mm/s.'))
+               'max_curve_error_vs_model_N compares the two curves for |v| >= 2 mm/s. '
+               'Fig. C.7: the runs\' positions over normed drive time; '
+               'normed_nonlinearity_max is the largest deviation from a straight line over the '
+               'middle 60 % (normed units): the model drives at constant velocity (~0), while '
+               'the thesis\' measurements "do not reveal an expected linear slope" (46 '
+               'retracting, 45 extending runs: 91, as here in the full run).'))
 
 
 def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
