@@ -231,8 +231,8 @@ def _fig_c8(out_dir: Path, quick: bool) -> StudyResult:
                'max_curve_error_vs_model_N compares the two curves for |v| >= 2 mm/s. '
                'Fig. C.7: the runs\' positions over normed drive time; '
                'normed_nonlinearity_max is the largest deviation from a straight line over the '
-               'middle 60 % (normed units): the model drives at constant velocity (~0), while '
-               'the thesis\' measurements "do not reveal an expected linear slope" (46 '
+               'middle 60 % (normed units; the thesis prints none, its measurements "do not '
+               'reveal an expected linear slope", the full-order model should; 46 '
                'retracting, 45 extending runs: 91, as here in the full run).'))
 
 
