@@ -17,8 +17,9 @@ KEYS = {
 
 
 def test_entry_names():
-    assert [e.name for e in ENTRIES] == ['fig-b6', 'fig-a10', 'table-a5', 'fig-b10-b12',
-                                         'fig-b17-b20', 'lmi-pwa', 'bench-diode', 'bench-pwa']
+    assert [e.name for e in ENTRIES] == ['fig-b6', 'fig-a7-a9', 'fig-b16', 'fig-a10',
+                                         'table-a5', 'fig-b10-b12', 'fig-b17-b20', 'lmi-pwa',
+                                         'bench-diode', 'bench-pwa']
 
 
 @pytest.mark.parametrize('name', sorted(KEYS))
@@ -34,6 +35,13 @@ def test_quick_entries_give_the_issue_keys(name, tmp_path):
     if name == 'fig-a10':
         assert res.ours['low_v'] < res.thesis['low_v']
         assert res.ours['high_v'] > res.thesis['high_v']
+        # the true diode: down jump at its static threshold, up jump late (10 Hz sweep)
+        assert res.ours['switch_down_v'] == pytest.approx(0.85, abs=0.05)
+        assert 8.5 < res.ours['switch_up_v'] < 9.8
     if name == 'fig-b6':
         assert len(res.ours['kappa']) == 5
-        assert res.ours['max_error_ma'] < 2.0
+        assert res.ours['max_error_ma'] < 1.0
+        # identified from the smooth diode: the quintic rounds the 4.70 mA peak off
+        assert 3.5 < res.ours['peak_ma'] < 4.3 and res.ours['true_peak_ma'] > 4.69
+        assert res.expected['switch_up_static_true_v'] == pytest.approx(7.115)
+        assert res.ours['switch_up_static_true_v'] == pytest.approx(7.12, abs=0.02)

@@ -191,7 +191,7 @@ def test_stribeck_fit_provenance_and_sweep():
 
 def test_entries_registered():
     names = {e.name for e in ENTRIES}
-    assert names == {'fig-c10', 'table-c2', 'fig-c6', 'fig-c8', 'table-c6-c9',
+    assert names == {'fig-c10', 'fig-c9', 'table-c2', 'fig-c6', 'fig-c8', 'table-c6-c9',
                      'bench-hydraulics'}
 
 
