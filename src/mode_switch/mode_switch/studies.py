@@ -30,10 +30,10 @@ from pwa_plant.reproduce_api import StudyResult
 from .indicators import indicators
 from .references import ForceSteps, HoldThenCosine
 from .relays import DelayedRelay, HysteresisRelay, Relay
-from .scenarios import DT, ScenarioResult, get_spec, run_scenario
+from .scenarios import DT, TABLE_D2_SAMPLES, ScenarioResult, get_spec, run_scenario
 
 __all__ = ['switching_signal', 'count_switches', 'switching_study', 'repeat_scenario',
-           'error_statistics', 'run_fig36', 'run_table_d2', 'run_fig_e8_e9',
+           'error_statistics', 'filtered_error', 'run_fig36', 'run_table_d2', 'run_fig_e8_e9',
            'run_fig_e10_e13', 'run_ff_limit_cycle']
 
 
@@ -155,6 +155,21 @@ def _lowpass(sig: np.ndarray) -> np.ndarray:
     return f.filter(sig)
 
 
+def filtered_error(y: np.ndarray, ref: np.ndarray) -> np.ndarray:
+    """``LPF(y) - LPF(ref)``: measurement and reference through the same 100 Hz filter.
+
+    E.4.1: "the mean values and standard deviations of the control errors are evaluated from
+    the signals processed by the second-order LPF with 100 Hz cutoff". Filtering only the
+    measurement would add the filter's group delay times the ramp slope (2 zeta / omega_f =
+    2.2 ms, 0.067 mm at the 30 mm/s of E.4.1) as a fake error. The filter is linear with its
+    state reset to the first sample, so this equals the filtered error ``LPF(y - ref)``;
+    samples where the reference is undefined (NaN) enter as zero error (they are outside the
+    mode's window).
+    """
+    e = np.asarray(y, dtype=float) - np.asarray(ref, dtype=float)
+    return _lowpass(np.where(np.isfinite(e), e, 0.0))
+
+
 def _force_settle_window(res: ScenarioResult) -> tuple[float, float, float] | None:
     """(t0, t1, level) of the window where the held force has settled."""
     ind = res.indicators
@@ -173,9 +188,9 @@ def _force_settle_window(res: ScenarioResult) -> tuple[float, float, float] | No
 def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     """The E.8/E.9 (E.12/E.13) numbers of repeated runs.
 
-    The measured position and force are low-pass filtered (100 Hz, second order, as E.4.1
-    does for its plots), the errors ``x - r(-1)`` and ``F_L - r(1)`` taken where every run is
-    in the respective mode, then averaged over runs sample by sample.
+    The errors ``x - r(-1)`` and ``F_L - r(1)`` of measurement and reference both low-pass
+    filtered (100 Hz, second order, as E.4.1 evaluates them; :func:`filtered_error`), taken
+    where every run is in the respective mode, then averaged over runs sample by sample.
 
     Returns
     -------
@@ -183,7 +198,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
         ``switches_to_force``, ``switches_to_position`` (maxima over runs),
         ``runs_once_each_way`` (runs with exactly one switch each way),
         ``t_switch_force_s``, ``t_switch_position_s`` (means), ``pos_err_mean_mm`` (time
-        average of |mean over runs|), ``pos_err_std_mm`` (time average of the std over
+        average of |mean over runs|), ``pos_err_bias_mm`` (time average of the signed mean),
+        ``pos_err_std_mm`` (time average of the std over
         runs), ``pos_err_max_mm`` (largest |mean|), the same for force in N,
         ``force_settle_error_pct`` (mean over runs of |mean F_L - level| / level in the
         settle window, measured signal), ``force_settle_error_true_pct`` (same, noise-free),
@@ -193,8 +209,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
         raise ValueError('error_statistics: no runs')
     n = min(r.loop.t.size for r in results)
     t = results[0].loop.t[:n]
-    ep = np.array([_lowpass(r.loop['x'][:n]) - r.loop.ref_position[:n] for r in results])
-    ef = np.array([_lowpass(r.loop['f_l'][:n]) - r.loop.ref_force[:n] for r in results])
+    ep = np.array([filtered_error(r.loop['x'][:n], r.loop.ref_position[:n]) for r in results])
+    ef = np.array([filtered_error(r.loop['f_l'][:n], r.loop.ref_force[:n]) for r in results])
     modes = np.array([r.loop.mode[:n] for r in results])
     in_pos = np.all(modes == -1, axis=0)
     in_force = np.all(modes == 1, axis=0)
@@ -204,7 +220,8 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
     out['switches_to_position'] = int(max(i['switches_to_position'] for i in inds))
     out['runs_once_each_way'] = int(sum(i['switches_to_force'] == 1 and
                                         i['switches_to_position'] == 1 for i in inds))
-    out['t_switch_force_s'] = float(np.nanmean([i['t_switch_force_s'] for i in inds]))
+    tfs = [i['t_switch_force_s'] for i in inds if np.isfinite(i['t_switch_force_s'])]
+    out['t_switch_force_s'] = float(np.mean(tfs)) if tfs else float('nan')
     tp = [i['t_switch_position_s'] for i in inds if np.isfinite(i['t_switch_position_s'])]
     out['t_switch_position_s'] = float(np.mean(tp)) if tp else float('nan')
     for key, e, sel, scale in (('pos', ep, in_pos, 1e3), ('force', ef, in_force, 1.0)):
@@ -213,10 +230,12 @@ def error_statistics(results: Sequence[ScenarioResult]) -> dict:
             m = e[:, sel].mean(axis=0) * scale
             s = e[:, sel].std(axis=0) * scale
             out[f'{key}_err_mean_{unit}'] = float(np.mean(np.abs(m)))
+            out[f'{key}_err_bias_{unit}'] = float(np.mean(m))
             out[f'{key}_err_std_{unit}'] = float(np.mean(s))
             out[f'{key}_err_max_{unit}'] = float(np.max(np.abs(m)))
         else:
             out[f'{key}_err_mean_{unit}'] = out[f'{key}_err_std_{unit}'] = float('nan')
+            out[f'{key}_err_bias_{unit}'] = float('nan')
             out[f'{key}_err_max_{unit}'] = float('nan')
     errs, errs_true = [], []
     for r in results:
@@ -318,7 +337,9 @@ def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
              'see mode_switch.scenarios), one run per seed (quick: 2 seeds). Only the force '
              'sensor is noisy (D.3.4 gives no other noise level), so the outbound ramp is '
              'the same in every run (zero spread); runs differ after the contact. Errors of '
-             'the 100 Hz low-passed measured signals, mean/std over runs sample by sample; '
+             'measurement and reference both 100 Hz low-passed (E.4.1; filtering only the '
+             'measurement showed its 2.2 ms group delay as a 0.067 mm error on the ramps), '
+             'mean/std over runs sample by sample; *_bias = time average of the signed mean, '
              '*_mean = time average of |mean|, *_std = time average of std, *_max = largest '
              '|mean|. The thesis prints no numbers for Figs. E.8/E.9; it reports one switch '
              'each way, the switch back near 8.5 s (Fig. E.6 zoom) and a return to the start '
@@ -328,18 +349,31 @@ def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
 
 
 def run_fig_e10_e13(out_dir: Path, quick: bool) -> StudyResult:
-    ours, plots, _ = _repeated_study('e42', 'fig-e10-e13', out_dir, quick,
-                                     'E.4.2 dynamic environment', 11.0, quick_seeds=1)
-    notes = ('E.4.2 on the full-order model with the antagonist environment of pwa_plant '
-             '(PRV high 4-10 s); quick: 1 seed, 11 s. The position reference after the '
-             'switch back is recomputed from the measured position (offset fading over 2 s). '
-             'Ramp amplitude, sinusoid and force-step timing are chosen (not printed). The '
-             'thesis reports a switch to force after 4 s and back after 10 s. Known '
-             'difference: with the plant\'s fully open BDCV the rod retracts at ~0.06 m/s '
-             'against the 3.6 kN antagonist and reaches the stroke end x = 0 within ~1.5 s '
-             'of the 3375 N step, so force_settle_error_pct (window 1.5-2.0 s after the '
-             'switch) measures the end-stop contact (~4.5 %), not the force loop; E.4.2 says '
-             'the steps kept the rod off the ends. See mode_switch.scenarios.')
+    ours, plots, results = _repeated_study('e42', 'fig-e10-e13', out_dir, quick,
+                                           'E.4.2 dynamic environment', 11.0, quick_seeds=1)
+    lo, hi, fmax = [], [], []
+    for r in results:
+        sw = r.indicators
+        t0, t1 = sw['t_switch_force_s'], sw['t_switch_position_s']
+        if np.isfinite(t0) and np.isfinite(t1):
+            w = (r.loop.t >= t0) & (r.loop.t < t1)
+            lo.append(r.loop.true('x')[w].min())
+            hi.append(r.loop.true('x')[w].max())
+            fmax.append(r.loop.true('f_l')[w].max())
+    ours['x_force_min_mm'] = 1e3 * min(lo) if lo else 'none'
+    ours['x_force_max_mm'] = 1e3 * max(hi) if hi else 'none'
+    ours['f_l_force_max_true_n'] = max(fmax) if fmax else 'none'
+    notes = ('E.4.2 on the full-order model with the antagonist environment of pwa_plant: '
+             'the BDCV at a fixed feed-forward opening (0.14 of the assumed full K_bdcv), '
+             'the PRV before it pulsed to 27.8 bar from 4 s to 10 s with a 10 ms lag '
+             '(hydraulics_paper_e.yaml; reasoning in mode_switch.scenarios); quick: 1 seed, '
+             '11 s. The position reference after the switch back is recomputed from the '
+             'measured position (offset fading over 2 s). Ramp amplitude, sinusoid and '
+             'force-step timing are chosen (not printed). The thesis reports a switch to '
+             'force after 4 s and back after 10 s, and that the rod stays off the stroke ends '
+             'while the force is held (x_force_min_mm / x_force_max_mm: extremes over the '
+             'runs between the two switches). force_settle_error_pct: window 1.5-2.0 s after '
+             'the switch, i.e. the end of the 3375 N step, while the antagonist still yields.')
     thesis = {'switches_to_force': 1, 'switches_to_position': 1}
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 
@@ -439,6 +473,8 @@ def run_table_d2(out_dir: Path, quick: bool) -> StudyResult:
         ours[f'ise_integral_force_{tag}'] = ind['ise_force']
         ours[f'mse_position_{tag}'] = ind['mse_position']
         ours[f'mse_force_{tag}'] = ind['mse_force']
+        ours[f'samples_position_{tag}'] = ind['n_position']
+        ours[f'samples_force_{tag}'] = ind['n_force']
         ours[f'sse_position_signed_m_{tag}'] = ind['sse_position']
         ours[f'sse_force_signed_n_{tag}'] = ind['sse_force']
         ours[f't_switch_force_s_{tag}'] = ind['t_switch_force_s']
@@ -469,5 +505,21 @@ def run_table_d2(out_dir: Path, quick: bool) -> StudyResult:
              'a sample count (e.g. 1.25e9 / 178e3 = 7022 samples); the integral int e^2 dt of '
              '(D.17) is under ise_integral_*. The thesis indicators come from rig '
              'measurements, ours from the simulated rig.')
+    expected, derivation = {}, {}
+    for tag in ('003', '007'):
+        for i, phase in enumerate(('position', 'force')):
+            key = f'samples_{phase}_{tag}'
+            expected[key] = TABLE_D2_SAMPLES[tag][i]
+            derivation[key] = (f'Table D.2 ise_{phase}_{tag} / mse_{phase}_{tag} = '
+                               f'{TABLE_D2[f"ise_{phase}_{tag}"]:g} / '
+                               f'{TABLE_D2[f"mse_{phase}_{tag}"]:g}')
+    notes += (' The force phase lasts the sample count Table D.2 implies (expected '
+              'samples_force_*; the run ends at nominal contact + that count, see '
+              'mode_switch.scenarios.TABLE_D2_SAMPLES). The position counts (21239 and 8943 '
+              'samples, 10.6 s and 4.5 s) are longer than the ramps to the stop (3.7 s, '
+              '1.6 s): the thesis\' position phase must include time before the ramp, '
+              'which it does not describe, so ours cover the ramp only.')
+    if quick:
+        notes += ' Quick: runs end 1 s after the nominal contact, so counts are short.'
     return StudyResult(ours=_finite_or_none(ours), thesis=dict(TABLE_D2), notes=notes,
-                       plots=plots)
+                       plots=plots, expected=expected, expected_derivation=derivation)

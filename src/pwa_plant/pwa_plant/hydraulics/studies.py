@@ -95,8 +95,8 @@ def _fig_c10(out_dir: Path, quick: bool) -> StudyResult:
     return StudyResult(
         ours=ours,
         thesis={'full_order_drifts_positive': 'yes'},
-        notes=('Quick mode: 20 % and 60 % at 3 Hz only. '
-               'Drifts in mm/s: mean rod velocity over the last five of six periods, free '
+        notes=(('Quick mode: 20 % and 60 % at 3 Hz only. ' if quick else '')
+               + 'Drifts in mm/s: mean rod velocity over the last five of six periods, free '
                'motion from x0 = 5 mm, paper_c parameters at P_S = 100 bar (the thesis fed '
                'the measured, sagging supply; it prints no drift numbers, only Figs. '
                'C.10-C.13). Finding reproduced: the full-order model drifts positive '
@@ -198,20 +198,42 @@ def _fig_c8(out_dir: Path, quick: bool) -> StudyResult:
     inp = p.stribeck
     sel = np.abs(vv) >= 0.002
     err = float(np.max(np.abs(stribeck(vv[sel], q) - stribeck(vv[sel], inp))))
+    # Fig. C.7: position over normed drive time, all runs; the deviation from a straight line
+    fig, ax = plt.subplots(figsize=(7, 4))
+    dev = []
+    for (t, x), u_run in zip(sweep.traces, sweep.u):
+        tn = t / t[-1]
+        xn = (x - x[0]) / (x[-1] - x[0])
+        mid = (tn >= 0.2) & (tn <= 0.8)
+        dev.append(float(np.max(np.abs(xn[mid] - np.polyval(np.polyfit(tn[mid], xn[mid], 1),
+                                                           tn[mid])))))
+        ax.plot(tn, np.sign(u_run) * xn, lw=0.6, color='C0' if u_run > 0 else 'C1')
+    ax.set(xlabel='normed drive time [1]', ylabel='normed position (signed by direction)',
+           title=f'cf. Fig. C.7: {len(sweep.traces)} runs (extending blue, retracting orange)')
+    fig.tight_layout()
+    fig.savefig(out_dir / 'fig-c8_normed_time.png', dpi=90)
+    plt.close(fig)
     return StudyResult(
         ours={'f_c': q.f_c, 'f_s': q.f_s, 'sigma': q.sigma, 'chi': q.chi, 'delta': q.delta,
               'gamma': q.gamma, 'fit_rms_N': sweep.fit.rms,
               'max_curve_error_vs_model_N': err,
               'model_f_c': inp.f_c, 'model_f_s': inp.f_s, 'model_sigma': inp.sigma,
-              'model_chi': inp.chi, 'model_delta': inp.delta, 'model_gamma': inp.gamma},
+              'model_chi': inp.chi, 'model_delta': inp.delta, 'model_gamma': inp.gamma,
+              'runs': len(sweep.traces),
+              'normed_nonlinearity_max': max(dev)},
         thesis={},
-        plots=['fig-c8_stribeck.png'],
+        plots=['fig-c8_stribeck.png', 'fig-c8_normed_time.png'],
         notes=('The thesis prints no (C.11) parameters. model_* are those in the YAML, '
                'fitted (fit_stribeck.py) to 91 points regenerated from Table C.5 with the '
                'cell IV slope read as 1.833e4; the sweep (5-50 % in 1 % steps, 5 % quick, '
                'against a 1 kN counter-force, not printed) on the simulated rig then '
                'recovers them: f_c, f_s, ... are the fit to the sweep; '
-               'max_curve_error_vs_model_N compares the two curves for |v| >= 2 mm/s.'))
+               'max_curve_error_vs_model_N compares the two curves for |v| >= 2 mm/s. '
+               'Fig. C.7: the runs\' positions over normed drive time; '
+               'normed_nonlinearity_max is the largest deviation from a straight line over the '
+               'middle 60 % (normed units; the thesis prints none, its measurements "do not '
+               'reveal an expected linear slope", the full-order model should; 46 '
+               'retracting, 45 extending runs: 91, as here in the full run).'))
 
 
 def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
@@ -235,7 +257,7 @@ def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
     ax1.plot(pl / 1e5, cq_exact(pl, p.K, p.P_S) * 1e3, label='(C.18)')
     ax1.plot(pl / 1e5, cq(pl) * 1e3, '--', label='cells (C.20)')
     ax1.set_xlabel('P_L [bar]')
-    ax1.set_ylabel('C_q [1e-3 m^3/(s sqrt(Pa))]')
+    ax1.set_ylabel('C_q [1e-3 m^3/s]')   # K [m^3/(s sqrt(Pa))] times sqrt(Pa)
     ax1.legend()
     ax1.set_title('cf. Fig. C.1, P_S = 100 bar')
     pn = pl[pl < 0.995 * p.P_S]
@@ -264,6 +286,85 @@ def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
                'crossings coincide with the C_q cells.'))
 
 
+def supply_means_from_table_c6() -> list[float]:
+    """The four Paper C runs' mean supply pressures [Pa] implied by the printed d_o of cell I
+    (Table C.6/C.7: d_o = K sqrt(P_S / 2), so P_S = 2 (d_o / K)^2)."""
+    K = load_params('paper_c').K
+    return [2.0 * (d / K) ** 2 for d in THESIS_D_O[0]]
+
+
+def _fig_c9(out_dir: Path, quick: bool) -> StudyResult:
+    """Fig. C.9: the supply sags during the sinusoids; C.10 rerun with it (full order on the
+    sagging supply, reduced and PWA at each run's average, as C.7 describes)."""
+    from .pwa_model import PWAFlow
+    from .supply import LPM, Supply, fit_line_conductance
+    from .validation import open_loop_run
+    plt = _plt()
+    p = load_params('paper_c')
+    corners = ((0.2, 3.0), (0.6, 3.0)) if quick else ((0.2, 1.0), (0.6, 1.0), (0.2, 3.0),
+                                                       (0.6, 3.0))
+    means = supply_means_from_table_c6()
+    target_60 = 0.5 * (sorted(means)[0] + sorted(means)[1])   # the two larger sags
+    target_20 = 0.5 * (sorted(means)[2] + sorted(means)[3])
+    limit_only = Supply(p.P_S, 40.0 * LPM)
+    nominal = {c: open_loop_run(p, 'full_order', *c, supply=limit_only) for c in corners}
+    high = [c for c in corners if c[0] == 0.6]
+    c_tr = np.concatenate([nominal[c].demand[:, 0] for c in high])
+    px_tr = np.concatenate([nominal[c].demand[:, 1] for c in high])
+    k_line = fit_line_conductance(p, c_tr, px_tr, target_60)
+    supply = Supply(p.P_S, 40.0 * LPM, k_line)
+    ours: dict = {'k_line': k_line, 'q_max_lpm': 40.0,
+                  'peak_valve_flow_lpm_60pct': float(max(
+                      np.max(nominal[c].demand[:, 0] * np.sqrt(np.maximum(
+                          p.P_S - nominal[c].demand[:, 1], 0.0))) for c in high) / LPM)}
+    fig, axes = plt.subplots(len(corners), 1, figsize=(8, 2.2 * len(corners)), sharex=False)
+    groups = {0.2: [], 0.6: []}
+    for ax, (a, f) in zip(np.atleast_1d(axes), corners):
+        tag = f'{round(a * 100)}_{round(f)}'
+        sag = open_loop_run(p, 'full_order', a, f, supply=supply)
+        p_avg = float(np.mean(sag.p_s))
+        groups[a].append(p_avg)
+        p_mean = p.replace(P_S=p_avg)
+        red = open_loop_run(p_mean, 'reduced', a, f)
+        pw = open_loop_run(p_mean, 'pwa', a, f, pwa_flow=PWAFlow.for_supply(p_mean))
+        ours[f'mean_p_s_bar_{tag}'] = p_avg / 1e5
+        ours[f'min_p_s_bar_{tag}'] = float(np.min(sag.p_s)) / 1e5
+        ours[f'drift_full_order_sag_{tag}'] = sag.drift * 1e3
+        ours[f'drift_full_order_100bar_{tag}'] = nominal[a, f].drift * 1e3
+        ours[f'drift_reduced_avg_{tag}'] = red.drift * 1e3
+        ours[f'drift_pwa_avg_{tag}'] = pw.drift * 1e3
+        ax.plot(sag.t, sag.p_s / 1e5, lw=0.8, label='P_S (sagging supply)')
+        ax.axhline(p_avg / 1e5, color='k', ls='--', lw=0.8, label=f'mean {p_avg / 1e5:.1f} bar')
+        ax.set(ylabel='P_S [bar]', title=f'{a:.0%} at {f:g} Hz (cf. Fig. C.9)')
+        ax.title.set_fontsize(9)
+        ax.legend(fontsize=7, loc='lower right')
+    np.atleast_1d(axes)[-1].set_xlabel('t [s]')
+    fig.tight_layout()
+    name = 'fig-c9_supply.png'
+    fig.savefig(out_dir / name, dpi=90)
+    plt.close(fig)
+    ours['mean_p_s_bar_60pct'] = float(np.mean(groups[0.6])) / 1e5
+    ours['mean_p_s_bar_20pct'] = float(np.mean(groups[0.2])) / 1e5
+    expected = {'mean_p_s_bar_60pct': target_60 / 1e5, 'mean_p_s_bar_20pct': target_20 / 1e5}
+    how = ('Table C.6 d_o of cell I = K sqrt(P_S / 2) gives the four runs\' mean supplies '
+           f'{", ".join(f"{m / 1e5:.1f}" for m in means)} bar (table-c6-c9); the table does not '
+           'say which run is which: the two larger sags are taken as the 60 % runs')
+    derivation = {k: how for k in expected}
+    notes = ('Supply (pwa_plant.hydraulics.supply): pump at 100 bar with its flow limited to '
+             '40 l/min (printed for Paper E, E.4) and a line conductance k_line (hoses, '
+             'filter, compensator droop; not printed) fitted (fit_line_conductance, '
+             'quasi-static, along the 60 % runs\' valve demand) so that the 60 % runs average '
+             'the supply Table C.6 implies; no lag (tau = 0: Fig. C.9\'s time scale is not '
+             'printed). The flow limit alone never acts: the valve draws at most '
+             'peak_valve_flow_lpm_60pct at 60 %, so a 40 l/min pump holds 100 bar; the sag '
+             'needs the line loss. The full-order model runs on the sagging supply, the '
+             'reduced and PWA models at each run\'s average supply, as C.7 did. The static '
+             'line cannot reproduce the different sags of the two 60 % runs (81.9 and 86.8 '
+             'bar): its sag depends on the opening, not the frequency.'
+             + (' Quick: the 3 Hz corners only.' if quick else ''))
+    return StudyResult(ours, {}, notes, [name], expected, derivation)
+
+
 def _bench(out_dir: Path, quick: bool) -> StudyResult:
     from .bench import benchmark
     res = benchmark(seconds=0.25 if quick else 2.0, repeats=1 if quick else 5,
@@ -280,11 +381,17 @@ def _bench(out_dir: Path, quick: bool) -> StudyResult:
 ENTRIES += [
     Entry('fig-c10', 'Figs. C.10-C.13, C.7', _fig_c10,
           'Open-loop sinusoids on the full-order, reduced and PWA models: drift per run'),
+    Entry('fig-c9', 'Fig. C.9, C.7 (C.10 rerun)', _fig_c9,
+          'Sagging supply (40 l/min limit, line loss) and the C.10 drifts on it'),
     Entry('table-c2', 'Table C.2, C.6.1', _table_c2,
-          'Valve FRFs on the simulated rig and the identified omega0, zeta'),
-    Entry('fig-c6', 'Fig. C.6, C.6.2', _fig_c6, 'Dead-zone sweep and the identified dead band'),
+          'Valve FRFs on the simulated rig and the identified omega0, zeta',
+          circular='the valve model is built from Table C.2 (omega0, zeta) and identified '
+                   'back: agreement checks the identification, not the thesis'),
+    Entry('fig-c6', 'Fig. C.6, C.6.2', _fig_c6, 'Dead-zone sweep and the identified dead band',
+          circular='the dead zone of the plant is Table C.4 (beta = 10 %), swept back'),
     Entry('fig-c8', 'Fig. C.8, C.6.3', _fig_c8,
-          'Stribeck sweep against a counter-force and the (C.11) fit'),
+          'Stribeck sweep against a counter-force and the (C.11) fit',
+          circular='the plant friction is (C.11) fitted to Table C.5, swept and fitted back'),
     Entry('table-c6-c9', 'Tables C.6-C.9, (C.18)-(C.21)', _table_c6_c9,
           'C_q and C_qp cells regenerated for 100 bar beside the printed tables'),
     Entry('bench-hydraulics', 'issue 4 (speed)', _bench,
