@@ -1,69 +1,92 @@
-"""Executable ``scenario``: one command runs a scenario through the node graph into a bag.
+"""Executable ``scenario``: one command runs a graph of nodes into a bag.
 
-``scenario NAME --bag DIR [--model full_order|reduced|pwa] [--seed N] [--composed]``
+``scenario NAME --bag DIR`` or ``scenario --graph FILE.yaml --bag DIR``; ``scenario --list``.
 
-1. The node parameters are derived from the scenario's spec (:func:`scenario_parameters`;
-   ``mode_switch.scenarios.SCENARIOS`` is the one source of truth, the YAML files in
-   ``share/pwa_bringup/config`` are generated from it and checked by a test), checked
-   against every node's parameter table, and written to ``DIR/params.yaml``.
-2. ``hydraulic_plant``, ``supervisor``, ``controller`` and ``recorder`` start as separate
-   processes (``--ros-args --params-file DIR/params.yaml``), or all in this process with
-   ``--composed`` (one spin loop).
-3. The launcher waits for the plant to end the run, gives the others ``--grace`` s to
-   leave, then SIGINTs, SIGTERMs and finally SIGKILLs whatever is left (a killed recorder's
-   bag is re-indexed), and writes ``DIR/run.json``: steps, simulated and wall time, real-time
-   factor, every node's exit status, message counts.
+1. The graph is a graph file (:mod:`pwa_bringup.graph`): ``NAME`` is the shipped file
+   ``share/pwa_bringup/graphs/NAME.yaml`` (the built-in scenarios, generated from
+   ``mode_switch.scenarios`` and ``diode_circuit.scenarios`` by
+   ``python -m pwa_bringup.params --write``), ``--graph`` any user's file.
+2. Every node's parameters are resolved from its parameter files (sections matched as rcl
+   does), the graph's inline values, ``--params-file`` and the options below, checked against
+   the node's parameter table where one is known, and written to ``<DIR>.run/params.yaml``.
+3. A run id (random integer in [1, 2**53 - 1], or ``--run-id``) is drawn and passed to every
+   node as ``-p run_id:=N``; the run gets a ROS domain of its own (``--domain N`` pins one):
+   an id no other run on this machine holds (``flock`` on ``/tmp/pwa_hybrid_domains/<id>.lock``,
+   as ``scripts/ws.sh`` does), so two runs never share a bag.
+4. The nodes start as separate processes (the stepper last), each behind its host's command
+   prefix (``--host NAME=PREFIX``, e.g. ``--host plant='ip netns exec h1'``), or all in this
+   process with ``--composed``. The launcher waits for the stepper, gives the others
+   ``--grace`` s to leave, then SIGINTs, SIGTERMs and SIGKILLs what is left. SIGINT or SIGTERM
+   to ``scenario`` is forwarded to the nodes (then the same bounded escalation).
+5. ``<DIR>.run/run.json`` records the run: run id, domain, steps, simulated and wall time,
+   real-time factor, every node's exit status, message counts, and ``complete`` with its
+   ``reason`` from :func:`pwa_runtime.completion.completion` (never from a message count).
 
-The bag lands in ``DIR`` itself (``DIR/metadata.yaml``, ``DIR/DIR.mcap``), so ``analyze DIR``
-reads it; ``DIR`` must not exist or be empty.
-
-Extra scenarios (the diode runs) register in :data:`SCENARIO_RUNS` with a function that
-returns the same per-node parameter mapping and the executables to start.
+The bag is ``DIR`` (``DIR/metadata.yaml``, ``DIR/DIR.mcap``); the run's files (run.json,
+params.yaml, one log per node) are in the sibling directory ``DIR.run``. Bad input (unknown
+scenario, broken graph or parameter file, an existing bag) is one line on stderr and exit 2.
 """
 
 from __future__ import annotations
 
 import argparse
+import fcntl
 import json
 import os
-import shutil
+import random
+import secrets
+import shlex
 import signal
 import subprocess
 import sys
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import yaml
 
-__all__ = ['NODES', 'SCENARIO_RUNS', 'ScenarioRun', 'find_executable', 'main',
-           'run_composed', 'run_processes', 'scenario_parameters', 'write_params_file']
+from .graph import (
+    Graph,
+    GraphError,
+    _nearest,
+    list_shipped_graphs,
+    load_graph,
+    params_file_doc,
+    resolve_parameters,
+    shipped_graph,
+)
 
+__all__ = ['DOMAIN_LOCKS', 'NODES', 'PARTICIPANTS', 'RUN_ID_MAX', 'check_parameters',
+           'draw_run_id', 'find_executable', 'hold_domain', 'main', 'node_command',
+           'plan_run', 'recorder_expect', 'run_composed', 'run_dir_of', 'run_processes',
+           'scenario_parameters', 'write_params_file']
 
-@dataclass(frozen=True)
-class ScenarioRun:
-    """How to run one named scenario through the graph.
-
-    ``parameters(model, seed, **options) -> {node_name: {param: value}}``; ``nodes`` lists
-    ``(package, executable, node_name)`` in start order (the stepper last, so the others
-    are listening when it checks its subscribers); ``tables`` maps node names to their
-    :class:`~pwa_runtime.params.ParamTable` (loaded lazily) for the checks.
-    """
-
-    name: str
-    parameters: Callable[..., dict[str, dict[str, Any]]]
-    nodes: tuple[tuple[str, str, str], ...]
-    description: str = ''
-    composed: Callable[..., list] | None = None
-
+RUN_ID_MAX = 2**53 - 1          # contract item 1: an integer exactly representable as float64
+DOMAIN_LOCKS = Path('/tmp/pwa_hybrid_domains')   # shared with scripts/ws.sh, pwa_runtime.testing
+#: Domain ids the launcher picks from: 1..100, as scripts/ws.sh (0 is everyone's default;
+#: ROS 2 documents 0..101 as safe on Linux; 101..230 are the test helpers').
+DOMAIN_RANGE = range(1, 101)
 
 #: The hydraulic graph: (package, executable, node name), the stepper last.
 NODES = (('pwa_bringup', 'recorder', 'recorder'),
          ('mode_switch', 'supervisor', 'supervisor'),
          ('pwa_controller', 'controller', 'controller'),
          ('pwa_plant', 'hydraulic_plant', 'hydraulic_plant'))
+
+#: executable -> (module, class) of its participant, for --composed
+PARTICIPANTS = {
+    'recorder': ('pwa_bringup.recorder', 'RecorderNode'),
+    'supervisor': ('mode_switch.node', 'SupervisorNode'),
+    'controller': ('pwa_controller.node', 'ControllerNode'),
+    'hydraulic_plant': ('pwa_plant.node', 'PlantNode'),
+    'diode_rig': ('diode_circuit.node', 'DiodeRigNode'),
+}
+
+#: launcher option -> parameter, set on the stepper
+STEPPER_OPTIONS = ('model', 'seed', 't_end', 'real_time_factor', 'clock_every')
+#: launcher option -> parameter, set on every node whose table declares it
+NODE_OPTIONS = ('supervisor_lag', 'storage', 'spin')
 
 
 def scenario_parameters(name: str, model: str = 'full_order', seed: int | None = None,
@@ -74,7 +97,8 @@ def scenario_parameters(name: str, model: str = 'full_order', seed: int | None =
 
     The plant, controller and supervisor built from these parameters are the ones
     ``mode_switch.scenarios.make_plant/make_controller/make_supervisor`` build, so the graph
-    runs the same loop as ``run_scenario``.
+    runs the same loop as ``run_scenario``. The shipped graph and parameter files of the
+    hydraulic scenarios are generated from this function (``pwa_bringup.params``).
     """
     from mode_switch.scenarios import DT, get_spec, make_sensors
 
@@ -101,77 +125,43 @@ def scenario_parameters(name: str, model: str = 'full_order', seed: int | None =
     }
 
 
-def _tables() -> dict[str, Any]:
+def recorder_expect(executables: set[str]) -> list[str]:
+    """Lockstep topics of a built-in graph that must hold every step (the recorder's gate)."""
+    return (['measurement'] + (['setpoint'] if 'supervisor' in executables else [])
+            + (['command'] if 'controller' in executables else []))
+
+
+def _table_for(package: str, executable: str) -> Any:
+    """The parameter table of a known executable (None for one we do not know)."""
     import importlib
 
-    out = {}
-    for mod, _cls in PARTICIPANTS.values():
-        try:
-            t = importlib.import_module(mod).PARAMS
-        except ImportError:
-            continue
-        out[t.node] = t
-    return out
+    from .params import TABLES
 
-
-def _hydraulic_run(name: str) -> ScenarioRun:
-    def parameters(**kw: Any) -> dict[str, dict[str, Any]]:
-        return scenario_parameters(name, **kw)
-
-    return ScenarioRun(name, parameters, NODES, f'hydraulic scenario {name} '
-                       '(mode_switch.scenarios)')
-
-
-def _diode_runs() -> dict[str, ScenarioRun]:
-    """The diode rig's runs (``diode_circuit.scenarios``; diode_circuit is a run dependency)."""
-    from diode_circuit.scenarios import DIODE_SCENARIOS, scenario_nodes
-    from diode_circuit.scenarios import scenario_parameters as diode_parameters
-
-    def make(name: str) -> ScenarioRun:
-        def parameters(**kw: Any) -> dict[str, dict[str, Any]]:
-            return diode_parameters(name, **kw)
-
-        return ScenarioRun(name, parameters, scenario_nodes(name),
-                           DIODE_SCENARIOS[name].description)
-
-    return {n: make(n) for n in DIODE_SCENARIOS}
-
-
-SCENARIO_RUNS: dict[str, ScenarioRun] = {
-    n: _hydraulic_run(n) for n in ('paper-d-003', 'paper-d-007', 'e41', 'e42')}
-SCENARIO_RUNS.update(_diode_runs())
-
-#: executable -> (module, class) of its participant, for --composed
-PARTICIPANTS = {
-    'recorder': ('pwa_bringup.recorder', 'RecorderNode'),
-    'supervisor': ('mode_switch.node', 'SupervisorNode'),
-    'controller': ('pwa_controller.node', 'ControllerNode'),
-    'hydraulic_plant': ('pwa_plant.node', 'PlantNode'),
-    'diode_rig': ('diode_circuit.node', 'DiodeRigNode'),
-}
-
-
-def recorder_expect(run: ScenarioRun) -> list[str]:
-    """Lockstep topics the recorder must hear before the run may start (its gate)."""
-    exes = {exe for _pkg, exe, _node in run.nodes}
-    return (['measurement'] + (['setpoint'] if 'supervisor' in exes else [])
-            + (['command'] if 'controller' in exes else []))
+    entry = TABLES.get(executable)
+    if entry is None or entry[0] != package:
+        return None
+    return importlib.import_module(entry[1]).PARAMS
 
 
 def check_parameters(params: dict[str, dict[str, Any]],
                      tables: dict[str, Any] | None = None) -> None:
     """Check every node's parameters against its table (``ValueError`` names the culprit)."""
-    tables = _tables() if tables is None else tables
+    if tables is None:
+        from .params import tables as all_tables
+
+        tables = all_tables()
     for node, values in params.items():
         if node in tables:
             tables[node].check(values)
 
 
-def write_params_file(params: dict[str, dict[str, Any]], path: Path) -> Path:
-    """Write ``{node: {ros__parameters: {...}}}`` YAML (floats stay floats)."""
-    doc = {node: {'ros__parameters': values} for node, values in params.items()}
+def write_params_file(params: dict[str, dict[str, Any]], path: Path,
+                      shared: dict[str, Any] | None = None) -> Path:
+    """Write a ROS parameter file with ``/**/<node>`` sections (and ``/**`` for ``shared``),
+    so that it still applies under a namespace (floats stay floats)."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(yaml.safe_dump(doc, sort_keys=True, default_flow_style=None))
+    path.write_text(yaml.safe_dump(params_file_doc(params, shared), sort_keys=False,
+                                   default_flow_style=None))
     return path
 
 
@@ -190,6 +180,146 @@ def find_executable(package: str, exe: str) -> str:
                             f'; tried {len(tried)} paths)')
 
 
+def draw_run_id(rng: random.Random | None = None) -> int:
+    """A fresh run id, uniform in [1, 2**53 - 1] (``secrets`` unless ``rng`` is given)."""
+    return (rng.randrange(RUN_ID_MAX) if rng is not None else secrets.randbelow(RUN_ID_MAX)) + 1
+
+
+def run_dir_of(bag: Path) -> Path:
+    """The run's directory beside the bag (``<bag>.run``; ``pwa_bringup.bagio.run_dir``)."""
+    try:
+        from .bagio import run_dir
+    except ImportError:     # before the bags helper's contract lands
+        return bag.with_name(bag.name + '.run')
+    return Path(run_dir(bag))
+
+
+# -- the run's ROS domain -----------------------------------------------------------------
+
+class DomainBusy(RuntimeError):
+    """The pinned domain is held by another run, or every domain of the range is."""
+
+
+def hold_domain(pinned: int | None = None) -> tuple[int, int]:
+    """Lock a ROS domain id for this run: ``(domain, fd)``; close ``fd`` to release it.
+
+    ``pinned``: that id or :class:`DomainBusy`; else a free id of :data:`DOMAIN_RANGE` in
+    random order. The lock is an ``flock`` on ``DOMAIN_LOCKS/<id>.lock``, the same files
+    ``scripts/ws.sh`` and ``pwa_runtime.testing.isolated_ros_domain`` lock.
+    """
+    DOMAIN_LOCKS.mkdir(parents=True, exist_ok=True)
+    ids = [pinned] if pinned is not None else random.sample(DOMAIN_RANGE, len(DOMAIN_RANGE))
+    for dom in ids:
+        fd = os.open(DOMAIN_LOCKS / f'{dom}.lock', os.O_CREAT | os.O_RDWR, 0o666)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            os.close(fd)
+            continue
+        return dom, fd
+    if pinned is not None:
+        raise DomainBusy(f'ROS domain {pinned} is in use by another run on this machine '
+                         f'({DOMAIN_LOCKS}/{pinned}.lock is locked); leave out --domain to '
+                         'get a free one')
+    raise DomainBusy(f'every ROS domain {DOMAIN_RANGE.start}..{DOMAIN_RANGE.stop - 1} is in '
+                     'use by another run on this machine')
+
+
+# -- planning a run -----------------------------------------------------------------------
+
+@dataclass
+class RunPlan:
+    """What will be started: the graph, each node's checked parameters, the run's ids."""
+
+    graph: Graph
+    params: dict[str, dict[str, Any]]
+    run_id: int
+    hosts: dict[str, list[str]] = field(default_factory=dict)
+
+
+def plan_run(graph: Graph, options: dict[str, Any] | None = None,
+             sets: list[tuple[str, str, Any]] = (), extra_files: list[Path] = (),
+             run_id: int | None = None, hosts: dict[str, list[str]] | None = None) -> RunPlan:
+    """Resolve and check every node's parameters (``GraphError`` names node and parameter).
+
+    ``options``: launcher options (:data:`STEPPER_OPTIONS`, :data:`NODE_OPTIONS`; None =
+    keep the graph's value); ``sets``: ``(node, parameter, value)`` from ``--set``.
+    """
+    resolved = resolve_parameters(graph, extra_files)
+    tables = {n.name: _table_for(n.package, n.executable) for n in graph.nodes}
+    hosts = dict(hosts or {})
+    for n in graph.nodes:
+        if n.host is not None and n.host not in hosts:
+            raise GraphError(f'node {n.name!r}: host {n.host!r} has no --host '
+                             f'{n.host}=PREFIX (given: {", ".join(hosts) or "none"})')
+    for opt, value in (options or {}).items():
+        if value is None:
+            continue
+        if opt in STEPPER_OPTIONS:
+            resolved[graph.stepper].set(opt, value, False)
+            continue
+        targets = [n for n, t in tables.items() if t is not None and opt in t.names]
+        if not targets:
+            raise GraphError(f'--{opt.replace("_", "-")}: no node of graph {graph.name!r} '
+                             f'has a parameter {opt!r}')
+        for n in targets:
+            resolved[n].set(opt, value, False)
+    for node, name, value in sets:
+        if node not in resolved:
+            raise GraphError(f'--set {node}.{name}: graph {graph.name!r} has no node {node!r} '
+                             f'(nodes: {", ".join(resolved)}){_nearest(node, resolved)}')
+        resolved[node].set(name, value, False)
+    params: dict[str, dict[str, Any]] = {}
+    for n in graph.nodes:
+        r, table = resolved[n.name], tables[n.name]
+        values = dict(r.values)
+        if table is not None:
+            # as ROS does: a wildcard section's value reaches only nodes that declare it
+            values = {k: v for k, v in values.items()
+                      if k in table.names or k == 'use_sim_time' or k not in r.wildcard}
+            if n.name == graph.recorder and graph.expect and 'expect' in table.names:
+                values.setdefault('expect', list(graph.expect))
+            own = {k: v for k, v in values.items() if k != 'use_sim_time'}
+            try:
+                checked = table.check(own)
+            except ValueError as exc:
+                raise GraphError(f'graph {graph.name!r}, node {n.name!r} '
+                                 f'({n.package}/{n.executable}): {exc}') from None
+            values = {k: (checked[k] if k in checked else v) for k, v in values.items()}
+        if 'use_sim_time' in values and not isinstance(values['use_sim_time'], bool):
+            raise GraphError(f'graph {graph.name!r}, node {n.name!r}: use_sim_time must be '
+                             f'true or false, got {values["use_sim_time"]!r}')
+        if 'run_id' in values:
+            raise GraphError(f'graph {graph.name!r}, node {n.name!r}: run_id is drawn by the '
+                             'launcher per run (use --run-id to pin it)')
+        params[n.name] = values
+    rid = draw_run_id() if run_id is None else int(run_id)
+    if not 1 <= rid <= RUN_ID_MAX:
+        raise GraphError(f'--run-id must be in [1, 2**53 - 1], got {rid}')
+    return RunPlan(graph, params, rid, hosts)
+
+
+def node_command(plan: RunPlan, node: str, params_file: Path, bag: Path,
+                 env: dict[str, str]) -> list[str]:
+    """The command line of one node: its host's prefix, the executable, ``--ros-args``."""
+    n = plan.graph.node(node)
+    cmd = [find_executable(n.package, n.executable), '--ros-args', '-r', f'__node:={n.name}',
+           '--params-file', str(params_file), '-p', f'run_id:={plan.run_id}']
+    for src, dst in n.remaps:
+        cmd += ['-r', f'{src}:={dst}']
+    if n.name == plan.graph.recorder:
+        cmd += ['-p', f'bag:={bag}']
+    prefix = plan.hosts.get(n.host, []) if n.host is not None else []
+    if prefix:
+        # the prefix may start a new environment (ssh): carry the run's ROS settings along
+        keep = [f'{k}={env[k]}' for k in ('ROS_DOMAIN_ID', 'ROS_AUTOMATIC_DISCOVERY_RANGE',
+                                          'ROS_STATIC_PEERS') if env.get(k)]
+        cmd = [*prefix, 'env', *keep, *cmd]
+    return cmd
+
+
+# -- running ------------------------------------------------------------------------------
+
 @dataclass
 class _Proc:
     node: str
@@ -199,9 +329,35 @@ class _Proc:
     signals: list[str] = field(default_factory=list)
 
 
-def _stop(procs: list[_Proc], grace: float) -> None:
-    for sig, name in ((signal.SIGINT, 'SIGINT'), (signal.SIGTERM, 'SIGTERM'),
-                      (signal.SIGKILL, 'SIGKILL')):
+class _Interrupt:
+    """SIGINT/SIGTERM to the launcher: remembered, then forwarded to the nodes."""
+
+    def __init__(self) -> None:
+        self.signal: int | None = None
+        self._saved: dict[int, Any] = {}
+
+    def install(self) -> _Interrupt:
+        for s in (signal.SIGINT, signal.SIGTERM):
+            self._saved[s] = signal.signal(s, self._handler)
+        return self
+
+    def _handler(self, signum: int, _frame: Any) -> None:
+        if self.signal is None:
+            self.signal = signum
+
+    def restore(self) -> None:
+        for s, h in self._saved.items():
+            signal.signal(s, h)
+
+    @property
+    def name(self) -> str | None:
+        return None if self.signal is None else signal.Signals(self.signal).name
+
+
+def _stop(procs: list[_Proc], grace: float, first: int = signal.SIGINT) -> None:
+    seq = [(signal.SIGINT, 'SIGINT'), (signal.SIGTERM, 'SIGTERM'), (signal.SIGKILL, 'SIGKILL')]
+    seq = [s for s in seq if s[0] >= first or s[0] == signal.SIGKILL]
+    for sig, name in seq:
         alive = [p for p in procs if p.popen.poll() is None]
         if not alive:
             return
@@ -213,42 +369,48 @@ def _stop(procs: list[_Proc], grace: float) -> None:
             time.sleep(0.02)
 
 
-def run_processes(run: ScenarioRun, params_file: Path, bag: Path, out: Path,
-                  timeout: float, grace: float = 5.0, echo: bool = False,
-                  recorder_nice: int = 0) -> dict[str, Any]:
+def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeout: float,
+                  grace: float = 5.0, echo: bool = False, recorder_nice: int = 0,
+                  env: dict[str, str] | None = None,
+                  interrupt: _Interrupt | None = None) -> dict[str, Any]:
     """Start every node as its own process, wait for the stepper, stop the rest.
 
     ``recorder_nice`` > 0 starts the recorder (all its threads, DDS's too) at that
     niceness, so that on a machine with fewer cores than processes the lockstep chain
-    gets the CPU first; the recorder catches up while the others wait.
+    gets the CPU first; the recorder catches up while the others wait. The nodes run in a
+    session of their own: a Ctrl-C in the terminal reaches only the launcher, which forwards
+    it (once) to every node.
     """
     if not 0 <= int(recorder_nice) <= 19:
         raise ValueError(f'recorder_nice must be in 0 .. 19, got {recorder_nice}')
+    env = dict(os.environ if env is None else env)
     procs: list[_Proc] = []
-    stepper = run.nodes[-1][2]
+    graph = plan.graph
     try:
-        for pkg, exe, node in run.nodes:
-            cmd = [find_executable(pkg, exe), '--ros-args', '--params-file', str(params_file)]
-            if exe == 'recorder':
-                cmd += ['-p', f'bag:={bag}']
-            log = out / f'{node}.log'
-            fh = log.open('w')
-            nice = int(recorder_nice) if exe == 'recorder' else 0
-            popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
-                                     stdin=subprocess.DEVNULL,
-                                     preexec_fn=(lambda n=nice: os.nice(n)) if nice else None)
-            fh.close()
-            procs.append(_Proc(node, popen, log))
+        for n in graph.nodes:
+            cmd = node_command(plan, n.name, params_file, bag, env)
+            log = out / f'{n.name}.log'
+            nice = int(recorder_nice) if n.name == graph.recorder else 0
+            with log.open('w') as fh:
+                fh.write('# ' + shlex.join(cmd) + '\n')
+                fh.flush()
+                popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
+                                         stdin=subprocess.DEVNULL, env=env,
+                                         start_new_session=True,
+                                         preexec_fn=(lambda v=nice: os.nice(v)) if nice else None)
+            procs.append(_Proc(n.name, popen, log))
         t_end = time.monotonic() + timeout
-        plant = procs[-1]
+        stepper = procs[-1]
         while time.monotonic() < t_end:
-            if plant.popen.poll() is not None:
+            if interrupt is not None and interrupt.signal is not None:
                 break
-            dead = [p for p in procs[:-1] if p.popen.poll() is not None
-                    and p.popen.returncode != 0]
-            if dead:
+            if stepper.popen.poll() is not None:
+                break
+            if any(p.popen.poll() is not None and p.popen.returncode != 0 for p in procs[:-1]):
                 break
             time.sleep(0.05)
+        if interrupt is not None and interrupt.signal is not None:
+            _stop(procs, grace, first=interrupt.signal)
         deadline = time.monotonic() + grace
         while time.monotonic() < deadline and any(p.popen.poll() is None for p in procs):
             time.sleep(0.05)
@@ -261,166 +423,349 @@ def run_processes(run: ScenarioRun, params_file: Path, bag: Path, out: Path,
                             'log': p.log.name}
         if echo:
             sys.stderr.write(p.log.read_text())
-    return {'nodes': statuses, 'stepper': stepper}
+    return {'nodes': statuses, 'stepper': graph.stepper}
 
 
-def run_composed(run: ScenarioRun, params_file: Path, bag: Path,
-                 timeout: float) -> dict[str, Any]:
+def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int) -> dict[str, Any]:
     """All nodes in this process, one spin loop (``--composed``)."""
+    import importlib
+
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     from pwa_runtime.node import StopFlag, spin
 
+    factories = []
+    for n in plan.graph.nodes:
+        if n.executable not in PARTICIPANTS or n.host is not None:
+            raise GraphError(f'node {n.name!r}: {n.package}/{n.executable} cannot run '
+                             f'--composed (known: {", ".join(sorted(PARTICIPANTS))}; '
+                             'no host)')
+        mod, cls = PARTICIPANTS[n.executable]
+        factories.append((n, getattr(importlib.import_module(mod), cls)))
     ctx = rclpy.Context()
-    rclpy.init(args=[], context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    rclpy.init(args=[], context=ctx, domain_id=domain,
+               signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag().install()
     parts: list = []
     try:
-        cli = ['--ros-args', '--params-file', str(params_file)]
-        if run.composed is not None:
-            parts = run.composed(ctx, cli, bag)
-        else:
-            import importlib
-
-            for _pkg, exe, _node in run.nodes:
-                mod, cls = PARTICIPANTS[exe]
-                factory = getattr(importlib.import_module(mod), cls)
-                parts.append(factory(ctx, cli, bag=str(bag)) if exe == 'recorder'
-                             else factory(ctx, cli))
-        mode = parts[-1].p.get('spin', 'fast')
+        for n, factory in factories:
+            cli = ['--ros-args', '-r', f'__node:={n.name}', '--params-file', str(params_file),
+                   '-p', f'run_id:={plan.run_id}']
+            for src, dst in n.remaps:
+                cli += ['-r', f'{src}:={dst}']
+            parts.append(factory(ctx, cli, bag=str(bag)) if n.name == plan.graph.recorder
+                         else factory(ctx, cli))
+        mode = plan.params[plan.graph.stepper].get('spin', 'fast')
         spin_stats = spin(parts, mode=mode, stop=stop, context=ctx).as_dict()
         for p in parts:
             close = getattr(p, 'close', None)
             if close is not None:
                 close()
-        statuses = {p.node.get_name(): {'exit_code': int(p.exit_code) if p.finished else 130,
-                                        'signals': []} for p in parts}
-        stepper = parts[-1].node.get_name()
+        statuses = {n.name: {'exit_code': int(p.exit_code) if p.finished else 130,
+                             'signals': [signal.Signals(stop.signal).name] if stop.set else []}
+                    for (n, _f), p in zip(factories, parts)}
     finally:
         for p in parts:
             p.node.destroy_node()
         rclpy.try_shutdown(context=ctx)
-    del timeout
-    return {'nodes': statuses, 'stepper': stepper, 'spin': spin_stats}
+    out = {'nodes': statuses, 'stepper': plan.graph.stepper, 'spin': spin_stats}
+    if stop.set:
+        out['interrupted'] = signal.Signals(stop.signal).name
+    return out
 
 
-def _run_facts(bag: Path, params: dict, wall: float, result: dict) -> dict[str, Any]:
-    from .bagio import bag_counts, needs_reindex
+# -- what the bag says --------------------------------------------------------------------
 
-    facts: dict[str, Any] = {}
-    facts['reindexed'] = needs_reindex(bag)
-    counts = bag_counts(bag)  # re-indexes a bag whose recorder was killed
+def _by_name(arrays: dict, name: str) -> Any:
+    return next((a for t, a in arrays.items() if t.rsplit('/', 1)[-1] == name), None)
+
+
+def _stepper_info(bag: Path, stepper: str, run_id: int) -> dict[str, Any]:
+    """The stepper's run_info parameters (the one of this run if the ids are there)."""
+    from pwa_runtime.topics import RUN_INFO_TOPIC
+
+    from .bagio import iter_messages
+
+    found: dict[str, Any] = {}
+    try:
+        for topic, _type, _t, msg in iter_messages(bag):
+            if topic.rsplit('/', 1)[-1] != RUN_INFO_TOPIC:
+                continue
+            try:
+                info = json.loads(msg.data)
+            except (ValueError, AttributeError):
+                continue
+            p = info.get('parameters') if isinstance(info, dict) else None
+            if info.get('node') != stepper or not isinstance(p, dict):
+                continue
+            if p.get('run_id') in (None, 0, run_id) or not found:
+                found = p
+    except Exception:   # an unreadable bag: completion says why
+        return {}
+    return found
+
+
+def run_facts(bag: Path, plan: RunPlan, wall: float) -> dict[str, Any]:
+    """run.json's account of the run, read back from the bag; ``complete`` and ``reason``
+    from :func:`pwa_runtime.completion.completion` (the one definition)."""
+    from .bagio import bag_counts, needs_reindex, read_arrays
+
+    facts: dict[str, Any] = {'reindexed': needs_reindex(bag)}
+    try:
+        counts = bag_counts(bag)  # re-indexes a bag whose recorder was killed
+        arrays = read_arrays(bag)
+    except Exception as exc:   # noqa: BLE001 -- any unreadable bag is one line in run.json
+        facts.update(messages={}, steps=0, state='UNKNOWN', complete=False,
+                     reason=f'bag unreadable: {type(exc).__name__}: {exc}')
+        return facts
     facts['messages'] = counts
-    steps = 0
-    run_wall = float('nan')
-    status_topic = next((t for t in counts if t.rsplit('/', 1)[-1] == 'run_status'), None)
-    meas_topic = next((t for t in counts if t.rsplit('/', 1)[-1] == 'measurement'), None)
-    if status_topic and counts[status_topic]:
-        from .bagio import read_arrays
-
-        st = read_arrays(bag, [status_topic])[status_topic]
-        steps = int(st['steps'][-1])
-        facts['state'] = ['RUNNING', 'DONE', 'ABORTED'][int(st['state'][-1])]
-        facts['faults'] = int(st['faults'][-1])
-        run_wall = float(st['wall_s'][-1])
-    elif meas_topic:
-        steps = counts[meas_topic]
-        facts['state'] = 'UNKNOWN'
-    dt = next((v['dt'] for v in params.values() if 'dt' in v), 5e-4)
-    facts['steps'] = steps
-    facts['sim_time_s'] = steps * dt
-    facts['wall_time_s'] = run_wall          # step 0 to the end of the run
+    rid = plan.run_id
+    mine = {}
+    for topic, a in arrays.items():
+        if 'run' in a.fields:
+            mine[topic] = a.data[a['run'] == rid]
+        else:
+            mine[topic] = a.data
+    status = _by_name(arrays, 'run_status')
+    rows = []
+    if status is not None:
+        rows = [dict(zip(status.fields, r)) for r in status.data]
+        own = [r for r in rows if r.get('run', rid) == rid]
+        if own:
+            last = own[-1]
+            facts['state'] = {0: 'RUNNING', 1: 'DONE', 2: 'ABORTED'}.get(
+                int(last['state']), 'UNKNOWN')
+            facts['steps'] = int(last['steps'])
+            facts['faults'] = int(last['faults'])
+            facts['wall_time_s'] = float(last['wall_s'])   # step 0 to the end of the run
+    facts.setdefault('state', 'UNKNOWN')
+    facts.setdefault('steps', 0)
+    facts.setdefault('wall_time_s', float('nan'))
+    dt = plan.params[plan.graph.stepper].get('dt', 5e-4)
+    facts['sim_time_s'] = facts['steps'] * dt
     facts['wall_time_total_s'] = wall        # launcher start to end, start-up included
-    facts['real_time_factor'] = steps * dt / run_wall if run_wall > 0 else float('nan')
-    expect = params.get('recorder', {}).get('expect', ['measurement'])
-    facts['complete'] = bool(steps) and all(
-        counts.get(t, 0) >= steps for t in counts if t.rsplit('/', 1)[-1] in expect)
+    run_wall = facts['wall_time_s']
+    facts['real_time_factor'] = facts['sim_time_s'] / run_wall if run_wall > 0 else float('nan')
+    info = _stepper_info(bag, plan.graph.stepper, rid)
+    expected = info.get('steps')
+    facts['expected_steps'] = expected
+    expect = list(plan.graph.expect) or ['measurement']
+    steps_of: dict[str, Any] = {}
+    for name in expect:
+        a = _by_name(arrays, name)
+        if a is not None:
+            steps_of[name] = mine[a.topic][:, a.fields.index('k')].tolist()
+    try:
+        from pwa_runtime.completion import completion
+    except ImportError:
+        facts['complete'] = False
+        facts['reason'] = 'pwa_runtime.completion is not installed: completeness unknown'
+        return facts
+    verdict = completion(rid, expected, rows, steps_of, expect)
+    facts['complete'] = bool(verdict.complete)
+    facts['reason'] = verdict.reason
+    facts['completion'] = verdict.as_dict()
     return facts
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Entry point of ``scenario``."""
-    ap = argparse.ArgumentParser(prog='scenario', description=__doc__.split('\n\n')[0])
-    ap.add_argument('name', choices=sorted(SCENARIO_RUNS), help='scenario')
-    ap.add_argument('--bag', required=True, type=Path, help='bag directory (created)')
-    ap.add_argument('--model', default='full_order', choices=('full_order', 'reduced', 'pwa'))
-    ap.add_argument('--seed', type=int, default=None, help="noise seed (default: the spec's)")
+# -- command line -------------------------------------------------------------------------
+
+def _parse_set(text: str) -> tuple[str, str, Any]:
+    node, sep, rest = text.partition('.')
+    name, sep2, value = rest.partition('=')
+    if not (sep and sep2 and node and name):
+        raise GraphError(f'--set {text!r}: expected NODE.PARAMETER=VALUE')
+    try:
+        return node, name, yaml.safe_load(value)
+    except yaml.YAMLError:
+        raise GraphError(f'--set {text!r}: the value is not a YAML scalar or list') from None
+
+
+def _parse_host(text: str) -> tuple[str, list[str]]:
+    name, sep, prefix = text.partition('=')
+    if not sep or not name:
+        raise GraphError(f'--host {text!r}: expected NAME=PREFIX (e.g. plant=ip netns exec h1)')
+    try:
+        return name, shlex.split(prefix)
+    except ValueError as exc:
+        raise GraphError(f'--host {text!r}: {exc}') from None
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:     # one line, exit 2 (no usage block)
+        self.exit(2, f'error: {message} (scenario --help)\n')
+
+
+def _parser() -> argparse.ArgumentParser:
+    ap = _Parser(prog='scenario', description=__doc__.split('\n\n')[0])
+    ap.add_argument('name', nargs='?', help='built-in scenario (scenario --list)')
+    ap.add_argument('--graph', type=Path, help='graph file to run instead of a built-in')
+    ap.add_argument('--list', action='store_true', help='list the built-in scenarios')
+    ap.add_argument('--bag', type=Path, help='bag directory (created; run files in DIR.run)')
+    ap.add_argument('--model', default=None,
+                    help="the stepper's model (hydraulic: full_order | reduced | pwa; "
+                         'diode: polynomial | pwa)')
+    ap.add_argument('--seed', type=int, default=None, help="noise seed (default: the graph's)")
     ap.add_argument('--composed', action='store_true', help='all nodes in one process')
     ap.add_argument('--t-end', type=float, default=None, help='shorter run [s]')
-    ap.add_argument('--storage', default='mcap', choices=('mcap', 'sqlite3'))
-    ap.add_argument('--supervisor-lag', type=int, default=0, choices=(0, 1),
+    ap.add_argument('--storage', default=None, choices=('mcap', 'sqlite3'))
+    ap.add_argument('--supervisor-lag', type=int, default=None, choices=(0, 1),
                     help='1 = the fast setting: the supervisor runs one step behind the '
                          'controller, 2 instead of 3 inter-process hops per step '
                          '(benchmarks/README.md: its speed-up and its cost at contact)')
-    ap.add_argument('--real-time-factor', type=float, default=0.0,
+    ap.add_argument('--real-time-factor', type=float, default=None,
                     help='pace to the wall clock (0 = as fast as possible)')
-    ap.add_argument('--spin', default='fast', choices=('fast', 'executor'))
-    ap.add_argument('--clock-every', type=int, default=1,
+    ap.add_argument('--spin', default=None, choices=('fast', 'executor'))
+    ap.add_argument('--clock-every', type=int, default=None,
                     help='publish /clock every n-th step (1: every step)')
+    ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
+                    help='set one parameter of one node (YAML value); repeatable')
+    ap.add_argument('--params-file', action='append', default=[], type=Path,
+                    metavar='FILE', help='extra ROS parameter file, applied after the '
+                                         "graph's; repeatable")
+    ap.add_argument('--run-id', type=int, default=None,
+                    help='pin the run id (default: a random one in [1, 2**53 - 1])')
+    ap.add_argument('--domain', type=int, default=None, metavar='N',
+                    help='ROS_DOMAIN_ID of the run (default: a free one, locked for the run)')
+    ap.add_argument('--host', action='append', default=[], metavar='NAME=PREFIX',
+                    help="command prefix for the graph's nodes with host NAME, e.g. "
+                         "--host plant='ip netns exec h1'; repeatable")
     ap.add_argument('--recorder-nice', type=int, default=0, choices=range(20),
                     metavar='0..19',
                     help='niceness of the recorder process (separate processes only; '
                          'benchmarks/README.md: its speed-up on 2 cores)')
     ap.add_argument('--timeout', type=float, default=3600.0, help='wall-clock limit [s]')
+    ap.add_argument('--grace', type=float, default=5.0,
+                    help='seconds each node gets to leave before the next signal')
     ap.add_argument('--echo-logs', action='store_true', help="print the nodes' logs")
-    a = ap.parse_args(argv)
-    run = SCENARIO_RUNS[a.name]
-    bag = a.bag
-    if bag.exists() and any(bag.iterdir()):
-        print(f'error: --bag {bag} exists and is not empty', file=sys.stderr)
-        return 2
+    return ap
+
+
+def _load(a: argparse.Namespace) -> Graph:
+    if a.graph is not None and a.name is not None:
+        raise GraphError('give a scenario NAME or --graph FILE, not both')
+    if a.graph is None and a.name is None:
+        raise GraphError('give a scenario NAME (scenario --list) or --graph FILE')
+    return load_graph(a.graph if a.graph is not None else shipped_graph(a.name))
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``scenario``."""
+    a = _parser().parse_args(argv)
+    if a.list:
+        for name in list_shipped_graphs():
+            g = load_graph(shipped_graph(name))
+            print(f'{name:16s} {g.description}')
+        return 0
     try:
-        params = run.parameters(model=a.model, seed=a.seed, t_end=a.t_end,
-                                supervisor_lag=a.supervisor_lag,
-                                real_time_factor=a.real_time_factor, storage=a.storage,
-                                spin=a.spin, clock_every=a.clock_every)
-        if 'recorder' in params:
-            params['recorder'].setdefault('expect', recorder_expect(run))
-        check_parameters(params)
-    except ValueError as exc:
+        graph = _load(a)
+        if a.bag is None:
+            raise GraphError('--bag DIR is required')
+        bag = a.bag
+        rdir = run_dir_of(bag)
+        for d, what in ((bag, '--bag'), (rdir, 'the run directory')):
+            if d.exists() and (not d.is_dir() or any(d.iterdir())):
+                raise GraphError(f'{what} {d} exists and is not empty')
+        options = {'model': a.model, 'seed': a.seed, 't_end': a.t_end,
+                   'real_time_factor': a.real_time_factor, 'clock_every': a.clock_every,
+                   'supervisor_lag': a.supervisor_lag, 'storage': a.storage, 'spin': a.spin}
+        hosts = dict(_parse_host(h) for h in a.host)
+        if a.composed and hosts:
+            raise GraphError('--composed runs every node in this process: no --host')
+        plan = plan_run(graph, options, [_parse_set(s) for s in a.set], a.params_file,
+                        a.run_id, hosts)
+        if not a.composed:
+            for n in graph.nodes:
+                find_executable(n.package, n.executable)
+        domain, lock_fd = hold_domain(a.domain)
+    except (GraphError, DomainBusy, FileNotFoundError) as exc:
         print(f'error: {exc}', file=sys.stderr)
         return 2
-    # the bag is DIR itself; logs, parameters and run.json go next to it into DIR too,
-    # written after the recorder created DIR (rosbags refuses an existing directory)
-    work = bag.parent / f'.{bag.name}.launch'
-    if work.exists():
-        shutil.rmtree(work)
-    work.mkdir(parents=True)
+    try:
+        return _run(a, plan, bag, rdir, domain)
+    finally:
+        os.close(lock_fd)
+
+
+def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: int) -> int:
+    graph = plan.graph
     if bag.exists():
-        bag.rmdir()
-    params_file = write_params_file(params, work / 'params.yaml')
-    print(f'scenario {a.name}: {"composed" if a.composed else "processes"}, model {a.model}, '
-          f'bag {bag}', file=sys.stderr)
+        bag.rmdir()   # rosbags refuses an existing directory
+    if rdir.exists():
+        rdir.rmdir()
+    rdir.mkdir(parents=True)
+    params_file = write_params_file(plan.params, rdir / 'params.yaml')
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    if not plan.hosts:
+        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    where = 'composed' if a.composed else 'processes'
+    print(f'scenario {graph.name}: {where}, run id {plan.run_id}, ROS_DOMAIN_ID={domain}, '
+          f'bag {bag}, run files {rdir}', file=sys.stderr)
     wall = time.monotonic()
-    if a.composed:
-        result = run_composed(run, params_file, bag, a.timeout)
-    else:
-        result = run_processes(run, params_file, bag, work, a.timeout, echo=a.echo_logs,
-                               recorder_nice=a.recorder_nice)
+    interrupt = _Interrupt().install()
+    try:
+        if a.composed:
+            saved = {k: os.environ.get(k) for k in ('ROS_DOMAIN_ID',
+                                                    'ROS_AUTOMATIC_DISCOVERY_RANGE')}
+            os.environ.update({k: env[k] for k in saved if k in env})
+            try:
+                interrupt.restore()   # the composed spin loop has its own stop flag
+                result = run_composed(plan, params_file, bag, domain)
+            except GraphError as exc:
+                print(f'error: {exc}', file=sys.stderr)
+                return 2
+            finally:
+                for k, v in saved.items():
+                    if v is None:
+                        os.environ.pop(k, None)
+                    else:
+                        os.environ[k] = v
+        else:
+            result = run_processes(plan, params_file, bag, rdir, a.timeout, grace=a.grace,
+                                   echo=a.echo_logs, recorder_nice=a.recorder_nice,
+                                   env=env, interrupt=interrupt)
+            if interrupt.name:
+                result['interrupted'] = interrupt.name
+    except FileNotFoundError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
+    finally:
+        interrupt.restore()
     wall = time.monotonic() - wall
-    if not bag.exists():
-        print(f'error: no bag was written to {bag}; logs in {work}', file=sys.stderr)
-        return 1
-    facts = _run_facts(bag, params, wall, result)
-    for f in work.iterdir():
-        shutil.move(str(f), str(bag / f.name))
-    work.rmdir()
-    report = {'scenario': a.name, 'model': a.model, 'composed': a.composed,
-              'recorder_nice': 0 if a.composed else a.recorder_nice,
-              'seed': params.get('hydraulic_plant', {}).get('seed'), **facts,
-              'nodes': result['nodes']}
+    report: dict[str, Any] = {
+        'scenario': graph.name, 'graph': str(graph.path) if graph.path else None,
+        'run_id': plan.run_id, 'ros_domain_id': domain, 'composed': a.composed,
+        'hosts': {h: shlex.join(p) for h, p in plan.hosts.items()},
+        'recorder_nice': 0 if a.composed else a.recorder_nice,
+        'model': plan.params[graph.stepper].get('model'),
+        'seed': plan.params[graph.stepper].get('seed'),
+        'interrupted': result.get('interrupted')}
+    if bag.exists():
+        report.update(run_facts(bag, plan, wall))
+    else:
+        report.update(complete=False, reason=f'no bag was written to {bag}', steps=0,
+                      state='UNKNOWN', wall_time_total_s=wall)
+    if report['interrupted']:
+        report['complete'] = False
+        report['reason'] = f'interrupted by {report["interrupted"]}: {report["reason"]}'
+    report['nodes'] = result['nodes']
     if 'spin' in result:
         report['spin'] = result['spin']
     from .analyze import _nan_to_none
 
-    (bag / 'run.json').write_text(json.dumps(_nan_to_none(report), indent=2, sort_keys=True,
-                                             allow_nan=False))
+    (rdir / 'run.json').write_text(json.dumps(_nan_to_none(report), indent=2, sort_keys=True,
+                                              allow_nan=False))
     codes = {n: s['exit_code'] for n, s in result['nodes'].items()}
-    print(f'{facts["steps"]} steps ({facts.get("state")}), real-time factor '
-          f'{facts["real_time_factor"]:.3f}, exit codes {codes}', file=sys.stderr)
-    ok = facts.get('state') == 'DONE' and all(c == 0 for c in codes.values())
-    return 0 if ok else 1
+    rtf = report.get('real_time_factor', float('nan'))
+    print(f'{report["steps"]} steps ({report["state"]}), complete {report["complete"]} '
+          f'({report["reason"]}), real-time factor {rtf:.3f}, exit codes {codes}',
+          file=sys.stderr)
+    if not bag.exists():
+        print(f'error: no bag was written to {bag}; logs in {rdir}', file=sys.stderr)
+        return 1
+    ok = report['state'] == 'DONE' and all(c == 0 for c in codes.values())
+    return 0 if ok and not report['interrupted'] else 1
 
 
 if __name__ == '__main__':

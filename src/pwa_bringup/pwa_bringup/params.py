@@ -4,11 +4,21 @@ The mechanism itself is :mod:`pwa_runtime.params` (at the bottom of the import g
 every node can use it); this module collects the tables of all nodes and generates:
 
 * ``src/<pkg>/config/<node>.yaml`` -- each node's defaults (``--params-file`` ready);
-* ``src/pwa_bringup/config/<scenario>.yaml`` -- the per-node parameters of each scenario,
-  derived from ``mode_switch.scenarios.SCENARIOS``
-  (:func:`pwa_bringup.launcher.scenario_parameters`);
+* for every built-in scenario (:func:`builtin_graphs`: the hydraulic ones from
+  ``mode_switch.scenarios.SCENARIOS`` via :func:`pwa_bringup.launcher.scenario_parameters`,
+  the diode runs from ``diode_circuit.scenarios``):
+  ``src/pwa_bringup/config/<scenario>.yaml`` (its parameter file),
+  ``src/pwa_bringup/graphs/<scenario>.yaml`` (its graph file, what ``scenario NAME`` runs)
+  and ``src/pwa_bringup/launch/<scenario>.launch.py`` (the same graph for ``ros2 launch``);
 * ``docs/parameters.md`` and ``docs/topics.md`` -- the tables, also copied into README.md
   between its ``<!-- generated:topics:begin/end -->`` and ``generated:parameters`` markers.
+
+Parameter files have ``/**/<node>:`` sections, so they still apply to a node started in a
+namespace (``-r __ns:=/rig1``), and one ``/**:`` section for the values every node of the
+graph shares: ``use_sim_time`` and each parameter that every node of the graph declares
+with one value (``spin``). ``dt`` stays in the node sections: the recorder declares no
+``dt``, and a value in ``/**`` that a node does not declare is an undeclared override for it
+(ignored by rclpy, an unknown name to a strict check).
 
 ``python -m pwa_bringup.params --write [ROOT]`` regenerates them; ``--check`` exits 1 if one is
 stale (the test suite runs the check).
@@ -19,10 +29,11 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import Any
 
 import yaml
 
-__all__ = ['TABLES', 'generated_files', 'main', 'parameters_markdown', 'tables',
+__all__ = ['TABLES', 'builtin_graphs', 'generated_files', 'main', 'parameters_markdown', 'tables',
            'topics_markdown']
 
 #: node name -> (package, module with PARAMS)
@@ -95,26 +106,90 @@ def _readme_with(readme: str, section: str, body: str) -> str:
     return readme[:i + len(begin)] + '\n' + '\n'.join(lines).rstrip() + '\n' + readme[j:]
 
 
-def _dump(doc: dict) -> str:
-    return _HEADER + yaml.safe_dump(doc, sort_keys=True, default_flow_style=None, width=100)
+def _dump(doc: dict, sort_keys: bool = True) -> str:
+    return _HEADER + yaml.safe_dump(doc, sort_keys=sort_keys, default_flow_style=None,
+                                    width=100)
+
+
+GRAPH_SOURCE = {
+    'hydraulic': 'mode_switch.scenarios.SCENARIOS[{name!r}] via '
+                 'pwa_bringup.launcher.scenario_parameters',
+    'diode': 'diode_circuit.scenarios.DIODE_SCENARIOS[{name!r}] via '
+             'diode_circuit.scenarios.scenario_parameters',
+}
+HYDRAULIC_SCENARIOS = ('paper-d-003', 'paper-d-007', 'e41', 'e42')
+
+
+def _shared(params: dict[str, dict[str, Any]]) -> dict[str, Any]:
+    """The ``/**`` values: use_sim_time, and every parameter that every node of the graph
+    declares (in its table) with the same value here."""
+    tabs = tables()
+    declared = [set(tabs[n].names) if n in tabs else set() for n in params]
+    common = set.intersection(*declared) if declared else set()
+    shared: dict[str, Any] = {'use_sim_time': True}   # every lockstep node runs on /clock
+    for name in sorted(common):
+        values = [v.get(name, _MISSING) for v in params.values()]
+        if values[0] is not _MISSING and all(v == values[0] for v in values):
+            shared[name] = values[0]
+    return shared
+
+
+_MISSING = object()
+
+
+def builtin_graphs() -> dict[str, tuple[Any, dict[str, dict[str, Any]], dict[str, Any]]]:
+    """name -> (Graph, per-node parameters, shared ``/**`` values) of every built-in scenario.
+
+    The graph refers to its parameter file ``$(find-pkg-share pwa_bringup)/config/NAME.yaml``;
+    the recorder's ``expect`` (the lockstep topics of the graph) is in that file too.
+    """
+    from diode_circuit.scenarios import DIODE_SCENARIOS, scenario_nodes
+    from diode_circuit.scenarios import scenario_parameters as diode_parameters
+    from mode_switch.scenarios import get_spec
+
+    from .graph import Graph, GraphNode
+    from .launcher import NODES, recorder_expect, scenario_parameters
+
+    runs = [(n, NODES, scenario_parameters(n), get_spec(n).description, 'hydraulic')
+            for n in HYDRAULIC_SCENARIOS]
+    runs += [(n, scenario_nodes(n), diode_parameters(n), DIODE_SCENARIOS[n].description,
+              'diode') for n in DIODE_SCENARIOS]
+    out = {}
+    for name, nodes, params, description, kind in runs:
+        exes = {e for _p, e, _n in nodes}
+        expect = recorder_expect(exes)
+        params = {node: dict(params[node]) for _p, _e, node in nodes}
+        params['recorder']['expect'] = expect
+        shared = _shared(params)
+        own = {n: {k: v for k, v in p.items() if k not in shared} for n, p in params.items()}
+        graph = Graph(name, tuple(GraphNode(node, pkg, exe) for pkg, exe, node in nodes),
+                      stepper=nodes[-1][2], expect=tuple(expect), recorder='recorder',
+                      parameter_files=(f'$(find-pkg-share pwa_bringup)/config/{name}.yaml',),
+                      description=description,
+                      source=GRAPH_SOURCE[kind].format(name=name)
+                      + ' (generated by `python -m pwa_bringup.params --write`)')
+        out[name] = (graph, own, shared)
+    return out
 
 
 def generated_files(root: Path) -> dict[Path, str]:
     """Path -> content of every generated file under the repository ``root``."""
-    from .launcher import SCENARIO_RUNS
+    from .graph import graph_doc, params_file_doc
+    from .launchgen import launch_file_text
 
     out: dict[Path, str] = {}
     for node in _CONFIG_NODES:
         pkg = TABLES[node][0]
         t = tables()[node]
         out[root / 'src' / pkg / 'config' / f'{node}.yaml'] = _dump(
-            {node: {'ros__parameters': t.defaults()}})
-    for name, run in SCENARIO_RUNS.items():
-        if not name.startswith(('paper-d', 'e4')):
-            continue   # other packages' runs ship their own files
-        params = run.parameters()
-        out[root / 'src' / 'pwa_bringup' / 'config' / f'{name}.yaml'] = _dump(
-            {node: {'ros__parameters': v} for node, v in params.items()})
+            params_file_doc({node: t.defaults()}))
+    share = root / 'src' / 'pwa_bringup'
+    for name, (graph, own, shared) in builtin_graphs().items():
+        out[share / 'config' / f'{name}.yaml'] = _dump(params_file_doc(own, shared))
+        out[share / 'graphs' / f'{name}.yaml'] = _dump(graph_doc(graph), sort_keys=False)
+        out[share / 'launch' / f'{name}.launch.py'] = launch_file_text(
+            graph, f'# Generated by `python -m pwa_bringup.params --write` from '
+                   f'graphs/{name}.yaml; do not edit.')
     params_md, topics_md = parameters_markdown(), topics_markdown()
     out[root / 'docs' / 'parameters.md'] = params_md
     out[root / 'docs' / 'topics.md'] = topics_md
@@ -143,6 +218,11 @@ def main(argv: list[str] | None = None) -> int:
             print(f'wrote {path}')
         else:
             stale.append(str(path))
+    files = generated_files(a.root)
+    for sub, pattern in (('graphs', '*.yaml'), ('launch', '*.launch.py')):
+        for extra in sorted((a.root / 'src' / 'pwa_bringup' / sub).glob(pattern)):
+            if extra not in files:
+                stale.append(f'{extra} (not generated: a built-in is a generated graph file)')
     if stale:
         print('stale (run python -m pwa_bringup.params --write):\n  ' + '\n  '.join(stale),
               file=sys.stderr)
