@@ -70,10 +70,12 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
     wall = time.monotonic() - wall
     if p.returncode != 0:
         raise RuntimeError(f'scenario failed ({p.returncode}): {p.stderr[-2000:]}')
-    run = json.loads((bag / 'run.json').read_text())
+    from pwa_bringup.launcher import run_dir_of
+
+    run = json.loads((run_dir_of(bag) / 'run.json').read_text())
     run['launcher_wall_s'] = wall
     nodes = {}
-    for log in bag.glob('*.log'):
+    for log in run_dir_of(bag).glob('*.log'):
         for m in _SPIN.finditer(log.read_text()):
             node, _mode, total, wait, take, cbs, exe, msgs, cpu, cpu_main = m.groups()
             nodes[node] = dict(total=float(total), wait=float(wait), take=float(take),

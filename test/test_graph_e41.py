@@ -24,7 +24,12 @@ import pytest
 
 from pwa_bringup.analyze import analyze_bag, joined_series
 from pwa_bringup.bagio import needs_reindex, read_arrays
-from pwa_bringup.launcher import find_executable, scenario_parameters, write_params_file
+from pwa_bringup.launcher import (
+    find_executable,
+    run_dir_of,
+    scenario_parameters,
+    write_params_file,
+)
 from pwa_runtime.testing import isolated_ros_domain
 
 
@@ -45,7 +50,7 @@ def test_e41_through_the_graph_equals_the_in_process_run(tmp_path):
         proc = subprocess.run([scenario, 'e41', '--bag', str(bag)], capture_output=True,
                               text=True, timeout=600, env=os.environ.copy())
     assert proc.returncode == 0, proc.stderr[-3000:]
-    run = json.loads((bag / 'run.json').read_text())
+    run = json.loads((run_dir_of(bag) / 'run.json').read_text())
     steps = 26000   # 13 s at 2 kHz
     assert run['steps'] == steps and run['state'] == 'DONE' and run['complete']
     assert all(n['exit_code'] == 0 for n in run['nodes'].values()), run['nodes']

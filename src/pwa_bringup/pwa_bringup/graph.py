@@ -358,7 +358,8 @@ def _flatten(values: Mapping[str, Any], prefix: str = '') -> dict[str, Any]:
 
 @dataclass
 class Resolved:
-    """One node's parameters and, per name, whether only wildcard sections set it."""
+    """One node's parameters and the names last set by a section for any node name
+    (``/**``, ``/ns/*``), which reach a node only if it declares them."""
 
     values: dict[str, Any] = field(default_factory=dict)
     wildcard: set[str] = field(default_factory=set)
@@ -386,6 +387,7 @@ def resolve_parameters(graph: Graph, extra_files: Iterable[Path] = ()) -> dict[s
             cache[path] = read_params_file(path)
         for key, values in cache[path]:
             hit = [n for n in targets if key_matches(key, n.fqn)]
+            any_name = '*' in key.rstrip('/').rsplit('/', 1)[-1]   # /**, /ns/*: any node
             if not hit:
                 names = [f'/**/{n.name}' for n in targets]
                 raise GraphError(f'parameter file {path}: section {key!r} matches no node '
@@ -393,7 +395,7 @@ def resolve_parameters(graph: Graph, extra_files: Iterable[Path] = ()) -> dict[s
                                  f'{_nearest(key, names)}')
             for n in hit:
                 for name, value in values.items():
-                    out[n.name].set(name, value, '*' in key)
+                    out[n.name].set(name, value, any_name)
 
     files = [resolve_path(f, base) for f in graph.parameter_files]
     for f in files:

@@ -1,15 +1,17 @@
-"""The scenario launcher: node parameters equal the scenario factories, configs are current,
-a short composed run leaves a complete bag and run.json."""
+"""The scenario launcher: node parameters equal the scenario factories, generated files are
+current, run ids and domains, one-line errors, short composed runs of a shipped and a user
+graph leave a complete bag and run.json beside it."""
 
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from pwa_bringup.launcher import SCENARIO_RUNS, check_parameters, main, scenario_parameters
+from pwa_bringup.launcher import check_parameters, main, scenario_parameters
 
 ROOT = Path(__file__).resolve().parents[3]
 HYDRAULIC = ('paper-d-003', 'paper-d-007', 'e41', 'e42')
@@ -57,32 +59,173 @@ def test_generated_configs_and_docs_are_current():
         'run: python -m pwa_bringup.params --write'
 
 
-def test_every_registered_run_has_checked_parameters_and_a_recorder_gate():
-    from pwa_bringup.launcher import recorder_expect
+def test_run_ids_are_drawn_in_range_and_differ():
+    import random
 
-    assert set(HYDRAULIC) <= set(SCENARIO_RUNS)
-    for name, run in SCENARIO_RUNS.items():
-        params = run.parameters()
-        assert run.nodes[-1][2] in params, name          # the stepper starts last
-        params['recorder']['expect'] = recorder_expect(run)
-        check_parameters(params)
-        exes = {e for _p, e, _n in run.nodes}
-        assert ('setpoint' in params['recorder']['expect']) == ('supervisor' in exes)
+    from pwa_bringup.launcher import RUN_ID_MAX, draw_run_id
+
+    assert RUN_ID_MAX == 2**53 - 1 == int(float(RUN_ID_MAX))   # exact as float64
+    ids = [draw_run_id() for _ in range(1000)]
+    assert all(1 <= i <= RUN_ID_MAX for i in ids) and len(set(ids)) == 1000
+    rng = random.Random(3)
+    assert draw_run_id(rng) == random.Random(3).randrange(RUN_ID_MAX) + 1
+    # bounds: a generator that returns its extremes gives 1 and 2**53 - 1
+    assert draw_run_id(type('R', (), {'randrange': lambda self, n: 0})()) == 1
+    assert draw_run_id(type('R', (), {'randrange': lambda self, n: n - 1})()) == RUN_ID_MAX
+
+
+def test_node_command_carries_run_id_name_remaps_and_host_prefix(tmp_path, monkeypatch):
+    from pwa_bringup import launcher
+    from pwa_bringup.graph import graph_doc, graph_from_doc, load_graph, shipped_graph
+    from pwa_bringup.launcher import node_command, plan_run
+
+    monkeypatch.setattr(launcher, 'find_executable', lambda pkg, exe: f'/opt/{pkg}/{exe}')
+    doc = graph_doc(load_graph(shipped_graph('e41')))
+    doc['nodes'][3].update(host='plant', remaps={'command': '/rig1/command'})
+    g = graph_from_doc(doc, 'G', shipped_graph('e41'))
+    plan = plan_run(g, run_id=987654321, hosts={'plant': ['ip', 'netns', 'exec', 'h1']})
+    env = {'ROS_DOMAIN_ID': '42', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'SUBNET'}
+    p = tmp_path / 'params.yaml'
+    rec = node_command(plan, 'recorder', p, tmp_path / 'bag', env)
+    assert rec == ['/opt/pwa_bringup/recorder', '--ros-args', '-r', '__node:=recorder',
+                   '--params-file', str(p), '-p', 'run_id:=987654321',
+                   '-p', f'bag:={tmp_path / "bag"}']
+    plant = node_command(plan, 'hydraulic_plant', p, tmp_path / 'bag', env)
+    assert plant == ['ip', 'netns', 'exec', 'h1', 'env', 'ROS_DOMAIN_ID=42',
+                     'ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET', '/opt/pwa_plant/hydraulic_plant',
+                     '--ros-args', '-r', '__node:=hydraulic_plant', '--params-file', str(p),
+                     '-p', 'run_id:=987654321', '-r', 'command:=/rig1/command']
+
+
+def test_domains_are_held_one_run_each():
+    from pwa_bringup.launcher import DomainBusy, hold_domain
+
+    a, fa = hold_domain()
+    try:
+        b, fb = hold_domain()
+        try:
+            assert a != b and 1 <= a <= 100 and 1 <= b <= 100
+            with pytest.raises(DomainBusy, match=f'ROS domain {a} is in use by another run'):
+                hold_domain(a)
+        finally:
+            os.close(fb)
+    finally:
+        os.close(fa)
+    c, fc = hold_domain(a)          # released: free again
+    os.close(fc)
+    assert c == a
+
+
+def _one_error_line(capsys):
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith('error: '), err
+    assert 'Traceback' not in err
+    return lines[0]
+
+
+@pytest.mark.parametrize('argv, message', [
+    (['e43', '--bag', '{tmp}/b'], "unknown scenario 'e43'"),
+    (['--graph', '{tmp}/none.yaml', '--bag', '{tmp}/b'], 'does not exist'),
+    (['--graph', '{tmp}/broken.yaml', '--bag', '{tmp}/b'], 'not valid YAML at line'),
+    (['e41', '--bag', '{tmp}/b', '--params-file', '{tmp}/broken.yaml'], 'not valid YAML'),
+    (['e41', '--bag', '{tmp}/b', '--params-file', '{tmp}/typo.yaml'],
+     "section '/**/controler' matches no node of graph 'e41'"),
+    (['e41', '--bag', '{tmp}/full'], 'exists and is not empty'),
+    (['e41', '--bag', '{tmp}/b', '--t-end', '-1'], "'t_end'"),
+    (['e41', '--bag', '{tmp}/b', '--set', 'controller.u_mx=0.5'],
+     "unknown parameter 'u_mx'"),
+    (['e41', '--bag', '{tmp}/b', '--model', 'polynomial'], "'model'"),
+    (['e41', '--bag', '{tmp}/b', '--host', 'plant'], 'expected NAME=PREFIX'),
+    (['e41', '--bag', '{tmp}/b', '--seed', 'x'], "invalid int value: 'x'"),
+    (['e41', '--bag', '{tmp}/b', '--composed', '--domain', '{busy}'],
+     'is in use by another run'),
+    (['e41'], '--bag DIR is required'),
+    ([], 'give a scenario NAME'),
+])
+def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys, argv, message):
+    from pwa_bringup.launcher import hold_domain
+
+    (tmp_path / 'broken.yaml').write_text('a: [1,\n')
+    (tmp_path / 'typo.yaml').write_text('/**/controler:\n  ros__parameters: {u_max: 0.5}\n')
+    (tmp_path / 'full').mkdir()
+    (tmp_path / 'full' / 'x').write_text('')
+    busy, fd = hold_domain()
+    try:
+        argv = [a.format(tmp=tmp_path, busy=busy) for a in argv]
+        try:
+            code = main(argv)
+        except SystemExit as exc:    # argparse's own errors, also one line
+            code = exc.code
+    finally:
+        os.close(fd)
+    assert code == 2
+    assert message in _one_error_line(capsys)
+    assert not (tmp_path / 'b').exists() and not (tmp_path / 'b.run').exists()
+
+
+def test_list_names_every_shipped_graph(capsys):
+    from pwa_bringup.graph import list_shipped_graphs
+
+    assert main(['--list']) == 0
+    out = capsys.readouterr().out.splitlines()
+    assert [ln.split()[0] for ln in out] == list_shipped_graphs()
+    assert any(ln.startswith('e41 ') and 'hard stop' in ln for ln in out)
+
+
+def _run_json(bag: Path) -> dict:
+    from pwa_bringup.launcher import run_dir_of
+
+    return json.loads((run_dir_of(bag) / 'run.json').read_text())
 
 
 def test_short_composed_run_writes_a_complete_bag_and_run_json(tmp_path):
-    from pwa_runtime.testing import isolated_ros_domain
+    from pwa_bringup.bagio import read_arrays
+    from pwa_bringup.launcher import run_dir_of
 
     bag = tmp_path / 'bag'
-    with isolated_ros_domain():
-        code = main(['e41', '--bag', str(bag), '--composed', '--t-end', '0.05'])
+    code = main(['e41', '--bag', str(bag), '--composed', '--t-end', '0.05', '--run-id', '77'])
     assert code == 0
-    run = json.loads((bag / 'run.json').read_text())
-    assert run['steps'] == 100 and run['complete'] and run['state'] == 'DONE'
+    run = _run_json(bag)
+    assert run_dir_of(bag) == tmp_path / 'bag.run' and not (bag / 'run.json').exists()
+    assert run['run_id'] == 77 and 1 <= run['ros_domain_id'] <= 100
+    assert run['steps'] == 100 and run['state'] == 'DONE' and run['expected_steps'] == 100
+    assert run['complete'], run['reason']
+    assert run['completion']['topics']['command']['present'] == 100
     assert run['messages']['/measurement'] == 100 and run['messages']['/command'] == 100
     assert all(n['exit_code'] == 0 for n in run['nodes'].values())
     assert run['real_time_factor'] > 0
+    for topic in ('/measurement', '/setpoint', '/command', '/run_status'):
+        a = read_arrays(bag, [topic])[topic]
+        assert set(a['run']) == {77.0}, topic
     assert main(['e41', '--bag', str(bag), '--composed']) == 2   # refuses a non-empty DIR
+
+
+def test_a_user_graph_with_renamed_nodes_runs_composed(tmp_path):
+    """Any graph: the diode loop with its nodes renamed, its own parameter file, the
+    recorder's expected topics from the graph."""
+    import yaml
+
+    (tmp_path / 'p.yaml').write_text(yaml.safe_dump({
+        '/**': {'ros__parameters': {'use_sim_time': True}},
+        '/**/rig': {'ros__parameters': {'circuit': 'V.3', 'source': 'command', 't_end': 0.02,
+                                        'min_subscribers': 2, 'reference': 0.2}},
+        '/**/ctl': {'ros__parameters': {
+            'law': 'state_feedback', 'state_fields': ['x1', 'x2'], 'output_field': 'x1',
+            'reference_field': 'r', 'gains': [10.0, 5.0], 'ki': 30000.0, 'ff': 0.0,
+            'u_min': -1000.0, 'u_max': 1000.0, 'with_setpoint': False}}}))
+    (tmp_path / 'g.yaml').write_text(yaml.safe_dump({
+        'format': 1, 'name': 'mine', 'stepper': 'rig', 'expect': ['measurement', 'command'],
+        'parameter_files': ['p.yaml'],
+        'nodes': [{'name': 'rec', 'package': 'pwa_bringup', 'executable': 'recorder'},
+                  {'name': 'ctl', 'package': 'pwa_controller', 'executable': 'controller'},
+                  {'name': 'rig', 'package': 'diode_circuit', 'executable': 'diode_rig'}]}))
+    bag = tmp_path / 'bag'
+    assert main(['--graph', str(tmp_path / 'g.yaml'), '--bag', str(bag), '--composed']) == 0
+    run = _run_json(bag)
+    assert run['scenario'] == 'mine' and run['steps'] == 40 and run['complete'], run['reason']
+    assert set(run['nodes']) == {'rec', 'ctl', 'rig'}
+    assert run['messages']['/command'] == 40
 
 
 def test_recorder_niceness_out_of_range_is_refused(tmp_path, capsys):
@@ -90,9 +233,10 @@ def test_recorder_niceness_out_of_range_is_refused(tmp_path, capsys):
         main(['e41', '--bag', str(tmp_path / 'bag'), '--recorder-nice', '20'])
     assert exc.value.code == 2
     assert '--recorder-nice' in capsys.readouterr().err
-    from pwa_bringup.launcher import run_processes
+    from pwa_bringup.graph import load_graph, shipped_graph
+    from pwa_bringup.launcher import plan_run, run_processes
 
     with pytest.raises(ValueError, match='recorder_nice'):
-        run_processes(SCENARIO_RUNS['e41'], tmp_path / 'p.yaml', tmp_path / 'bag', tmp_path,
-                      timeout=1.0, recorder_nice=-1)
+        run_processes(plan_run(load_graph(shipped_graph('e41'))), tmp_path / 'p.yaml',
+                      tmp_path / 'bag', tmp_path, timeout=1.0, recorder_nice=-1)
     assert not (tmp_path / 'bag').exists()
