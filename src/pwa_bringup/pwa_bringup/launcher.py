@@ -481,23 +481,26 @@ def _by_name(arrays: dict, name: str) -> Any:
     return next((a for t, a in arrays.items() if t.rsplit('/', 1)[-1] == name), None)
 
 
-def _stepper_info(bag: Path, stepper: str, run_id: int) -> dict[str, Any]:
+def _stepper_info(bag: Path, topics: list[str], stepper: str, run_id: int) -> dict[str, Any]:
     """The stepper's run_info parameters (the one of this run if the ids are there)."""
     from pwa_runtime.topics import RUN_INFO_TOPIC
 
     from .bagio import iter_messages
 
     found: dict[str, Any] = {}
+    info_topics = [t for t in topics if t.rsplit('/', 1)[-1] == RUN_INFO_TOPIC]
+    if not info_topics:
+        return found
     try:
-        for topic, _type, _t, msg in iter_messages(bag):
-            if topic.rsplit('/', 1)[-1] != RUN_INFO_TOPIC:
-                continue
+        for _topic, _type, _t, msg in iter_messages(bag, info_topics):
             try:
                 info = json.loads(msg.data)
             except (ValueError, AttributeError):
                 continue
-            p = info.get('parameters') if isinstance(info, dict) else None
-            if info.get('node') != stepper or not isinstance(p, dict):
+            if not isinstance(info, dict) or info.get('node') != stepper:
+                continue
+            p = info.get('parameters')
+            if not isinstance(p, dict):
                 continue
             if p.get('run_id') in (None, 0, run_id) or not found:
                 found = p
@@ -547,7 +550,7 @@ def run_facts(bag: Path, plan: RunPlan, wall: float) -> dict[str, Any]:
     facts['wall_time_total_s'] = wall        # launcher start to end, start-up included
     run_wall = facts['wall_time_s']
     facts['real_time_factor'] = facts['sim_time_s'] / run_wall if run_wall > 0 else float('nan')
-    info = _stepper_info(bag, plan.graph.stepper, rid)
+    info = _stepper_info(bag, list(counts), plan.graph.stepper, rid)
     expected = info.get('steps')
     facts['expected_steps'] = expected
     expect = list(plan.graph.expect) or ['measurement']
