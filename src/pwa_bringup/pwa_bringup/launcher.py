@@ -502,7 +502,7 @@ def _stepper_info(bag: Path, topics: list[str], stepper: str, run_id: int) -> di
             p = info.get('parameters')
             if not isinstance(p, dict):
                 continue
-            if p.get('run_id') in (None, 0, run_id) or not found:
+            if info.get('run_id', p.get('run_id')) in (None, 0, run_id) or not found:
                 found = p
     except Exception:   # an unreadable bag: completion says why
         return {}
