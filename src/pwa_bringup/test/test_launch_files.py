@@ -87,6 +87,7 @@ def test_a_user_graph_with_files_remaps_and_inline_values(tmp_path):
     import yaml
 
     from pwa_bringup.launchgen import launch_file_text
+    from pwa_bringup.launchgen import main as launchgen_main
 
     (tmp_path / 'own.yaml').write_text('/**/ctl:\n  ros__parameters: {u_max: 0.5}\n')
     doc = {'format': 1, 'name': 'mine', 'stepper': 'rig', 'recorder': 'rec',
@@ -99,7 +100,8 @@ def test_a_user_graph_with_files_remaps_and_inline_values(tmp_path):
     (tmp_path / 'g.yaml').write_text(yaml.safe_dump(doc))
     graph = load_graph(tmp_path / 'g.yaml')
     out = tmp_path / 'mine.launch.py'
-    out.write_text(launch_file_text(graph))
+    assert launchgen_main([str(tmp_path / 'g.yaml'), '-o', str(out)]) == 0
+    assert out.read_text().split('\n', 1)[1] == launch_file_text(graph)
     files, nodes, order, stepper_var = _parse(out)
     assert files == [] and order == ['node_rec', 'node_ctl', 'node_rig']
     assert stepper_var == 'node_rig' and nodes['node_rec']['bag'] is not None
@@ -108,3 +110,12 @@ def test_a_user_graph_with_files_remaps_and_inline_values(tmp_path):
     assert ctl['inline'] == {'ki': 1.5, 'law': 'x'}
     assert ctl['remaps'] == [('command', '/rig1/command')]
     compile(out.read_text(), str(out), 'exec')
+
+
+def test_launchgen_refuses_a_bad_graph_in_one_line(tmp_path, capsys):
+    from pwa_bringup.launchgen import main as launchgen_main
+
+    (tmp_path / 'g.yaml').write_text('format: 1\nnodes: []\n')
+    assert launchgen_main([str(tmp_path / 'g.yaml')]) == 2
+    err = capsys.readouterr().err
+    assert err.count('\n') == 1 and "'nodes' must be a non-empty list" in err
