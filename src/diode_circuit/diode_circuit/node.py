@@ -3,11 +3,12 @@
 Topics (relative names; protocol in :mod:`pwa_runtime.topics`, fields in
 :mod:`diode_circuit.topics`):
 
-* ``measurement`` (output) [std_msgs/msg/Float64MultiArray] — ``k, t, x1, x2, r, u_src``
+* ``measurement`` (output) [std_msgs/msg/Float64MultiArray] — ``k, t, run, x1, x2, r, u_src``
 * ``/clock`` (output) [rosgraph_msgs/msg/Clock] — simulated time of each step
 * ``run_status`` (output) — end-of-run signal (DONE / ABORTED)
 * ``run_info`` (output) [std_msgs/msg/String] — this node's parameters, once
-* ``command`` (input, ``source: command``) — the controller's ``k, t, u`` [V]
+* ``command`` (input, ``source: command``) — the controller's command, ``u`` [V]
+  (:data:`diode_circuit.topics.COMMAND`)
 
 With ``source: command`` the rig waits for command k before integrating step k, exactly as
 ``hydraulic_plant`` (the controller node runs ``law: state_feedback`` on ``x1, x2`` with
@@ -25,12 +26,12 @@ from collections.abc import Sequence
 from typing import Any
 
 from pwa_runtime.params import Param, ParamTable
-from pwa_runtime.stepper import STEPPER_PARAMS, StepperNode
+from pwa_runtime.stepper import MODEL_ERRORS, STEPPER_PARAMS, StepperNode
 from pwa_runtime.topics import RunState
 
 from .diode import DIODE_MODELS
 from .rig import RIG_SOURCES, DiodeRig, RigSettings
-from .topics import COMMAND_FIELDS_READ, MEASUREMENT
+from .topics import COMMAND, MEASUREMENT
 
 __all__ = ['PARAMS', 'DiodeRigNode', 'main', 'settings_from']
 
@@ -93,7 +94,7 @@ class DiodeRigNode(StepperNode):
 
     PARAMS_TABLE = PARAMS
     MEASUREMENT_SPEC = MEASUREMENT
-    COMMAND_FIELDS = COMMAND_FIELDS_READ
+    COMMAND_SPEC = COMMAND
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'diode_rig') -> None:
@@ -110,27 +111,20 @@ class DiodeRigNode(StepperNode):
                 f'{self.dt * 1e3:g} ms; waiting for {p["min_subscribers"]} subscribers on '
                 'measurement')
 
-    def _model_failed(self, exc: Exception) -> None:
-        self._finish(RunState.ABORTED, f'the circuit model failed at step {self.stepper.k} '
-                                       f'(t = {self.stepper.t:g} s): {exc}')
-
     def on_command(self, msg: bytes) -> None:
         """Command of step k (closed loop only; open loop has no command input)."""
         if not self.rig.closed_loop:
             if self.state == 'running':
                 self.faults('unexpected', 'command received while running open loop')
             return
-        try:
-            super().on_command(msg)
-        except (RuntimeError, ValueError) as exc:   # solver failure, PWA sliding, bad u
-            self._model_failed(exc)
+        super().on_command(msg)   # a model failure (solver, PWA sliding) ends it ABORTED
 
     def _open_loop_burst(self, now: float) -> None:
         s = self.stepper
         for _ in range(self.p['open_loop_burst']):
             try:
                 s.on_command(s.k, 0.0)   # the rig applies its own source, u is ignored
-            except (RuntimeError, ValueError) as exc:
+            except MODEL_ERRORS as exc:
                 self._model_failed(exc)
                 return
             self._t_progress = now
@@ -150,6 +144,10 @@ class DiodeRigNode(StepperNode):
         elif self.state == 'waiting':
             n_sub = self.pub_meas.get_subscription_count()
             if n_sub >= self.p['min_subscribers']:
+                reason = self._graph_fault()
+                if reason is not None:
+                    self._finish(RunState.ABORTED, reason)
+                    return
                 self.state = 'running'
                 self._wall0 = self._t_progress = now
                 self.log.info(f'{n_sub} subscribers: step 0 (open loop)')

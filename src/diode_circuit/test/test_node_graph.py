@@ -28,7 +28,7 @@ class _Listener:
             self.rows.append(from_msg(MEASUREMENT, msg))
 
         def on_status(msg):
-            if from_msg(RUN_STATUS, msg)[2] != RunState.RUNNING:
+            if from_msg(RUN_STATUS, msg)[3] != RunState.RUNNING:
                 self.finished = True
 
         qos = lockstep_qos()
@@ -82,17 +82,19 @@ def test_closed_loop_graph_matches_in_process_loop():
            reference_field='r', gains='[10.0,5.0]', ki=30000.0, u_min=-1000.0,
            u_max=1000.0, with_setpoint='false'))
     assert code == 0
-    assert rows.shape == (60, 6)
+    assert rows.shape == (60, 7)
     np.testing.assert_array_equal(rows[:, 0], np.arange(60))
+    assert len(set(rows[:, 2])) == 1 and rows[0, 2] >= 1     # one run id
     ref = run_closed_loop(load_circuit(), load_kappa(), 0.2, t_end=0.03)
-    np.testing.assert_allclose(rows[:, 2], ref.x[:60, 0], atol=1e-12)
-    assert np.all(rows[:, 4] == 0.2)
+    # the controller read the rig's measurement layout from its run_info
+    np.testing.assert_allclose(rows[:, 3], ref.x[:60, 0], atol=1e-12)
+    assert np.all(rows[:, 5] == 0.2)
 
 
 def test_open_loop_pulse_graph_runs_without_controller():
     rows, code = _run(_p(source='pulse', t_end=0.05, min_subscribers=1, width=0.32,
                          start_timeout=20.0))
     assert code == 0
-    assert rows.shape == (100, 6)
-    np.testing.assert_allclose(rows[:5, 5], 10.0)     # u_src: offset + amplitude
-    assert rows[-1, 2] > 0.4                           # switched high by the pulse
+    assert rows.shape == (100, 7)
+    np.testing.assert_allclose(rows[:5, 6], 10.0)     # u_src: offset + amplitude
+    assert rows[-1, 3] > 0.4                           # switched high by the pulse

@@ -60,8 +60,9 @@ def test_bad_settings_refused():
 
 
 def test_topic_fields():
-    assert MEASUREMENT.fields == ('k', 't') + MEASUREMENT_FIELDS
-    assert MEASUREMENT.label == 'k,t,x1,x2,r,u_src'
+    assert MEASUREMENT.fields == ('k', 't', 'run') + MEASUREMENT_FIELDS
+    assert MEASUREMENT.label == 'k,t,run,x1,x2,r,u_src'
+    assert MEASUREMENT.range('u_src') == (-20.0, 20.0)
     assert MEASUREMENT.unit('x2') == 'A'
     # the parameter table and RigSettings agree on defaults
     d = PARAMS.defaults()

@@ -10,16 +10,25 @@ Topics (relative names; protocol in :mod:`pwa_runtime.topics`):
 The switching function and reference plans are the scenario's
 (:func:`mode_switch.scenarios.make_supervisor`); ``relay`` replaces the switching function
 (hysteresis relay (E.24) by default, plain relay (3.3) or time-delayed relay (Fig. 3.4)).
-A rejected measurement is logged and counted, and step k is answered with the last
-setpoint (the controller zeroes the valve for that step anyway, its copy being rejected too).
+A measurement whose header ``k, t, run`` is readable but whose values fail their spec
+(NaN/Inf, outside the ranges of :data:`pwa_plant.topics.MEASUREMENT`) is logged and
+counted, and step k is answered with the last valid setpoint (the controller zeroes the
+valve for that step anyway, its copy being rejected too); a setpoint the supervisor would
+compute outside :data:`mode_switch.topics.SETPOINT`'s ranges is never published (the last
+valid one is, counted as a fault). A message whose header cannot be read is dropped and
+counted (never answered); one of another run is rejected and counted. ``run_status`` is
+trusted only from this run. After ``input_timeout`` s without a valid input
+(``first_input_timeout`` before the first) the node leaves with exit code 1.
 """
 
 from __future__ import annotations
 
 import sys
+import time
 from collections.abc import Sequence
 from typing import Any
 
+from pwa_runtime.node import LISTENER_PARAMS
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     RUN_STATUS,
@@ -27,8 +36,9 @@ from pwa_runtime.topics import (
     TopicError,
     decode_cdr,
     encode_cdr,
+    lockstep_header,
     lockstep_qos,
-    step_index,
+    status_of,
 )
 
 from .topics import SETPOINT
@@ -53,6 +63,7 @@ PARAMS = ParamTable('supervisor', (
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='Appendix F: 2 kHz'),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
+    *LISTENER_PARAMS,
 ))
 
 
@@ -76,13 +87,13 @@ class SupervisorNode:
         from std_msgs.msg import Float64MultiArray
 
         from pwa_plant.topics import MEASUREMENT
-        from pwa_runtime.lockstep import StepGate
+        from pwa_runtime.lockstep import RunBinding, Silence, StepGate
         from pwa_runtime.node import FaultLog, create_node, publish_run_info
 
         from .scenarios import get_spec, make_supervisor
 
         self.node = create_node(name, context, cli_args=cli_args)
-        self.p = p = PARAMS.declare(self.node)
+        self.p = p = PARAMS.declare(self.node, on_change=self._on_change)
         spec = get_spec(p['scenario'])
         relay = relay_spec_from_params(p, spec)
         self.sup = make_supervisor(spec.replace(relay=relay))
@@ -91,6 +102,8 @@ class SupervisorNode:
         self.log = self.node.get_logger()
         self.faults = FaultLog(self.log)
         self.gate = StepGate()
+        self.binding = RunBinding(p['run_id'])
+        self.silence = Silence(p['first_input_timeout'], p['input_timeout'], time.monotonic())
         qos = lockstep_qos()
         self.pub_sp = self.node.create_publisher(Float64MultiArray, SETPOINT.name, qos)
         self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
@@ -98,49 +111,86 @@ class SupervisorNode:
         self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
                                                         self.on_status, qos, raw=True)
         self.fast = [(self.sub_meas, self.on_measurement), (self.sub_status, self.on_status)]
-        self._info = publish_run_info(self.node, dict(p, relay_spec=dataclasses.asdict(relay)))
+        self._info = publish_run_info(self.node, dict(p, relay_spec=dataclasses.asdict(relay)),
+                                      p['run_id'], (SETPOINT,))
         self._last = (-1.0, 0.0, 0.0, 0.0)
+        self._out = [0.0] * SETPOINT.size
         self.finished = False
         self.exit_code = 0
         self.log.info(f'scenario {spec.name}: relay {relay.kind}')
 
+    def _on_change(self, name: str, value: Any) -> str | None:
+        if name == 'input_timeout':
+            self.silence.timeout = value
+        self.p[name] = value
+        return None
+
     def on_measurement(self, msg: Any) -> None:
         """Measurement of step k -> setpoint of step k."""
-        from pwa_runtime.lockstep import salvage_step
-
+        bad = None
         try:
             data = decode_cdr(self.meas_spec, msg)
-            k = step_index(self.meas_spec, data)
+            k, run = int(data[0]), data[2]
         except TopicError as exc:
-            k = salvage_step(self.meas_spec, msg)
-            if k is None:
-                k = self.gate.expected
-            self.faults('invalid', f'{exc} (step {k} answered with the last setpoint)')
-            data = None
+            try:
+                k, run = lockstep_header(self.meas_spec, msg)
+            except TopicError:
+                self.faults('unreadable', f'{exc} (dropped, no step answered)')
+                return
+            data, bad = None, exc
+        if not self.binding.accept(run):
+            self.faults('foreign run', f'measurement of run {int(run)} (this run is '
+                                       f'{self.binding.run})')
+            return
+        if bad is not None:
+            self.faults('invalid', f'{bad} (step {k} answered with the last setpoint)')
+        self.silence.heard(time.monotonic())
         verdict = self.gate.check(k)
         if verdict != 'ok':
             self.faults(verdict, f'measurement of step {k}, expected {self.gate.expected}')
             return
         self.gate.advance()
+        t = k * self.dt
+        out = self._out
+        out[0], out[1], out[2] = float(k), t, float(self.binding.run)
         if data is not None:
-            mode, ref = self.sup.update(k * self.dt, data[2:].tolist())
-            self._last = (float(mode), ref, self.sup.ref_position, self.sup.ref_force)
-        self.pub_sp.publish(encode_cdr(SETPOINT, (float(k), k * self.dt, *self._last)))
+            try:
+                mode, ref = self.sup.update(t, data[3:].tolist())
+                out[3:] = (float(mode), ref, self.sup.ref_position, self.sup.ref_force)
+                SETPOINT.check_values(out)
+                self._last = tuple(out[3:])
+            except (ValueError, TopicError) as exc:
+                self.faults('invalid', f'setpoint of step {k} not published: {exc} (the '
+                                       'last valid one is)')
+        out[3:] = self._last
+        self.pub_sp.publish(encode_cdr(SETPOINT, out))
 
     def on_status(self, msg: Any) -> None:
-        """End of run: leave."""
+        """End of run (its own stepper's run_status only): leave."""
         try:
-            data = decode_cdr(RUN_STATUS, msg, allow_nonfinite=True)
+            data = decode_cdr(RUN_STATUS, msg)
+            run, state, steps = status_of(data)
         except TopicError as exc:
-            self.faults('invalid', str(exc))
+            self.faults('invalid', f'{exc} (ignored)')
             return
-        if int(data[2]) != RunState.RUNNING:
-            self.log.info(f'run ended after {int(data[3])} steps; switches at '
+        if not self.binding.accept(run):
+            self.faults('foreign run', f'run_status of run {run} (this run is '
+                                       f'{self.binding.run}; ignored)')
+            return
+        if state != RunState.RUNNING:
+            self.log.info(f'run {run} ended ({state.name}) after {steps} steps; switches at '
                           f'{[round(t, 4) for t in self.sup.switch_times]} s')
             self.finished = True
 
     def tick(self, now: float) -> None:
-        """Nothing timed: the supervisor only answers."""
+        """Input silence: leave when the stepper is gone."""
+        if self.finished:
+            return
+        reason = self.silence.expired(now)
+        if reason:
+            self.log.error(reason)
+            self.finished = True
+            self.exit_code = 1
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -10,6 +10,7 @@ position, N in force). The references of both modes at the last update are also 
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 from pwa_controller.controller import MEASUREMENT_INDEX
@@ -70,8 +71,19 @@ class Supervisor:
             Time [s].
         y : sequence of float
             Measurement in ``pwa_plant.hydraulics.MEASUREMENT_FIELDS`` order.
+
+        Raises
+        ------
+        ValueError
+            ``t``, the position or the load force is not finite (nothing is updated), or
+            a plan gives a non-finite reference (the mode is kept): no non-finite value is
+            ever returned.
         """
         f = y[_F]
+        x = y[_X]
+        if not (math.isfinite(t) and math.isfinite(f) and math.isfinite(x)):
+            raise ValueError(f'Supervisor.update: t = {t!r}, x = {x!r}, f_l = {f!r}: every '
+                             'input must be finite')
         if self.mode is None:
             mode = self.relay.reset(f)
             if mode == 1:
@@ -88,6 +100,9 @@ class Supervisor:
         self.mode = mode
         rp = self.position_plan(t)
         rf = self.force_plan(t)
+        if mode not in (-1, 1) or not (math.isfinite(rp) and math.isfinite(rf)):
+            raise ValueError(f'Supervisor.update: mode {mode!r}, references {rp!r} m, '
+                             f'{rf!r} N at t = {t:g} s: not a valid setpoint')
         self.ref_position = rp
         self.ref_force = rf
         return mode, (rp if mode == -1 else rf)

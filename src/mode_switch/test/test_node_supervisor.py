@@ -11,6 +11,7 @@ from pwa_runtime.topics import RUN_STATUS, encode_cdr
 
 DT = 5e-4
 N = 60
+RUN = 77.0
 
 
 def test_setpoints_through_the_node_equal_the_supervisor_core():
@@ -26,10 +27,10 @@ def test_setpoints_through_the_node_equal_the_supervisor_core():
 
     def send(peer, k):
         if k >= N:
-            peer.send('run_status', encode_cdr(RUN_STATUS, [k, k * DT, 1, k, 0, 1.0]))
+            peer.send('run_status', encode_cdr(RUN_STATUS, [k, k * DT, RUN, 1, k, 0, 1.0]))
             return
         row = [math.nan, *y[k][1:]] if k == bad else y[k]
-        peer.send('measurement', encode_cdr(MEASUREMENT, [k, k * DT, *row]))
+        peer.send('measurement', encode_cdr(MEASUREMENT, [k, k * DT, RUN, *row]))
 
     with ros_context() as ctx:
         sup = SupervisorNode(ctx, ['--ros-args', '-p', 'scenario:=e41'])
@@ -44,7 +45,7 @@ def test_setpoints_through_the_node_equal_the_supervisor_core():
         faults = dict(sup.faults.by_kind)
         sup.node.destroy_node()
         peer.node.destroy_node()
-    assert peer.labels['setpoint'] == ('k', 't', 'mode', 'ref', 'ref_x', 'ref_f')
+    assert peer.labels['setpoint'] == ('k', 't', 'run', 'mode', 'ref', 'ref_x', 'ref_f')
     core = make_supervisor('e41')
     expect = []
     for k in range(N):
@@ -54,6 +55,7 @@ def test_setpoints_through_the_node_equal_the_supervisor_core():
         mode, ref = core.update(k * DT, y[k].tolist())
         expect.append((mode, ref, core.ref_position, core.ref_force))
     np.testing.assert_array_equal(sp[:, 0], np.arange(N))
-    np.testing.assert_array_equal(sp[:, 2:], np.array(expect))
-    assert sp[33, 2] == -1 and sp[34, 2] == 1      # F_L = 3500 N = xi + alpha at k = 34
+    np.testing.assert_array_equal(sp[:, 2], RUN)   # bound to the run of its first input
+    np.testing.assert_array_equal(sp[:, 3:], np.array(expect))
+    assert sp[33, 3] == -1 and sp[34, 3] == 1      # F_L = 3500 N = xi + alpha at k = 34
     assert faults == {'invalid': 1}

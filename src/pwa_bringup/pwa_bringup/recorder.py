@@ -184,8 +184,9 @@ class RecorderNode:
         from std_msgs.msg import Float64MultiArray
 
         msg = deserialize_message(raw, Float64MultiArray)
-        if len(msg.data) >= 4 and int(msg.data[2]) != RunState.RUNNING:
-            self.status = (int(msg.data[2]), int(msg.data[3]))
+        i_state, i_steps = RUN_STATUS.index('state'), RUN_STATUS.index('steps')
+        if len(msg.data) > i_steps and int(msg.data[i_state]) != RunState.RUNNING:
+            self.status = (int(msg.data[i_state]), int(msg.data[i_steps]))
             self._t_done = time.monotonic()
 
     def complete(self) -> bool:

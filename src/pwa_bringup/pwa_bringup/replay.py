@@ -64,7 +64,9 @@ class _Driver:
         from pwa_runtime.topics import RunState, encode_cdr
 
         if i >= self.n:
-            publish_status(self.pub_st, i, 0.0, RunState.DONE, i, 0)
+            run = (int(self.meas.data[0, self.meas.fields.index('run')])
+                   if 'run' in self.meas.fields and self.n else 1)
+            publish_status(self.pub_st, i, 0.0, RunState.DONE, i, 0, run=run)
             self.finished = True
             return
         self.pub_m.publish(encode_cdr(self.meas_spec, self.meas.data[i]))

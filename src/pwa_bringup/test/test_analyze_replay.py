@@ -39,10 +39,10 @@ def synthetic_bag(tmp_path_factory):
         w.add_topic(top, spec.msg_type)
     for k in range(N):
         ns = int(round(t[k] * 1e9))
-        w.write('/measurement', ns, encode_cdr(MEAS, [k, t[k], x[k], 0, 0, 0, 0, f[k], 0]))
-        w.write('/setpoint', ns, encode_cdr(SETP, [k, t[k], mode[k], ref[k], 0.01 + 0.03 * t[k],
-                                                   3500.0]))
-        w.write('/command', ns, encode_cdr(CMD, [k, t[k], 0.1, 0.1, 0]))
+        w.write('/measurement', ns, encode_cdr(MEAS, [k, t[k], 1, x[k], 0, 0, 0, 0, f[k], 0]))
+        w.write('/setpoint', ns, encode_cdr(SETP, [k, t[k], 1, mode[k], ref[k],
+                                                   0.01 + 0.03 * t[k], 3500.0]))
+        w.write('/command', ns, encode_cdr(CMD, [k, t[k], 1, 0.1, 0.1, 0]))
     w.close()
     return bag
 

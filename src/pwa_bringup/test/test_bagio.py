@@ -30,7 +30,7 @@ def _write(path, storage, n, close=True):
     w.add_topic('measurement', SPEC.msg_type)
     for k in range(n):
         w.write('measurement', k * 500_000, serialize_message(
-            to_msg(SPEC, [k, k * 5e-4, 1e-3 * k, -2.0 * k])))
+            to_msg(SPEC, [k, k * 5e-4, 1, 1e-3 * k, -2.0 * k])))
     if close:
         w.close()
     return w
@@ -69,10 +69,10 @@ _CHILD = textwrap.dedent('''
     w = BagWriter(sys.argv[1], storage=sys.argv[2], flush_period=1e9)
     w.add_topic('measurement', spec.msg_type)
     for k in range(int(sys.argv[3])):
-        w.write('measurement', k, serialize_message(to_msg(spec, [k, 0, 0, 0])))
+        w.write('measurement', k, serialize_message(to_msg(spec, [k, 0, 1, 0, 0])))
     w.flush()
     for k in range(int(sys.argv[3]), int(sys.argv[3]) + 7):   # written, never flushed
-        w.write('measurement', k, serialize_message(to_msg(spec, [k, 0, 0, 0])))
+        w.write('measurement', k, serialize_message(to_msg(spec, [k, 0, 1, 0, 0])))
     print('flushed', flush=True)
     time.sleep(60)
 ''')
@@ -116,9 +116,9 @@ def test_rows_with_other_labels_are_left_out_with_reason(tmp_path):
     bag = tmp_path / 'bag'
     w = BagWriter(bag, flush_period=1e9)
     w.add_topic('measurement', SPEC.msg_type)
-    w.write('measurement', 0, serialize_message(to_msg(SPEC, [0, 0, 1, 2])))
-    w.write('measurement', 1, serialize_message(to_msg(other, [1, 0, 1])))
+    w.write('measurement', 0, serialize_message(to_msg(SPEC, [0, 0, 1, 1e-3, 2])))
+    w.write('measurement', 1, serialize_message(to_msg(other, [1, 0, 1, 1e-3])))
     w.close()
     arr = read_arrays(bag)['measurement']
-    assert len(arr) == 1 and len(arr.rejected) == 1 and "'k,t,x'" in arr.rejected[0]
-    assert from_msg(SPEC, to_msg(SPEC, arr.data[0]))[3] == 2.0
+    assert len(arr) == 1 and len(arr.rejected) == 1 and "'k,t,run,x'" in arr.rejected[0]
+    assert from_msg(SPEC, to_msg(SPEC, arr.data[0]))[4] == 2.0

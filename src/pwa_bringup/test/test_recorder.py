@@ -34,10 +34,10 @@ def _publish(ctx, n, status=False, timeout=60.0):
     """Publish n measurements once the recorder listens; optionally the end of the run."""
     def start(p):
         for k in range(n):
-            p.send('measurement', encode_cdr(MEASUREMENT, [k, k * DT, 1e-3 * k, 0, 0, 0, 0,
-                                                           0, 0]))
+            p.send('measurement', encode_cdr(MEASUREMENT, [k, k * DT, 1, 1e-3 * k, 0, 0, 0,
+                                                           0, 0, 0]))
         if status:
-            p.send('run_status', encode_cdr(RUN_STATUS, [n, n * DT, 1, n, 0, 0.5]))
+            p.send('run_status', encode_cdr(RUN_STATUS, [n, n * DT, 1, 1, n, 0, 0.5]))
         p.state['t_sent'] = time.monotonic()
 
     peer = Peer(ctx, publish=('measurement', 'run_status'), start=start,
@@ -47,7 +47,8 @@ def _publish(ctx, n, status=False, timeout=60.0):
 
 
 def test_cdr_head_reads_k_and_t():
-    assert f64_head(encode_cdr(MEASUREMENT, [7, 7 * DT, 1, 2, 3, 4, 5, 6, 7])) == (7.0, 7 * DT)
+    assert f64_head(encode_cdr(MEASUREMENT, [7, 7 * DT, 1, 0.1, 2, 3, 4, 5, 6, 0.7])) == \
+        (7.0, 7 * DT)
 
 
 def test_end_of_run_closes_the_bag_with_every_message(tmp_path):

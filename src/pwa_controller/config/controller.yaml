@@ -5,15 +5,19 @@ controller:
     dt: 0.0005
     feed_forward: preset
     ff: 0.0
+    first_input_timeout: 120.0
     gain_preset: paper_e
     gains: [0.0]
+    input_timeout: 10.0
     ki: 0.0
     law: hybrid_hydraulic
     lpf_cutoff_hz: 100.0
+    measurement_fields: []
     output_field: x
     params_set: paper_e
     reference: 0.0
     reference_field: ''
+    run_id: 0
     spin: fast
     state_fields: [x]
     supervisor_lag: 0

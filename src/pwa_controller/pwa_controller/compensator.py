@@ -71,7 +71,10 @@ class DeadZoneCompensator:
         return self._lo, self._hi
 
     def __call__(self, u_c: float) -> float:
-        """Compensated command ``u_f`` for one control value ``u_c`` (Python float)."""
+        """Compensated command ``u_f`` for one control value ``u_c`` (Python float);
+        ``ValueError`` for NaN or +-inf (a NaN would otherwise fall into the last cell)."""
+        if not math.isfinite(u_c):
+            raise ValueError(f'DeadZoneCompensator: u_c = {u_c!r} is not finite')
         if u_c < self._lo:
             return self._k[0] * u_c + self._d[0]
         if u_c < self._hi:

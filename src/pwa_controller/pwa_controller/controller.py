@@ -25,7 +25,13 @@ from .compensator import DeadZoneCompensator
 from .gains import FORCE, POSITION, GainSet, ModeGains
 from .lpf import SecondOrderLowPass
 
-__all__ = ['IntegralStateFeedback', 'HybridController', 'MEASUREMENT_INDEX']
+__all__ = ['ControlFault', 'IntegralStateFeedback', 'HybridController', 'MEASUREMENT_INDEX']
+
+
+class ControlFault(ValueError):
+    """A control step met a non-finite input or produced a non-finite value; the law's
+    states (integrator, filter) were reset, nothing non-finite is kept or returned."""
+
 
 #: Where the controller finds its states in ``pwa_plant.hydraulics.MEASUREMENT_FIELDS``
 #: ``('x', 'x_dot', 'p_a', 'p_b', 'p_l', 'f_l', 'spool')``.
@@ -98,10 +104,16 @@ class IntegralStateFeedback:
         if len(x) != len(self.k):
             raise ValueError(f'IntegralStateFeedback.step: x has {len(x)} entries, '
                              f'k has {len(self.k)}')
-        self.e += (y - r) * dt
-        acc = self.ff * r - self.ki * self.e
+        e = self.e + (y - r) * dt
+        acc = self.ff * r - self.ki * e
         for kj, xj in zip(self.k, x):
             acc -= kj * xj
+        if not (math.isfinite(acc) and math.isfinite(e)):
+            self.e = 0.0
+            raise ControlFault(f'IntegralStateFeedback: non-finite value (u = {acc!r}, '
+                               f'e = {e!r}) from x = {list(x)}, y = {y!r}, r = {r!r}; '
+                               'integrator reset')
+        self.e = e
         return acc
 
 
@@ -130,9 +142,7 @@ class HybridController:
         if not isinstance(gain_set, GainSet):
             raise ValueError(f'HybridController: gain_set must be a GainSet, '
                              f'got {type(gain_set).__name__}')
-        u_max = float(u_max)
-        if not (math.isfinite(u_max) and u_max > 0.0):
-            raise ValueError(f'HybridController: u_max must be finite and > 0, got {u_max}')
+        u_max = self._check_u_max(u_max)
         if compensator is not None and not callable(compensator):
             raise ValueError('HybridController: compensator must be callable or None')
         self.gain_set = gain_set
@@ -144,6 +154,27 @@ class HybridController:
         self.e = 0.0
         self.u_c = self.u_f = self.u_lpf = self.u = 0.0
         self.switches = 0
+
+    @staticmethod
+    def _check_u_max(u_max: float) -> float:
+        try:
+            u_max = float(u_max)
+        except (TypeError, ValueError):
+            raise ValueError(f'HybridController: u_max must be a number, got {u_max!r}') \
+                from None
+        if not (math.isfinite(u_max) and u_max > 0.0):
+            raise ValueError(f'HybridController: u_max must be finite and > 0, got {u_max}')
+        return u_max
+
+    @property
+    def u_max(self) -> float:
+        """Saturation of the valve command, finite and > 0 (the controller node limits it
+        to (0, 1], the valve's normalised range)."""
+        return self._u_max
+
+    @u_max.setter
+    def u_max(self, value: float) -> None:
+        self._u_max = self._check_u_max(value)
 
     @staticmethod
     def _unpack(g: ModeGains) -> tuple[float, ...]:
@@ -192,8 +223,8 @@ class HybridController:
                              f'(force), got {mode!r}')
         if not dt > 0.0:
             raise ValueError(f'HybridController.step: dt must be > 0, got {dt!r}')
-        if ref != ref:
-            raise ValueError('HybridController.step: reference is NaN')
+        if not math.isfinite(ref):
+            raise ControlFault(f'HybridController.step: reference is NaN or infinite ({ref!r})')
         if mode != self.mode:
             if self.mode is not None:
                 self.switches += 1
@@ -204,13 +235,28 @@ class HybridController:
         pl = y[4]
         fl = y[5]
         out = x if mode == POSITION else fl
-        self.e += (out - ref) * dt
+        e = self.e + (out - ref) * dt
         k1, k2, k3, k4, ki, ff = g
-        u_c = ff * ref - (k1 * x + k2 * xd + k3 * pl + k4 * fl) - ki * self.e
+        u_c = ff * ref - (k1 * x + k2 * xd + k3 * pl + k4 * fl) - ki * e
+        if not (math.isfinite(u_c) and math.isfinite(e)):
+            self.reset()
+            raise ControlFault(f'HybridController.step: non-finite law output u_c = {u_c!r} '
+                               f'(e = {e!r}) from x = {x!r}, x_dot = {xd!r}, p_l = {pl!r}, '
+                               f'f_l = {fl!r}, ref = {ref!r}; integrator and filter reset')
+        self.e = e
         self.u_c = u_c
         u_f = self.compensator(u_c) if self.compensator is not None else u_c
         self.u_f = u_f
-        u_l = self.lpf.step(u_f) if self.lpf is not None else u_f
+        try:
+            u_l = self.lpf.step(u_f) if self.lpf is not None else u_f
+        except ValueError as exc:
+            self.reset()
+            raise ControlFault(f'HybridController.step: {exc}; integrator and filter reset') \
+                from None
+        if not math.isfinite(u_l):
+            self.reset()
+            raise ControlFault(f'HybridController.step: non-finite command {u_l!r}; '
+                               'integrator and filter reset')
         self.u_lpf = u_l
         umax = self.u_max
         u = umax if u_l > umax else (-umax if u_l < -umax else u_l)

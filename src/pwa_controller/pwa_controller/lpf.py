@@ -71,12 +71,27 @@ class SecondOrderLowPass:
         self._z1 = (b1 - a1) * v + self._z2
 
     def step(self, value: float) -> float:
-        """Filter one sample and return the output."""
+        """Filter one sample and return the output.
+
+        Raises
+        ------
+        ValueError
+            ``value`` is NaN or infinite (the state is left as it was), or the output
+            overflows (the state is reset to 0): the filter never holds a non-finite state.
+        """
+        if not math.isfinite(value):
+            raise ValueError(f'SecondOrderLowPass.step: input {value!r} is not finite')
         b0, b1, b2 = self.b
         _, a1, a2 = self.a
         y = b0 * value + self._z1
-        self._z1 = b1 * value - a1 * y + self._z2
-        self._z2 = b2 * value - a2 * y
+        z1 = b1 * value - a1 * y + self._z2
+        z2 = b2 * value - a2 * y
+        if not (math.isfinite(y) and math.isfinite(z1) and math.isfinite(z2)):
+            self.reset(0.0)
+            raise ValueError(f'SecondOrderLowPass.step: input {value!r} overflows the filter '
+                             '(state reset to 0)')
+        self._z1 = z1
+        self._z2 = z2
         return y
 
     __call__ = step

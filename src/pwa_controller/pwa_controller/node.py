@@ -2,10 +2,14 @@
 
 Topics (relative names; protocol in :mod:`pwa_runtime.topics`):
 
-* ``measurement`` (input) — ``pwa_plant.topics.MEASUREMENT`` (hybrid law), or any
-  lockstep measurement whose labels hold ``state_fields`` and ``output_field``
-  (state-feedback law, e.g. the diode rig)
-* ``setpoint`` (input) — ``mode_switch.topics.SETPOINT`` (``mode``, ``ref`` used)
+* ``measurement`` (input) — ``pwa_plant.topics.MEASUREMENT`` (hybrid law), or, for the
+  state-feedback law (e.g. the diode rig), the layout the stepper announces in its
+  ``run_info`` (``topics.measurement``: fields, units, ranges) or, if the parameter
+  ``measurement_fields`` is set, that list of fields (ranges then unbounded: finite only);
+  it must hold ``state_fields`` and ``output_field``. The command publisher appears only
+  once the layout is known, so the stepper never starts before.
+* ``setpoint`` (input) — :data:`pwa_controller.topics.SETPOINT` (``mode``, ``ref`` used)
+* ``run_info`` (input, state-feedback law) — the stepper's layout of ``measurement``
 * ``command`` (output) — :data:`pwa_controller.topics.COMMAND`
 * ``run_status`` (input) — the node exits when the run ends
 * ``run_info`` (output) — this node's parameters, once
@@ -19,19 +23,28 @@ Laws (parameter ``law``):
     :class:`~pwa_controller.controller.IntegralStateFeedback` on the named measurement
     fields, ``u = clip(u_offset + FF r - k.x - Ki e, u_min, u_max)``; no plant-specific code.
 
-Faults: a rejected input (wrong labels or length, NaN/Inf, out of order) is logged and
-counted, and the step is answered with ``u = 0``, status 1. Watchdog: a measurement whose
-setpoint does not come within ``watchdog_timeout`` s is answered with ``u = 0``, status 2;
-when measurements stop for that long, ``u = 0`` is sent with ``k = -1``.
+Faults: an input whose header ``k, t, run`` is readable but whose values fail their spec
+(NaN/Inf, a value outside its range, a mode other than -1/+1) is logged with the field and
+counted, and its step is answered with ``u = 0``, status 1; the law's integrator and
+filter are reset. A message whose header cannot be read (labels, length, ``k``) is dropped
+and counted and never answered; one of another run is rejected and counted. A non-finite
+law output is a fault too (``u = 0``, status 1, states reset): nothing non-finite is ever
+published. Watchdog: a measurement whose setpoint does not come within
+``watchdog_timeout`` s is answered with ``u = 0``, status 2; when measurements stop for
+that long, ``u = 0`` is sent with ``k = -1``. After ``input_timeout`` s without any valid
+input (``first_input_timeout`` before the first) the node leaves with exit code 1.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import sys
 import time
 from collections.abc import Sequence
 from typing import Any
 
+from pwa_runtime.node import LISTENER_PARAMS
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     RUN_STATUS,
@@ -39,15 +52,17 @@ from pwa_runtime.topics import (
     FieldReader,
     RunState,
     TopicError,
+    TopicSpec,
     decode_cdr,
     encode_cdr,
+    lockstep_header,
     lockstep_qos,
-    step_index,
+    status_of,
 )
 
-from .topics import COMMAND, STATUS_FAULT, STATUS_OK, STATUS_WATCHDOG
+from .topics import COMMAND, SETPOINT, STATUS_FAULT, STATUS_OK, STATUS_WATCHDOG
 
-__all__ = ['PARAMS', 'ControllerNode', 'build_hybrid', 'main']
+__all__ = ['PARAMS', 'ControllerNode', 'build_hybrid', 'check_hybrid_u_max', 'main']
 
 PARAMS = ParamTable('controller', (
     Param('law', 'hybrid_hydraulic', '', 'control law',
@@ -61,14 +76,17 @@ PARAMS = ParamTable('controller', (
     Param('compensator', True, '', 'hybrid law: dead-zone compensator (E.23) on'),
     Param('lpf_cutoff_hz', 100.0, 'Hz', 'hybrid law: second-order low-pass cut-off; 0 = off',
           range=(0.0, 999.0), source='E.3.3'),
-    Param('u_max', 1.0, '1', 'saturation |u| <= u_max (hybrid); upper bound (state '
-          'feedback)', range=(-1e6, 1e6), dynamic=True),
+    Param('u_max', 1.0, '1', 'saturation |u| <= u_max (hybrid: in (0, 1], the normalised '
+          'valve opening); upper bound (state feedback)', range=(-1e6, 1e6), dynamic=True),
     Param('u_min', -1.0, '1', 'state-feedback law: lower bound of u', range=(-1e6, 1e6),
           dynamic=True),
     Param('state_fields', ['x'], '', 'state-feedback law: measurement fields fed back'),
     Param('output_field', 'x', '', 'state-feedback law: controlled measurement field'),
     Param('reference_field', '', '', "state-feedback law: where r comes from: '' = parameter "
           "reference, 'setpoint' = setpoint field ref, else a measurement field"),
+    Param('measurement_fields', [], '', "state-feedback law: the measurement's payload "
+          "fields (after k, t, run); empty = the layout the stepper's run_info announces",
+          kind='str[]'),
     Param('reference', 0.0, 'SI', 'state-feedback law: constant reference', range=(-1e9, 1e9)),
     Param('gains', [0.0], 'SI', 'state-feedback law: k, one per state field',
           range=(-1e12, 1e12)),
@@ -77,7 +95,7 @@ PARAMS = ParamTable('controller', (
     Param('u_offset', 0.0, 'SI', 'state-feedback law: constant added to u (operating point)',
           range=(-1e9, 1e9)),
     Param('with_setpoint', True, '', 'wait for the setpoint of each step (supervisor); '
-          'false = answer each measurement at once'),
+          'false = answer each measurement at once (state-feedback law only)'),
     Param('supervisor_lag', 0, '1', '0: setpoint k answers measurement k; 1: the supervisor '
           'runs one step behind (setpoint k-1)', range=(0, 1)),
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='Appendix F: 2 kHz'),
@@ -85,7 +103,17 @@ PARAMS = ParamTable('controller', (
           'zeroed', range=(0.001, 3600.0), dynamic=True),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
+    *LISTENER_PARAMS,
 ))
+
+
+def check_hybrid_u_max(value: float) -> str | None:
+    """Why ``u_max`` cannot saturate the hybrid law's valve command, or None: it must lie
+    in (0, 1] (the command is a normalised valve opening, :data:`COMMAND` ``u``)."""
+    if not 0.0 < value <= 1.0:
+        return f'u_max must lie in (0, 1] for the hybrid law (normalised valve opening), ' \
+               f'got {value}'
+    return None
 
 
 def _measurement_spec():
@@ -97,7 +125,7 @@ def _measurement_spec():
 class _StateFeedbackLaw:
     """Adapter: IntegralStateFeedback on named fields of a measurement (no plant code)."""
 
-    def __init__(self, p: dict, reader: FieldReader, owner: Any) -> None:
+    def __init__(self, p: dict) -> None:
         from .controller import IntegralStateFeedback
 
         if len(p['gains']) != len(p['state_fields']):
@@ -107,23 +135,42 @@ class _StateFeedbackLaw:
             raise ValueError(f"node 'controller': u_min = {p['u_min']} > u_max = {p['u_max']}")
         self.law = IntegralStateFeedback(p['gains'], p['ki'], p['ff'])
         self.p = p
-        self.reader = reader
-        self.owner = owner
         self.u_c = 0.0
+        self._idx: tuple | None = None
+
+    def bind(self, spec: TopicSpec) -> None:
+        """Field positions in the measurement layout ``spec`` (ValueError if missing)."""
+        p = self.p
+        src = p['reference_field']
+        FieldReader(spec, (*p['state_fields'], p['output_field'],
+                           *((src,) if src not in ('', 'setpoint') else ())))
+        self._idx = (tuple(spec.index(f) for f in p['state_fields']),
+                     spec.index(p['output_field']),
+                     spec.index(src) if src not in ('', 'setpoint') else None)
+
+    def reset(self) -> None:
+        self.law.reset()
 
     def step(self, meas, setpoint, dt: float) -> float:
-        p, r_idx = self.p, self.reader.index
-        x = [meas[r_idx(f)] for f in p['state_fields']]
-        y = meas[r_idx(p['output_field'])]
-        src = p['reference_field']
-        if src == '':
-            r = p['reference']
-        elif src == 'setpoint':
-            r = setpoint[self.owner.sp_reader.index('ref')]
+        p = self.p
+        xs, iy, ir = self._idx
+        x = [meas[i] for i in xs]
+        y = meas[iy]
+        if ir is not None:
+            r = meas[ir]
+        elif p['reference_field'] == 'setpoint':
+            r = setpoint[SETPOINT.index('ref')]
         else:
-            r = meas[r_idx(src)]
-        self.u_c = p['u_offset'] + self.law.step(x, y, r, dt)
-        return min(max(self.u_c, p['u_min']), p['u_max'])
+            r = p['reference']
+        u_c = p['u_offset'] + self.law.step(x, y, r, dt)
+        if not math.isfinite(u_c):
+            from .controller import ControlFault
+
+            self.law.reset()
+            raise ControlFault(f'state-feedback output {u_c!r} is not finite; integrator '
+                               'reset')
+        self.u_c = u_c
+        return min(max(u_c, p['u_min']), p['u_max'])
 
 
 def build_hybrid(p: dict):
@@ -135,6 +182,13 @@ def build_hybrid(p: dict):
     from .gains import GAIN_PRESETS
     from .lpf import SecondOrderLowPass
 
+    reason = check_hybrid_u_max(p['u_max'])
+    if reason:
+        raise ValueError(f"node 'controller': {reason}")
+    if not p['with_setpoint']:
+        raise ValueError("node 'controller': the hybrid law needs the supervisor's mode and "
+                         'reference: with_setpoint must be true (false is for '
+                         'law: state_feedback)')
     g = GAIN_PRESETS[p['gain_preset']]
     if p['feed_forward'] == 'on':
         g = g.with_paper_e_feed_forward()
@@ -144,8 +198,6 @@ def build_hybrid(p: dict):
         if p['compensator'] else None
     lpf = SecondOrderLowPass(p['lpf_cutoff_hz'], 1.0 / p['dt']) \
         if p['lpf_cutoff_hz'] > 0 else None
-    if not p['u_max'] > 0:
-        raise ValueError(f"node 'controller': u_max must be > 0, got {p['u_max']}")
     return HybridController(g, comp, lpf, u_max=p['u_max'])
 
 
@@ -154,37 +206,45 @@ class ControllerNode:
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'controller') -> None:
-        from std_msgs.msg import Float64MultiArray
+        from std_msgs.msg import Float64MultiArray, String
 
-        from pwa_runtime.lockstep import StepJoin
+        from pwa_runtime.lockstep import RunBinding, Silence, StepJoin
         from pwa_runtime.node import FaultLog, create_node, publish_run_info
+        from pwa_runtime.topics import RUN_INFO_TOPIC, lockstep_topic
 
         self.node = create_node(name, context, cli_args=cli_args)
-        self.p = p = PARAMS.declare(self.node, on_change=self._on_change)
+        self.p = p = PARAMS.declare(self.node, on_change=self._on_change,
+                                    on_check=self._on_check)
         self.log = self.node.get_logger()
         self.faults = FaultLog(self.log)
         self.dt = p['dt']
         self.hybrid = p['law'] == 'hybrid_hydraulic'
+        self.binding = RunBinding(p['run_id'])
+        self.meas_spec: TopicSpec | None = None
         if self.hybrid:
             self.ctl = build_hybrid(p)
             self.meas_spec = _measurement_spec()
-            self.reader = None
         else:
-            needed = ['k', 't', *p['state_fields'], p['output_field']]
-            if p['reference_field'] not in ('', 'setpoint'):
-                needed.append(p['reference_field'])
             if p['reference_field'] == 'setpoint' and not p['with_setpoint']:
                 raise ValueError("node 'controller': reference_field 'setpoint' needs "
                                  'with_setpoint: true')
-            self.reader = FieldReader('measurement', dict.fromkeys(needed))
-            self.ctl = _StateFeedbackLaw(p, self.reader, self)
-            self.meas_spec = None
-        self.sp_reader = self._setpoint_reader() if p['with_setpoint'] else None
+            self.ctl = _StateFeedbackLaw(p)
+            if p['measurement_fields']:
+                spec = lockstep_topic('measurement', p['measurement_fields'],
+                                      ('',) * len(p['measurement_fields']),
+                                      'layout from the measurement_fields parameter')
+                try:
+                    self.ctl.bind(spec)
+                except ValueError as exc:
+                    raise ValueError(f"node 'controller': {exc}") from None
+                self.meas_spec = spec
         self.join = StepJoin(with_setpoint=p['with_setpoint'], lag=p['supervisor_lag'])
+        self._i_mode = SETPOINT.index('mode')
+        self._i_ref = SETPOINT.index('ref')
         qos = lockstep_qos()
-        # the command publisher appears only once the setpoint link is matched: the plant
-        # starts when it sees a command publisher, so it never starts before the graph is
-        # connected (see tick)
+        # the command publisher appears only once the setpoint link is matched and the
+        # measurement layout known: the plant starts when it sees a command publisher, so
+        # it never starts before the graph is connected (see tick)
         self.pub_cmd = None
         self._qos = qos
         self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
@@ -197,30 +257,71 @@ class ControllerNode:
         self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
                                                         self.on_status, qos, raw=True)
         self.fast.append((self.sub_status, self.on_status))
-        self._info = publish_run_info(self.node, p)
+        if self.meas_spec is None:
+            self.sub_info = self.node.create_subscription(String, RUN_INFO_TOPIC,
+                                                          self.on_run_info,
+                                                          lockstep_qos(depth=20))
+        self._info = publish_run_info(self.node, p, p['run_id'], (COMMAND,))
         self.finished = False
         self.exit_code = 0
         self.answered = 0
-        self._t_input = time.monotonic()
+        now = time.monotonic()
+        self._t_input = now
+        self.silence = Silence(p['first_input_timeout'], p['input_timeout'], now)
         self._t_pending: float | None = None
         self._started = False
         self.log.info(f'law {p["law"]}, setpoint {"on" if p["with_setpoint"] else "off"}, '
-                      f'supervisor lag {p["supervisor_lag"]}')
+                      f'supervisor lag {p["supervisor_lag"]}, run id '
+                      f'{p["run_id"] or "bound to the first valid message"}')
 
-    @staticmethod
-    def _setpoint_reader():
-        # mode_switch is above pwa_controller in the import graph: read its layout by name
-        return FieldReader('setpoint', ('k', 't', 'mode', 'ref'))
+    def _on_check(self, batch: dict[str, Any]) -> str | None:
+        u_max = batch.get('u_max', self.p['u_max'])
+        u_min = batch.get('u_min', self.p['u_min'])
+        if self.hybrid and 'u_max' in batch:
+            return check_hybrid_u_max(u_max)
+        if not self.hybrid and u_min > u_max:
+            return f'u_min = {u_min} > u_max = {u_max}'
+        return None
 
     def _on_change(self, name: str, value: Any) -> str | None:
         if name == 'u_max' and self.hybrid:
-            if not value > 0:
-                return f'u_max must be > 0 for the hybrid law, got {value}'
             self.ctl.u_max = value
+        elif name == 'input_timeout':
+            self.silence.timeout = value
         self.p[name] = value
         return None
 
     # ------------------------------------------------------------------ protocol
+    def on_run_info(self, msg: Any) -> None:
+        """The stepper's announced layout of ``measurement`` (state-feedback law)."""
+        if self.meas_spec is not None:
+            return
+        try:
+            info = json.loads(msg.data)
+            desc = info['topics']['measurement']
+            run = int(info.get('run_id', 0))
+        except (ValueError, KeyError, TypeError, AttributeError):
+            return   # not a stepper's run_info
+        if self.binding.bound and run != self.binding.run:
+            self.faults('foreign run', f'run_info of run {run} from {info.get("node")!r}')
+            return
+        try:
+            spec = TopicSpec.from_description('measurement', desc)
+            if not spec.is_lockstep:
+                raise ValueError('measurement layout has no k, t, run header')
+            self.ctl.bind(spec)
+        except ValueError as exc:
+            self.log.error(f'the stepper {info.get("node")!r} announces a measurement this '
+                           f'law cannot use: {exc}; leaving')
+            self.finished = True
+            self.exit_code = 2
+            return
+        self.meas_spec = spec
+        if run:
+            self.binding.accept(run)
+        self.log.info(f'measurement layout from {info.get("node")!r} (run {run}): '
+                      f'{spec.label}')
+
     def _make_publisher(self) -> None:
         from std_msgs.msg import Float64MultiArray
 
@@ -229,51 +330,87 @@ class ControllerNode:
     def _answer(self, k: int, u: float, u_c: float, status: int) -> None:
         if self.pub_cmd is None:
             self._make_publisher()
-        self.pub_cmd.publish(encode_cdr(COMMAND, (float(k), k * self.dt, u, u_c, float(status))))
+        if not (math.isfinite(u) and math.isfinite(u_c)):   # never publish a non-finite value
+            self.faults('non-finite', f'command of step {k}: u = {u!r}, u_c = {u_c!r}; u = 0')
+            u, u_c, status = 0.0, 0.0, STATUS_FAULT
+        self.pub_cmd.publish(encode_cdr(COMMAND, (float(k), k * self.dt,
+                                                  float(self.binding.run), u, u_c,
+                                                  float(status))))
         self.answered += 1
 
+    def _fault(self, k: int, text: str) -> None:
+        """Answer step k with u = 0, status 1, and reset the law's states."""
+        self.faults('invalid', text)
+        self._reset_law()
+        self._answer(k, 0.0, 0.0, STATUS_FAULT)
+
+    def _reset_law(self) -> None:
+        self.ctl.reset()
+
     def _serve(self, joined) -> None:
+        from .controller import ControlFault
+
         self._t_pending = None
         if joined is None:
             if self.join.pending() is not None:
                 self._t_pending = time.monotonic()
             return
         if not joined.valid:
+            self._reset_law()
             self._answer(joined.k, 0.0, 0.0, STATUS_FAULT)
             return
-        if self.hybrid:
-            sp = joined.setpoint
-            mode = int(sp[self.sp_reader.index('mode')])
-            if mode not in (-1, 1):
-                self.faults('invalid', f'setpoint mode {mode} for step {joined.k}')
-                self._answer(joined.k, 0.0, 0.0, STATUS_FAULT)
-                return
-            u = self.ctl.step(joined.measurement[2:].tolist(), mode,
-                              float(sp[self.sp_reader.index('ref')]), self.dt)
-        else:
-            u = self.ctl.step(joined.measurement, joined.setpoint, self.dt)
+        try:
+            if self.hybrid:
+                sp = joined.setpoint
+                mode = sp[self._i_mode]
+                if mode != 1.0 and mode != -1.0:
+                    self._fault(joined.k, f'setpoint mode {mode!r} of step {joined.k} is not '
+                                          '-1 or +1: u = 0')
+                    return
+                u = self.ctl.step(joined.measurement[3:].tolist(), int(mode),
+                                  float(sp[self._i_ref]), self.dt)
+            else:
+                u = self.ctl.step(joined.measurement, joined.setpoint, self.dt)
+        except (ControlFault, ValueError) as exc:
+            self._fault(joined.k, f'step {joined.k}: {exc}: u = 0')
+            return
         self._answer(joined.k, u, self.ctl.u_c, STATUS_OK)
+
+    def _read(self, spec: TopicSpec, msg: Any, what: str) -> tuple[int | None, Any]:
+        """(k, data) of a message of this run: data None for a rejected payload with a
+        readable header; k None for a message dropped (unreadable, or another run's)."""
+        try:
+            data = decode_cdr(spec, msg)
+        except TopicError as exc:
+            try:
+                k, run = lockstep_header(spec, msg)
+            except TopicError:
+                self.faults('unreadable', f'{exc} (dropped, no step answered)')
+                return None, None
+            if not self.binding.accept(run):
+                self.faults('foreign run', f'{what} of run {run} (this run is '
+                                           f'{self.binding.run})')
+                return None, None
+            self.faults('invalid', f'{exc} (step {k} answered with u = 0)')
+            return k, None
+        if not self.binding.accept(data[2]):
+            self.faults('foreign run', f'{what} of run {int(data[2])} (this run is '
+                                       f'{self.binding.run})')
+            return None, None
+        return int(data[0]), data
 
     def on_measurement(self, msg: Any) -> None:
         """Measurement of step k: check, join with the setpoint, answer when complete."""
-        self._t_input = time.monotonic()
+        if self.meas_spec is None:
+            self.faults('early', 'measurement before its layout is known (dropped)')
+            return
+        k, data = self._read(self.meas_spec, msg, 'measurement')
+        if k is None:
+            return
+        now = time.monotonic()
+        self._t_input = now
+        self.silence.heard(now)
         self._started = True
-        try:
-            if self.reader is None:
-                data = decode_cdr(self.meas_spec, msg)
-                k = step_index(self.meas_spec, data)
-            else:
-                data = self.reader.read(msg)
-                k = step_index(self.reader.spec, data)
-        except TopicError as exc:
-            from pwa_runtime.lockstep import salvage_step
-
-            spec = self.meas_spec or self.reader.spec
-            k = (salvage_step(spec, msg) if spec is not None else None)
-            if k is None:
-                k = self.join.gate.expected
-            self.faults('invalid', f'{exc} (step {k} answered with u = 0)')
-            data = None
         verdict, joined = self.join.on_measurement(k, data)
         if verdict != 'ok':
             self.faults(verdict, f'measurement of step {k}, expected {self.join.gate.expected}')
@@ -282,19 +419,12 @@ class ControllerNode:
 
     def on_setpoint(self, msg: Any) -> None:
         """Setpoint of step k: check, join with the measurement, answer when complete."""
-        self._t_input = time.monotonic()
-        try:
-            data = self.sp_reader.read(msg)
-            k = step_index(self.sp_reader.spec, data)
-        except TopicError as exc:
-            from pwa_runtime.lockstep import salvage_step
-
-            spec = self.sp_reader.spec
-            k = salvage_step(spec, msg) if spec is not None else None
-            if k is None:
-                k = self.join.setpoint_gate.expected
-            self.faults('invalid', f'{exc} (step {k} answered with u = 0)')
-            data = None
+        k, data = self._read(SETPOINT, msg, 'setpoint')
+        if k is None:
+            return
+        now = time.monotonic()
+        self._t_input = now
+        self.silence.heard(now)
         verdict, joined = self.join.on_setpoint(k, data)
         if verdict != 'ok':
             self.faults(verdict, f'setpoint of step {k}, expected '
@@ -303,22 +433,41 @@ class ControllerNode:
         self._serve(joined)
 
     def on_status(self, msg: Any) -> None:
-        """End of run: leave."""
+        """End of run (its own stepper's run_status only): leave."""
         try:
-            data = decode_cdr(RUN_STATUS, msg, allow_nonfinite=True)
+            data = decode_cdr(RUN_STATUS, msg)
+            run, state, steps = status_of(data)
         except TopicError as exc:
-            self.faults('invalid', str(exc))
+            self.faults('invalid', f'{exc} (ignored)')
             return
-        if int(data[2]) != RunState.RUNNING:
-            self.log.info(f'run ended (state {int(data[2])}) after {int(data[3])} steps; '
+        if not self.binding.accept(run):
+            self.faults('foreign run', f'run_status of run {run} (this run is '
+                                       f'{self.binding.run}; ignored)')
+            return
+        if state != RunState.RUNNING:
+            self.log.info(f'run {run} ended ({state.name}) after {steps} steps; '
                           f'{self.answered} commands sent, {self.faults.count} inputs rejected')
             self.finished = True
 
     def tick(self, now: float) -> None:
-        """Connection gate, watchdog."""
+        """Connection gate, watchdog, input silence."""
+        if self.finished:
+            return
         if self.pub_cmd is None:
-            if not self.p['with_setpoint'] or self.sub_sp.get_publisher_count() >= 1:
+            if self.meas_spec is not None and (
+                    not self.p['with_setpoint'] or self.sub_sp.get_publisher_count() >= 1):
+                n = self.node.count_publishers(self.node.resolve_topic_name(COMMAND.name))
+                if n >= 1:
+                    self.log.error(f'{n} node(s) already publish {COMMAND.name} on this ROS '
+                                   'domain: a second controller would answer the same run; '
+                                   'refusing to start (give each run its own ROS_DOMAIN_ID)')
+                    self.finished = True
+                    self.exit_code = 1
+                    return
                 self._make_publisher()
+            reason = self.silence.expired(now)
+            if reason:
+                self._leave(reason)
             return
         limit = self.p['watchdog_timeout']
         if self._t_pending is not None and now - self._t_pending > limit:
@@ -327,12 +476,21 @@ class ControllerNode:
             if forced is not None:
                 self.faults('watchdog', f'no setpoint for step {forced.k} within {limit:g} s: '
                                         'u = 0')
+                self._reset_law()
                 self._answer(forced.k, 0.0, 0.0, STATUS_WATCHDOG)
             self._t_input = now
-        elif self._started and not self.finished and now - self._t_input > limit:
+        elif self._started and now - self._t_input > limit and self.binding.bound:
             self.faults('watchdog', f'no measurement for {limit:g} s: u = 0 (k = -1)')
             self._answer(WATCHDOG_STEP, 0.0, 0.0, STATUS_WATCHDOG)
             self._t_input = now
+        reason = self.silence.expired(now)
+        if reason:
+            self._leave(reason)
+
+    def _leave(self, reason: str) -> None:
+        self.log.error(reason)
+        self.finished = True
+        self.exit_code = 1
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -7,14 +7,13 @@ import math
 import numpy as np
 import pytest
 
+from pwa_controller.topics import SETPOINT
 from pwa_runtime.graph_testing import Peer, ros_context, run
 from pwa_runtime.topics import RUN_STATUS, encode_cdr, lockstep_topic
 
 DT = 5e-4
 N = 30
-# mode_switch.topics.SETPOINT's layout (mode_switch sits above pwa_controller)
-SETPOINT = lockstep_topic('setpoint', ('mode', 'ref', 'ref_x', 'ref_f'), ('1', 'm|N', 'm', 'N'),
-                          'setpoint')
+RUN = 123.0
 
 
 def _args(**kw):
@@ -48,13 +47,15 @@ def _driver(meas_spec, sp_spec, y, sp, faults=None, setpoint_first=False):
 
     def publish(peer, k):
         if k >= N:
-            peer.send('run_status', encode_cdr(RUN_STATUS, [k, k * DT, 1, k, 0, 1.0]))
+            peer.send('run_status', encode_cdr(RUN_STATUS, [k, k * DT, RUN, 1, k, 0, 1.0]))
             return
-        m = encode_cdr(meas_spec, [k, k * DT, *y[k]]) if k not in faults else faults[k]
+        m = encode_cdr(meas_spec, [k, k * DT, RUN, *y[k]]) if k not in faults else faults[k]
         msgs = [('measurement', m)]
         if sp_spec is not None:
             mode, ref = sp[k]
-            msgs.append(('setpoint', encode_cdr(sp_spec, [k, k * DT, mode, ref, ref, ref])))
+            r_x, r_f = (ref, 0.0) if mode == -1 else (0.0, ref)
+            msgs.append(('setpoint', encode_cdr(sp_spec, [k, k * DT, RUN, mode, ref, r_x,
+                                                          r_f])))
         for topic, msg in (reversed(msgs) if setpoint_first else msgs):
             peer.send(topic, msg)
 
@@ -82,7 +83,7 @@ def test_hybrid_law_through_the_node_equals_the_core(setpoint_first):
 
     y, sp = _measurements(), _setpoints()
     nan_step = 25
-    bad = {nan_step: encode_cdr(MEASUREMENT, [nan_step, nan_step * DT, math.nan,
+    bad = {nan_step: encode_cdr(MEASUREMENT, [nan_step, nan_step * DT, RUN, math.nan,
                                               *y[nan_step][1:]])}
     with ros_context() as ctx:
         ctl = ControllerNode(ctx, _args())
@@ -93,17 +94,23 @@ def test_hybrid_law_through_the_node_equals_the_core(setpoint_first):
         faults = dict(ctl.faults.by_kind)
         ctl.node.destroy_node()
         peer.node.destroy_node()
-    assert peer.labels['command'] == ('k', 't', 'u', 'u_c', 'status')
+    assert peer.labels['command'] == ('k', 't', 'run', 'u', 'u_c', 'status')
     ref = HybridController(GAIN_PRESETS['paper_e'],
                            DeadZoneCompensator(load_params('paper_e').deadzone),
                            SecondOrderLowPass(100.0, 2000.0))
-    expect = [ref.step(y[k].tolist(), int(sp[k][0]), sp[k][1], DT) if k != nan_step else 0.0
-              for k in range(N)]
+    expect = []
+    for k in range(N):
+        if k == nan_step:
+            ref.reset()          # a fault resets the integrator and the filter
+            expect.append(0.0)
+        else:
+            expect.append(ref.step(y[k].tolist(), int(sp[k][0]), sp[k][1], DT))
     np.testing.assert_array_equal(cmds[:, 0], np.arange(N))
-    np.testing.assert_array_equal(cmds[:, 2], expect)          # bit for bit
-    assert cmds[nan_step, 4] == 1 and (cmds[np.arange(N) != nan_step, 4] == 0).all()
+    np.testing.assert_array_equal(cmds[:, 2], RUN)
+    np.testing.assert_array_equal(cmds[:, 3], expect)          # bit for bit
+    assert cmds[nan_step, 5] == 1 and (cmds[np.arange(N) != nan_step, 5] == 0).all()
     assert faults == {'invalid': 1}
-    assert np.abs(cmds[:, 2]).max() <= 1.0
+    assert np.abs(cmds[:, 3]).max() <= 1.0
 
 
 def test_state_feedback_law_for_another_plant():
@@ -117,7 +124,8 @@ def test_state_feedback_law_for_another_plant():
         ctl = ControllerNode(ctx, _args(law='state_feedback', with_setpoint=False,
                                         state_fields=['v', 'i'], output_field='v',
                                         reference_field='r', gains=[2.0, 50.0], ki=-300.0,
-                                        u_offset=1.2, u_min=0.0, u_max=2.0))
+                                        u_offset=1.2, u_min=0.0, u_max=2.0,
+                                        measurement_fields=['v', 'i', 'r']))
         peer = Peer(ctx, listen=('command',), publish=('measurement', 'run_status'),
                     **_driver(spec, None, y, None))
         run(ctx, [peer, ctl], timeout=30)
@@ -127,7 +135,7 @@ def test_state_feedback_law_for_another_plant():
     law = IntegralStateFeedback([2.0, 50.0], -300.0)
     expect = [min(max(1.2 + law.step(y[k, :2], y[k, 0], y[k, 2], DT), 0.0), 2.0)
               for k in range(N)]
-    np.testing.assert_array_equal(cmds[:, 2], expect)
+    np.testing.assert_array_equal(cmds[:, 3], expect)
 
 
 def test_watchdog_zeroes_the_valve_when_the_setpoint_is_missing():
@@ -139,21 +147,21 @@ def test_watchdog_zeroes_the_valve_when_the_setpoint_is_missing():
         ctl = ControllerNode(ctx, _args(watchdog_timeout=0.2))
         def until(p):
             if len(p.heard['command']) >= 2:
-                p.send('run_status', encode_cdr(RUN_STATUS, [1, DT, 1, 1, 0, 1.0]))
+                p.send('run_status', encode_cdr(RUN_STATUS, [1, DT, RUN, 1, 1, 0, 1.0]))
                 return True
             return False
 
         peer = Peer(ctx, listen=('command',),
                     publish=('measurement', 'setpoint', 'run_status'),
                     start=lambda p: p.send('measurement', encode_cdr(MEASUREMENT,
-                                                                     [0, 0.0, *y[0]])),
+                                                                     [0, 0.0, RUN, *y[0]])),
                     ready=lambda p: p.fast[0][0].get_publisher_count() >= 1, until=until)
         run(ctx, [peer, ctl], timeout=30)
         cmds = np.array(peer.heard['command'])
         ctl.node.destroy_node()
         peer.node.destroy_node()
     # first the pending step 0 is answered with u = 0, then (no measurements) k = -1
-    np.testing.assert_array_equal(cmds[:2, [0, 2, 4]], [[0, 0.0, 2], [-1, 0.0, 2]])
+    np.testing.assert_array_equal(cmds[:2, [0, 2, 3, 5]], [[0, RUN, 0.0, 2], [-1, RUN, 0.0, 2]])
 
 
 def test_parameter_changes_the_node_cannot_honour_are_rejected():
@@ -166,7 +174,9 @@ def test_parameter_changes_the_node_cannot_honour_are_rejected():
         assert ctl.node.set_parameters([Parameter('u_max', value=0.5)])[0].successful
         assert ctl.ctl.u_max == 0.5
         bad = ctl.node.set_parameters([Parameter('u_max', value=-0.5)])[0]
-        assert not bad.successful and 'u_max must be > 0' in bad.reason
+        assert not bad.successful and 'u_max must lie in (0, 1]' in bad.reason
+        big = ctl.node.set_parameters([Parameter('u_max', value=1e6)])[0]
+        assert not big.successful and ctl.ctl.u_max == 0.5
         assert not ctl.node.set_parameters([Parameter('law', value='state_feedback')])[0] \
             .successful
         with pytest.raises(ValueError, match="'gains' has 2 entries, 'state_fields' 1"):

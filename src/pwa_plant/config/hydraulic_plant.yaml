@@ -11,8 +11,10 @@ hydraulic_plant:
     noise: [0.0, 0.0, 0.0, 0.0, 0.0, 500.0, 0.0]
     params_set: paper_e
     real_time_factor: 0.0
+    run_id: 0
     seed: 0
     sensors: true
     spin: fast
     start_timeout: 30.0
     t_end: 13.0
+    watchdog_limit: 5

@@ -6,7 +6,7 @@ Topics (relative names; protocol in :mod:`pwa_runtime.topics`):
 * ``/clock`` (output) [rosgraph_msgs/msg/Clock] — simulated time of each step
 * ``run_status`` (output) — end-of-run signal (DONE / ABORTED)
 * ``run_info`` (output) [std_msgs/msg/String] — this node's parameters, once
-* ``command`` (input) — valve command of step k (fields ``k``, ``t``, ``u`` used)
+* ``command`` (input) — valve command of step k (:data:`pwa_plant.topics.COMMAND`)
 
 Parameters: :data:`PARAMS` (``--params-file`` / ``-p``). The node only names its plant; the
 physics is :class:`pwa_plant.hydraulics.HydraulicPlant`, the protocol
@@ -22,7 +22,7 @@ from typing import Any
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.stepper import STEPPER_PARAMS, StepperNode
 
-from .topics import COMMAND_FIELDS_READ, MEASUREMENT
+from .topics import COMMAND, MEASUREMENT
 
 __all__ = ['PARAMS', 'PlantNode', 'build_plant', 'main']
 
@@ -66,7 +66,7 @@ class PlantNode(StepperNode):
 
     PARAMS_TABLE = PARAMS
     MEASUREMENT_SPEC = MEASUREMENT
-    COMMAND_FIELDS = COMMAND_FIELDS_READ
+    COMMAND_SPEC = COMMAND
 
     def build_plant(self, p: dict) -> Any:
         return build_plant(p)

@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from pwa_plant.topics import COMMAND as CMD
 from pwa_runtime.graph_testing import Peer, ros_context, run
 from pwa_runtime.topics import encode_cdr, lockstep_topic
 
-CMD = lockstep_topic('command', ('u', 'u_c', 'status'), ('1', '1', '1'), 'command')
 DT = 5e-4
 
 
@@ -24,10 +24,10 @@ def _args(**kw):
 def _answer(u):
     def react(peer, topic, labels, data):
         if topic == 'measurement':
-            k = int(data[0])
+            k, run = int(data[0]), data[2]
             for bad in peer.state.pop(k, []):   # scripted faulty messages first
-                peer.send('command', bad)
-            peer.send('command', encode_cdr(CMD, [k, k * DT, u, u, 0]))
+                peer.send('command', bad(run) if callable(bad) else bad)
+            peer.send('command', encode_cdr(CMD, [k, k * DT, run, u, u, 0]))
     return react
 
 
@@ -45,18 +45,21 @@ def test_lockstep_run_matches_the_plant_core_bit_for_bit():
         status = peer.heard['run_status'][-1]
         plant.node.destroy_node()
         peer.node.destroy_node()
-    assert peer.labels['measurement'] == ('k', 't', 'x', 'x_dot', 'p_a', 'p_b', 'p_l', 'f_l',
-                                          'spool')
+    assert peer.labels['measurement'] == ('k', 't', 'run', 'x', 'x_dot', 'p_a', 'p_b', 'p_l',
+                                          'f_l', 'spool')
     np.testing.assert_array_equal(meas[:, 0], np.arange(20))
     np.testing.assert_array_equal(meas[:, 1], np.arange(20) * DT)
+    np.testing.assert_array_equal(meas[:, 2], plant.run_id)   # one run id, drawn at start
+    assert 1 <= plant.run_id < 2 ** 53
     ref = HydraulicPlant(load_params('paper_e'), model='full_order', environment='hard_stop')
     rows = []
     for _ in range(20):
         rows.append(ref.measure())
         ref.step(0.1, DT)
-    np.testing.assert_array_equal(meas[:, 2:], np.array(rows))
-    assert status[2] == 1.0 and status[3] == 20 and status[4] == 0   # DONE, 20 steps, 0 faults
-    assert meas[-1, 2] > meas[0, 2]   # the valve opened: the piston moved out
+    np.testing.assert_array_equal(meas[:, 3:], np.array(rows))
+    # run, DONE, 20 steps, 0 faults
+    assert status[2] == plant.run_id and status[3] == 1.0 and status[4] == 20 and status[5] == 0
+    assert meas[-1, 3] > meas[0, 3]   # the valve opened: the piston moved out
 
 
 def test_bad_commands_are_rejected_counted_and_the_run_goes_on():
@@ -67,15 +70,18 @@ def test_bad_commands_are_rejected_counted_and_the_run_goes_on():
         plant = PlantNode(ctx, _args())
         peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
                     react=_answer(0.0))
-        peer.state[3] = [encode_cdr(CMD, [3, 3 * DT, float('nan'), 0, 0]),   # NaN
-                         encode_cdr(wrong, [3, 3 * DT, 0.5]),                  # wrong labels
-                         encode_cdr(CMD, [5, 5 * DT, 0.5, 0, 0]),              # ahead
-                         encode_cdr(CMD, [2, 2 * DT, 0.5, 0, 0])]              # stale
+        peer.state[3] = [
+            lambda r: encode_cdr(CMD, [3, 3 * DT, r, float('nan'), 0, 0]),   # NaN
+            lambda r: encode_cdr(wrong, [3, 3 * DT, r, 0.5]),                # wrong labels
+            lambda r: encode_cdr(CMD, [5, 5 * DT, r, 0.5, 0, 0]),            # ahead
+            lambda r: encode_cdr(CMD, [2, 2 * DT, r, 0.5, 0, 0]),            # stale
+            lambda r: encode_cdr(CMD, [3, 3 * DT, r, 1.5, 0, 0]),            # |u| > 1
+            lambda r: encode_cdr(CMD, [3, 3 * DT, r + 1, 0.5, 0, 0])]        # another run
         run(ctx, [plant, peer], timeout=30)
         assert plant.exit_code == 0
-        assert plant.faults.count == 4
-        assert plant.faults.by_kind == {'invalid': 2, 'ahead': 1, 'stale': 1}
-        assert peer.heard['run_status'][-1][4] == 4
+        assert plant.faults.count == 6
+        assert plant.faults.by_kind == {'invalid': 3, 'ahead': 1, 'stale': 1, 'foreign run': 1}
+        assert peer.heard['run_status'][-1][5] == 6
         assert len(peer.heard['measurement']) == 20
         plant.node.destroy_node()
         peer.node.destroy_node()
@@ -86,7 +92,7 @@ def test_command_timeout_stops_the_run_with_a_clear_message():
 
     def answer_two(peer, topic, labels, data):
         if topic == 'measurement' and data[0] < 2:
-            peer.send('command', encode_cdr(CMD, [data[0], data[1], 0.0, 0, 0]))
+            peer.send('command', encode_cdr(CMD, [data[0], data[1], data[2], 0.0, 0, 0]))
 
     with ros_context() as ctx:
         plant = PlantNode(ctx, _args(command_timeout=0.3))
@@ -95,7 +101,7 @@ def test_command_timeout_stops_the_run_with_a_clear_message():
         run(ctx, [plant, peer], timeout=30)
         assert plant.exit_code == 1
         status = peer.heard['run_status'][-1]
-        assert status[2] == 2.0 and status[3] == 2   # ABORTED after 2 steps
+        assert status[3] == 2.0 and status[4] == 2   # ABORTED after 2 steps
         assert len(peer.heard['measurement']) == 3
         plant.node.destroy_node()
         peer.node.destroy_node()

@@ -10,8 +10,13 @@ which inputs a controller answers together) are tested with plain pytest:
   hydraulic plant and the diode rig use the same code.
 * :class:`StepJoin` -- an answerer that needs several inputs of one step (the controller:
   measurement ``k`` and setpoint ``k - lag``), in either arrival order.
-* :func:`salvage_step` -- the ``k`` of a message that failed its checks, when it can still
-  be read (so the answer to a bad message goes to the right step).
+* :class:`RunBinding` -- the run a node belongs to: binds to the first plausible message's
+  run id (or the ``run_id`` parameter) and rejects, counting, every other run's message.
+* :class:`Silence` -- a listener's input-silence timeout (it leaves when its stepper is gone).
+
+A message that fails its checks is dropped and counted; it never takes a step (its ``k``
+cannot be trusted, so nothing is answered for it: the stepper's and the controller's
+timeouts handle a step that gets no valid input).
 """
 
 from __future__ import annotations
@@ -23,21 +28,15 @@ from typing import Any
 
 import numpy as np
 
-from .topics import (
-    WATCHDOG_STEP,
-    TopicError,
-    TopicSpec,
-    cdr_layout,
-    labels_of,
-    step_index,
-)
+from .topics import MAX_RUN_ID, WATCHDOG_STEP
 
-__all__ = ['OK', 'STALE', 'AHEAD', 'StepGate', 'Stepper', 'StepJoin', 'Joined',
-           'salvage_step']
+__all__ = ['OK', 'STALE', 'AHEAD', 'FOREIGN', 'StepGate', 'Stepper', 'StepJoin', 'Joined',
+           'RunBinding', 'Silence']
 
 OK = 'ok'
 STALE = 'stale'
 AHEAD = 'ahead'
+FOREIGN = 'foreign run'
 
 
 class StepGate:
@@ -69,22 +68,73 @@ class StepGate:
         self.expected += 1
 
 
-def salvage_step(spec: TopicSpec, msg: Any) -> int | None:
-    """``k`` of a lockstep message whose labels and length match but whose values may not.
+class RunBinding:
+    """The run one node belongs to (rule 2 of :mod:`pwa_runtime.topics`).
 
-    ``msg`` is a message or its serialised bytes. Returns ``None`` if even ``k`` cannot be
-    trusted.
+    Parameters
+    ----------
+    run_id : int
+        The ``run_id`` parameter: 0 = bind to the run of the first message accepted; else
+        the run id (1 .. 2**53 - 1) every message must carry.
     """
-    try:
-        if isinstance(msg, (bytes, bytearray, memoryview)):
-            labels, count, pos = cdr_layout(msg)
-            if labels != spec.fields or count != spec.size:
-                return None
-            return step_index(spec, np.frombuffer(msg, dtype='<f8', count=1, offset=pos))
-        if labels_of(msg) != spec.fields or len(msg.data) != spec.size:
+
+    def __init__(self, run_id: int = 0) -> None:
+        run_id = int(run_id)
+        if not 0 <= run_id <= MAX_RUN_ID:
+            raise ValueError(f'run_id must be in [0, {MAX_RUN_ID}], got {run_id}')
+        self.run = run_id
+        self.foreign = 0
+
+    @property
+    def bound(self) -> bool:
+        """True once the run is known."""
+        return self.run != 0
+
+    def accept(self, run: float) -> bool:
+        """True if a (checked) message of run ``run`` belongs to this node's run; binds on
+        the first one if unbound; counts and refuses any other run."""
+        if run == self.run:
+            return True
+        if self.run == 0:
+            self.run = int(run)
+            return True
+        self.foreign += 1
+        return False
+
+
+class Silence:
+    """Input-silence timeout of a listener: the stepper is gone if nothing comes.
+
+    Parameters
+    ----------
+    start_timeout : float
+        Wall-clock seconds to wait for the first input (the stepper waits for the graph).
+    timeout : float
+        Wall-clock seconds without input, once inputs came, before the listener leaves.
+    now : float
+        Creation time (``time.monotonic()``).
+    """
+
+    def __init__(self, start_timeout: float, timeout: float, now: float) -> None:
+        self.start_timeout = float(start_timeout)
+        self.timeout = float(timeout)
+        self.t_created = float(now)
+        self.t_last: float | None = None
+
+    def heard(self, now: float) -> None:
+        """A valid input arrived."""
+        self.t_last = now
+
+    def expired(self, now: float) -> str | None:
+        """None while inputs are fresh; else the line the listener logs before leaving."""
+        if self.t_last is None:
+            if now - self.t_created > self.start_timeout:
+                return (f'no input within {self.start_timeout:g} s of start (input_timeout): '
+                        'is the stepper running? leaving')
             return None
-        return step_index(spec, [float(msg.data[0])])
-    except (TopicError, AttributeError, TypeError, ValueError):
+        if now - self.t_last > self.timeout:
+            return (f'no input for {self.timeout:g} s (input_timeout): the stepper is gone; '
+                    'leaving')
         return None
 
 
@@ -101,6 +151,8 @@ class Stepper:
         Period [s], > 0.
     steps : int
         Run length ``N`` >= 1: measurements ``0 .. N-1`` are published and answered.
+    run : int
+        The run id every measurement carries (1 .. 2**53 - 1).
 
     Notes
     -----
@@ -108,7 +160,9 @@ class Stepper:
     """
 
     def __init__(self, step: Callable[[float, float], Any], measure: Callable[[], Any],
-                 dt: float, steps: int) -> None:
+                 dt: float, steps: int, run: int = 1) -> None:
+        if not 1 <= int(run) <= MAX_RUN_ID:
+            raise ValueError(f'Stepper: run must be in [1, {MAX_RUN_ID}], got {run!r}')
         if not (math.isfinite(dt) and dt > 0):
             raise ValueError(f'Stepper: dt must be finite and > 0 s, got {dt!r}')
         if int(steps) != steps or steps < 1:
@@ -117,6 +171,7 @@ class Stepper:
         self._measure = measure
         self.dt = float(dt)
         self.steps = int(steps)
+        self.run = int(run)
         self.gate = StepGate()
         self.watchdog_commands = 0
         self.u_last = float('nan')
@@ -137,9 +192,9 @@ class Stepper:
         return self.gate.expected >= self.steps
 
     def measurement(self) -> np.ndarray:
-        """``(k, t, *measure())`` of the current step."""
+        """``(k, t, run, *measure())`` of the current step."""
         y = np.asarray(self._measure(), dtype=np.float64).reshape(-1)
-        return np.concatenate(([float(self.k), self.t], y))
+        return np.concatenate(([float(self.k), self.t, float(self.run)], y))
 
     def on_command(self, k: int, u: float) -> str:
         """Take the (checked) command ``u`` of step ``k``; integrate if ``k`` is current.

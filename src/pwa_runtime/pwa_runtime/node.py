@@ -25,10 +25,28 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from .topics import RUN_INFO_TOPIC, RUN_STATUS, RunState, lockstep_qos, to_msg
+from .params import Param
+from .topics import MAX_RUN_ID, RUN_INFO_TOPIC, RUN_STATUS, RunState, lockstep_qos, to_msg
 
-__all__ = ['FaultLog', 'SpinStats', 'StopFlag', 'create_node', 'publish_run_info',
-           'publish_status', 'main_wrapper', 'spin']
+__all__ = ['FaultLog', 'LISTENER_PARAMS', 'RUN_ID_PARAM', 'SpinStats', 'StopFlag',
+           'create_node', 'publish_run_info', 'publish_status', 'main_wrapper', 'spin']
+
+#: the run id of every lockstep node (stepper, controller, supervisor, recorder)
+RUN_ID_PARAM = Param(
+    'run_id', 0, '1', 'run id carried by every lockstep message; 0: the stepper draws one at '
+    'start, a listener binds to the run of the first valid message it hears',
+    range=(0, MAX_RUN_ID))
+
+#: the parameters of every listener of a run (controller, supervisor, recorder): its run
+#: and its input-silence timeouts (pwa_runtime.lockstep.Silence)
+LISTENER_PARAMS = (
+    RUN_ID_PARAM,
+    Param('input_timeout', 10.0, 's', 'wall-clock time without any valid input, once the '
+          'run has started, after which the node leaves with exit code 1 (the stepper is '
+          'gone)', range=(0.01, 3600.0), dynamic=True),
+    Param('first_input_timeout', 120.0, 's', 'wall-clock wait for the first valid input '
+          "(longer than the stepper's start_timeout)", range=(0.1, 3600.0)),
+)
 
 _WAIT_NS = 20_000_000   # 20 ms: bound of signal and timeout latency
 
@@ -79,25 +97,39 @@ def create_node(name: str, context: Any = None, *, sim_time: bool = True,
                 cli_args=list(cli_args) if cli_args is not None else None)
 
 
-def publish_run_info(node: Any, parameters: dict[str, Any]) -> Any:
+def run_info_text(name: str, parameters: dict[str, Any], run_id: int = 0,
+                  topics: Iterable[Any] = ()) -> str:
+    """The JSON of a node's ``run_info`` message: ``{"node", "parameters", "run_id",
+    "topics"}``; ``topics`` maps each lockstep topic the node publishes to its layout
+    ``{"fields": [...], "units": [...], "ranges": [[lo, hi], ...]}`` (an unbounded range
+    is written ``-Infinity``/``Infinity``, which Python's ``json`` reads back)."""
+    return json.dumps({'node': name, 'parameters': parameters, 'run_id': int(run_id),
+                       'topics': {s.name: s.describe() for s in topics}},
+                      sort_keys=True, default=str)
+
+
+def publish_run_info(node: Any, parameters: dict[str, Any], run_id: int = 0,
+                     topics: Iterable[Any] = ()) -> Any:
     """Publish the node's settings once on ``run_info`` (transient-local) and return the
-    publisher (keep it alive for late joiners)."""
+    publisher (keep it alive for late joiners); see :func:`run_info_text`."""
     from std_msgs.msg import String
 
     pub = node.create_publisher(String, RUN_INFO_TOPIC, lockstep_qos(depth=20))
-    pub.publish(String(data=json.dumps({'node': node.get_name(), 'parameters': parameters},
-                                       sort_keys=True, default=str)))
+    pub.publish(String(data=run_info_text(node.get_name(), parameters, run_id, topics)))
     return pub
 
 
 def publish_status(pub: Any, k: int, dt: float, state: RunState, steps: int,
-                   faults: int, wall_s: float = float('nan')) -> None:
-    """Publish one ``run_status`` message (:data:`~pwa_runtime.topics.RUN_STATUS`).
+                   faults: int, wall_s: float = 0.0, *, run: int) -> None:
+    """Publish one ``run_status`` message (:data:`~pwa_runtime.topics.RUN_STATUS`) of run
+    ``run``.
 
-    ``wall_s``: wall-clock seconds from step 0 to now (NaN if the run never started).
+    ``wall_s``: wall-clock seconds from step 0 to now (0 if the run never started).
     """
-    pub.publish(to_msg(RUN_STATUS, [float(k), k * dt, float(int(state)), float(steps),
-                                    float(faults), float(wall_s)]))
+    if not wall_s >= 0.0:   # NaN: never started
+        wall_s = 0.0
+    pub.publish(to_msg(RUN_STATUS, [float(k), k * dt, float(run), float(int(state)),
+                                    float(steps), float(faults), float(wall_s)]))
 
 
 class SpinStats:

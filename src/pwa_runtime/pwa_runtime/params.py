@@ -26,6 +26,13 @@ __all__ = ['KINDS', 'Param', 'ParamTable']
 KINDS = ('bool', 'int', 'float', 'str', 'float[]', 'str[]')
 
 
+def _plain(value: Any) -> Any:
+    """A parameter value as a plain Python value (arrays as lists)."""
+    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
+        return list(value)
+    return value
+
+
 def _kind_of(default: Any) -> str:
     if isinstance(default, bool):
         return 'bool'
@@ -194,7 +201,9 @@ class ParamTable:
         return out
 
     def declare(self, node: Any,
-                on_change: Callable[[str, Any], str | None] | None = None) -> dict[str, Any]:
+                on_change: Callable[[str, Any], str | None] | None = None,
+                on_check: Callable[[dict[str, Any]], str | None] | None = None
+                ) -> dict[str, Any]:
         """Declare every parameter on an rclpy node and guard later changes.
 
         Parameters
@@ -202,9 +211,13 @@ class ParamTable:
         node : rclpy.node.Node
             The node.
         on_change : callable, optional
-            ``on_change(name, value) -> None or reason`` for a dynamic parameter, called
-            from the set-parameters callback after the table's own checks; a returned
-            string rejects the change with that reason.
+            ``on_change(name, value)`` applies a dynamic parameter's new value; called
+            only once the whole set passed every check (a set is applied wholly or not
+            at all). A returned string is logged as a warning (the check belongs in
+            ``on_check``).
+        on_check : callable, optional
+            ``on_check({name: value}) -> None or reason``: the node's own checks of a whole
+            set (after the table's), before anything is applied; a reason rejects the set.
 
         Returns
         -------
@@ -229,6 +242,7 @@ class ParamTable:
                  'float[]': Parameter.Type.DOUBLE_ARRAY,
                  'str[]': Parameter.Type.STRING_ARRAY}
         values: dict[str, Any] = {}
+        overrides = getattr(node, '_parameter_overrides', {})
         for p in self.params:
             text = p.description + (f' [{p.unit}]' if p.unit else '')
             if p.choices:
@@ -244,19 +258,31 @@ class ParamTable:
             default = p.default
             if isinstance(default, list) and not default:
                 default = ptype[p.kind]  # typed, value-less declaration
+            given = overrides.get(p.name)
+            if given is not None and given.value is None:   # YAML [] : no typed value
+                del overrides[p.name]
+            elif given is not None:
+                # check the user's value with the table first (one clear line, and an
+                # integer for a float parameter accepted, as ROS users type it: t_end:=2)
+                try:
+                    value = p.check(_plain(given.value))
+                except ValueError as exc:
+                    raise ValueError(f'node {self.node!r}: {exc}') from None
+                overrides[p.name] = Parameter(p.name, ptype[p.kind], value)
             param = node.declare_parameter(p.name, default, desc)
             value = param.value
             if value is None and isinstance(p.default, list):
                 value = []
-            if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
-                value = list(value)
             try:
-                values[p.name] = p.check(value)
+                values[p.name] = p.check(_plain(value))
             except ValueError as exc:
                 raise ValueError(f'node {self.node!r}: {exc}') from None
 
         def _on_set(params: list) -> Any:
+            batch: dict[str, Any] = {}
             for prm in params:
+                if prm.name == 'use_sim_time' and prm.name not in self.names:
+                    continue   # rclpy's own parameter
                 try:
                     spec = self[prm.name]
                 except KeyError as exc:
@@ -266,17 +292,19 @@ class ParamTable:
                         successful=False,
                         reason=f'parameter {prm.name!r} is read at start only; restart the '
                                f'node to change it')
-                value = prm.value
-                if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
-                    value = list(value)
                 try:
-                    value = spec.check(value)
+                    batch[prm.name] = spec.check(_plain(prm.value))
                 except ValueError as exc:
                     return SetParametersResult(successful=False, reason=str(exc))
-                if on_change is not None:
-                    reason = on_change(prm.name, value)
+            if on_check is not None and batch:
+                reason = on_check(dict(batch))
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+            if on_change is not None:
+                for name, value in batch.items():
+                    reason = on_change(name, value)
                     if reason:
-                        return SetParametersResult(successful=False, reason=reason)
+                        node.get_logger().warning(f'parameter {name!r}: {reason}')
             return SetParametersResult(successful=True)
 
         node.add_on_set_parameters_callback(_on_set)

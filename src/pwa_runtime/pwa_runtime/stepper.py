@@ -12,23 +12,27 @@ parameter table.
 
 from __future__ import annotations
 
+import os
+import random
 import struct
 import time
 from collections.abc import Sequence
 from typing import Any
 
+from .node import RUN_ID_PARAM
 from .params import Param, ParamTable
 from .topics import (
     CLOCK_TOPIC,
+    MAX_RUN_ID,
     RUN_STATUS,
-    FieldReader,
+    STATUS_WATCHDOG,
     RunState,
     TopicError,
     TopicSpec,
     clock_qos,
+    decode_cdr,
     encode_cdr,
     lockstep_qos,
-    step_index,
 )
 
 __all__ = ['STEPPER_PARAMS', 'StepperNode']
@@ -49,7 +53,16 @@ STEPPER_PARAMS = (
           'leave', range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
+    RUN_ID_PARAM,
+    Param('watchdog_limit', 5, '1', "abort the run after this many of the controller's "
+          'watchdog answers in a row (its inputs are missing: a node of the graph is gone)',
+          range=(1, 1000000)),
 )
+
+#: the plant models' failures the stepper turns into an ABORTED run with the reason
+MODEL_ERRORS = (RuntimeError, ValueError, FloatingPointError, ArithmeticError)
+_GRAPH_CHECK_S = 0.5   # wall-clock period of the duplicate-stepper/-controller check
+_SETTLE_S = 0.25       # the start gate must hold this long (discovery of a second stepper)
 
 
 class StepperNode:
@@ -61,7 +74,8 @@ class StepperNode:
       :data:`STEPPER_PARAMS` and the rig's own rows, among them ``dt``, ``t_end`` and
       ``min_subscribers``;
     * ``MEASUREMENT_SPEC`` -- the lockstep :class:`~pwa_runtime.topics.TopicSpec` it publishes;
-    * ``COMMAND_FIELDS`` -- the fields of ``command`` it reads (``k``, ``t``, ``u``);
+    * ``COMMAND_SPEC`` -- the declared ``command`` layout it reads
+      (:func:`pwa_runtime.topics.command_topic` with the range of ``u`` it can apply);
 
     and overrides :meth:`build_plant` (an object with ``step(u, dt)`` and ``measure()``) and
     :meth:`describe`. ``hydraulic_plant`` (pwa_plant.node) and ``diode_rig``
@@ -70,7 +84,7 @@ class StepperNode:
 
     PARAMS_TABLE: ParamTable
     MEASUREMENT_SPEC: TopicSpec
-    COMMAND_FIELDS: tuple[str, ...] = ('k', 't', 'u')
+    COMMAND_SPEC: TopicSpec
 
     def build_plant(self, p: dict) -> Any:
         """The plant (``step(u, dt)``, ``measure()``) the parameters ``p`` describe."""
@@ -95,7 +109,9 @@ class StepperNode:
         self.plant = plant if plant is not None else self.build_plant(p)
         self.dt = p['dt']
         steps = int(round(p['t_end'] / self.dt))
-        self.stepper = Stepper(self.plant.step, self.plant.measure, self.dt, steps)
+        self.run_id = p['run_id'] or random.SystemRandom().randint(1, MAX_RUN_ID)
+        self.stepper = Stepper(self.plant.step, self.plant.measure, self.dt, steps,
+                               run=self.run_id)
         self.log = self.node.get_logger()
         self.faults = FaultLog(self.log)
         qos = lockstep_qos()
@@ -105,8 +121,10 @@ class StepperNode:
         self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
         self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
                                                      self.on_command, qos, raw=True)
-        self.reader = FieldReader('command', self.COMMAND_FIELDS)
-        self._info = publish_run_info(self.node, dict(p, steps=steps))
+        self._iu = self.COMMAND_SPEC.index('u')
+        self._istatus = self.COMMAND_SPEC.index('status')
+        self._info = publish_run_info(self.node, dict(p, steps=steps), self.run_id,
+                                      (self.MEASUREMENT_SPEC, RUN_STATUS))
         self.fast = [(self.sub_cmd, self.on_command)]
         self.state = 'waiting'
         self.finished = False
@@ -117,6 +135,12 @@ class StepperNode:
         self._wall0 = 0.0
         self._due: float | None = None
         self.wall_run = float('nan')
+        self.watchdog_in_a_row = 0
+        self._t_ready: float | None = None
+        self._t_graph = 0.0
+        self._warned_stepper = False
+        self.log.info(f'run id {self.run_id}' + (' (drawn at start)' if not p['run_id']
+                                                  else ''))
         self.log.info(self.describe(steps))
 
     def _on_change(self, name: str, value: Any) -> str | None:
@@ -144,7 +168,7 @@ class StepperNode:
         s = self.stepper
         self.wall_run = time.monotonic() - self._wall0 if self._wall0 else float('nan')
         publish_status(self.pub_status, s.k, self.dt, state, s.k, self.faults.count,
-                       self.wall_run)
+                       self.wall_run, run=self.run_id)
         if state == RunState.DONE:
             rtf = s.k * self.dt / self.wall_run if self.wall_run > 0 else float('nan')
             self.log.info(f'run done: {s.k} steps, {s.k * self.dt:g} s simulated in '
@@ -156,17 +180,45 @@ class StepperNode:
         self.state = 'linger'
         self._t_end_linger = time.monotonic() + self.p['linger']
 
+    def _model_failed(self, exc: Exception) -> None:
+        self._finish(RunState.ABORTED, f'the plant model failed at step {self.stepper.k} '
+                                       f'(t = {self.stepper.t:g} s): '
+                                       f'{type(exc).__name__}: {exc}')
+
     def on_command(self, msg: bytes) -> None:
-        """Command of step k (serialised): check it, integrate, publish the next measurement."""
+        """Command of step k (serialised): check it, integrate, publish the next measurement.
+
+        A command failing its spec (labels, length, NaN/Inf, ``u`` outside the range the
+        plant can apply, ``k``/``run`` no integer) or of another run is dropped and
+        counted; a plant model failure ends the run ABORTED with the reason.
+        """
         if self.state != 'running':
             return
         try:
-            data = self.reader.read(msg)
-            k = step_index(self.reader.spec, data)
+            data = decode_cdr(self.COMMAND_SPEC, msg)
         except TopicError as exc:
             self.faults('invalid', str(exc))
             return
-        verdict = self.stepper.on_command(k, data[self.reader.index('u')])
+        if data[2] != self.run_id:
+            self.faults('foreign run', f'command of run {int(data[2])} (this run is '
+                                       f'{self.run_id})')
+            return
+        k = int(data[0])
+        if data[self._istatus] == STATUS_WATCHDOG:
+            self.watchdog_in_a_row += 1
+            if self.watchdog_in_a_row >= self.p['watchdog_limit']:
+                self._finish(RunState.ABORTED,
+                             f'{self.watchdog_in_a_row} watchdog answers in a row from the '
+                             f'controller at step {self.stepper.k} (watchdog_limit): its '
+                             'inputs are missing, a node of the graph is gone')
+                return
+        else:
+            self.watchdog_in_a_row = 0
+        try:
+            verdict = self.stepper.on_command(k, data[self._iu])
+        except MODEL_ERRORS as exc:
+            self._model_failed(exc)
+            return
         if verdict != 'ok':
             self.faults(verdict, f'command for step {k} while waiting for step '
                                  f'{self.stepper.k}')
@@ -183,8 +235,48 @@ class StepperNode:
             self._due = None
         self._publish_step()
 
+    def _graph_fault(self) -> str | None:
+        """A reason to refuse the run: a second stepper or a second command publisher."""
+        n_meas = self.node.count_publishers(self.pub_meas.topic_name)
+        n_cmd = self.node.count_publishers(self.sub_cmd.topic_name)
+        dom = os.environ.get('ROS_DOMAIN_ID', '0')
+        if n_cmd > 1:
+            return (f'{n_cmd} nodes publish {self.sub_cmd.topic_name} on ROS domain {dom}: a '
+                    'second controller (or another run) is on this domain; refusing to '
+                    'take commands from two controllers')
+        if n_meas > 1:
+            if self.state == 'waiting':
+                return (f'{n_meas} nodes publish {self.pub_meas.topic_name} on ROS domain '
+                        f'{dom}: another stepper (a second run) is on this domain; refusing '
+                        'to start a second run on it (give each run its own ROS_DOMAIN_ID)')
+            if not self._warned_stepper:
+                self._warned_stepper = True
+                self.log.warning(f'{n_meas} nodes publish {self.pub_meas.topic_name} on ROS '
+                                 f'domain {dom}: another stepper started; this run '
+                                 f'({self.run_id}) goes on, its messages carry its run id')
+        return None
+
+    def close(self) -> None:
+        """At exit: a run stopped before its end (SIGINT/SIGTERM) is ended ABORTED, so
+        that the other nodes leave and the recorder closes its bag."""
+        if self.state in ('waiting', 'running'):
+            self._finish(RunState.ABORTED, f'stopped by a signal at step {self.stepper.k} '
+                                           f'of {self.stepper.steps}: run ABORTED')
+            try:
+                from rclpy.duration import Duration
+
+                self.pub_status.wait_for_all_acked(Duration(seconds=2.0))
+            except Exception:  # noqa: BLE001 - best effort at exit
+                pass
+
     def tick(self, now: float) -> None:
-        """Start, pacing, command timeout, linger."""
+        """Start, pacing, command timeout, linger, the duplicate-node check."""
+        if self.state in ('waiting', 'running') and now - self._t_graph >= _GRAPH_CHECK_S:
+            self._t_graph = now
+            reason = self._graph_fault()
+            if reason is not None:
+                self._finish(RunState.ABORTED, reason)
+                return
         if self.state == 'running':
             if self._due is not None:
                 if now >= self._due:
@@ -200,7 +292,16 @@ class StepperNode:
         elif self.state == 'waiting':
             n_sub = self.pub_meas.get_subscription_count()
             n_pub = self.sub_cmd.get_publisher_count()
-            if n_sub >= self.p['min_subscribers'] and n_pub >= 1:
+            ready = n_sub >= self.p['min_subscribers'] and n_pub >= 1
+            if ready and self._t_ready is None:
+                self._t_ready = now
+            elif not ready:
+                self._t_ready = None
+            if ready and now - self._t_ready >= _SETTLE_S:
+                reason = self._graph_fault()
+                if reason is not None:
+                    self._finish(RunState.ABORTED, reason)
+                    return
                 self.state = 'running'
                 self._wall0 = self._t_progress = now
                 self.log.info(f'{n_sub} subscribers, {n_pub} command publisher: step 0')

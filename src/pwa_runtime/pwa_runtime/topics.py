@@ -113,6 +113,7 @@ import math
 import struct
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass
+from operator import le as _le
 from typing import Any
 
 import numpy as np
@@ -121,16 +122,30 @@ __all__ = [
     'CLOCK_TOPIC',
     'FLOAT64_MULTI_ARRAY',
     'FieldReader',
+    'COMMAND_FIELDS',
     'LOCKSTEP_FIELDS',
+    'LOCKSTEP_RANGES',
     'LOCKSTEP_UNITS',
+    'MAX_INDEX',
     'QOS_DEPTH',
     'RUN_INFO_TOPIC',
     'RUN_STATUS',
     'STRING',
     'STEP_FIELD',
     'TIME_FIELD',
+    'TIME_RANGE',
     'WATCHDOG_STEP',
+    'HEADER_SIZE',
+    'MAX_RUN_ID',
+    'RUN_FIELD',
+    'STATUS_FAULT',
+    'STATUS_OK',
+    'STATUS_WATCHDOG',
+    'UNBOUNDED',
     'RunState',
+    'command_topic',
+    'run_state',
+    'status_of',
     'clock_qos',
     'TopicError',
     'TopicSpec',
@@ -139,6 +154,7 @@ __all__ = [
     'encode_cdr',
     'from_msg',
     'labels_of',
+    'lockstep_header',
     'lockstep_qos',
     'lockstep_topic',
     'markdown_table',
@@ -152,9 +168,20 @@ RUN_INFO_TOPIC = 'run_info'
 CLOCK_TOPIC = '/clock'
 STEP_FIELD = 'k'
 TIME_FIELD = 't'
-LOCKSTEP_FIELDS = (STEP_FIELD, TIME_FIELD)
-LOCKSTEP_UNITS = ('1', 's')
+RUN_FIELD = 'run'
+LOCKSTEP_FIELDS = (STEP_FIELD, TIME_FIELD, RUN_FIELD)
+LOCKSTEP_UNITS = ('1', 's', '1')
+HEADER_SIZE = len(LOCKSTEP_FIELDS)   # payload of a lockstep message: data[HEADER_SIZE:]
 WATCHDOG_STEP = -1  # k of a controller watchdog's zero command: never integrated
+MAX_INDEX = 2 ** 53 - 1   # largest integer a float64 holds exactly (k, run, counts)
+MAX_RUN_ID = MAX_INDEX
+UNBOUNDED = (-math.inf, math.inf)
+# t = k * dt: every node's t_end is at most 1e5 s (parameter tables), x10 margin; the
+# watchdog's zero command carries t = -dt >= -0.1 s (dt <= 0.1 s in every table)
+TIME_RANGE = (-0.1, 1e6)
+LOCKSTEP_RANGES = ((float(WATCHDOG_STEP), float(MAX_INDEX)), TIME_RANGE,
+                   (1.0, float(MAX_RUN_ID)))
+_BIG = 1.7976931348623157e308   # float max: an infinite bound still rejects +-inf and NaN
 QOS_DEPTH = 5000   # samples kept per writer and reader: a recorder may lag this far
 
 
@@ -163,11 +190,23 @@ class TopicError(ValueError):
 
 
 class RunState(enum.IntEnum):
-    """``state`` field of :data:`RUN_STATUS`."""
+    """``state`` field of :data:`RUN_STATUS` (exactly 0, 1 or 2: :func:`run_state`)."""
 
     RUNNING = 0
     DONE = 1
     ABORTED = 2
+
+
+def run_state(value: float) -> RunState:
+    """The :class:`RunState` of a received ``state`` value; ``TopicError`` unless it is
+    exactly 0, 1 or 2 (1.5, -1, 3, NaN are rejected, never truncated)."""
+    if value == 0.0:
+        return RunState.RUNNING
+    if value == 1.0:
+        return RunState.DONE
+    if value == 2.0:
+        return RunState.ABORTED
+    raise TopicError(f'topic {RUN_STATUS.name!r}: state = {value!r} is not 0, 1 or 2')
 
 
 @dataclass(frozen=True)
@@ -186,6 +225,11 @@ class TopicSpec:
         One line for the README/topic table.
     msg_type : str
         ROS message type (always Float64MultiArray for this scheme).
+    ranges : tuple of (float, float), optional
+        Plausible range of each field, inclusive (the sensor's or actuator's physical
+        range, with its source beside the spec); ``(-inf, inf)`` (:data:`UNBOUNDED`, the
+        default) only where a field has no bound. A received value outside is rejected
+        like a NaN (:meth:`validate`, :func:`decode_cdr`); +-inf and NaN always are.
     """
 
     name: str
@@ -193,10 +237,29 @@ class TopicSpec:
     units: tuple[str, ...]
     description: str
     msg_type: str = FLOAT64_MULTI_ARRAY
+    ranges: tuple[tuple[float, float], ...] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'fields', tuple(self.fields))
         object.__setattr__(self, 'units', tuple(self.units))
+        ranges = self.ranges if self.ranges is not None else (UNBOUNDED,) * len(self.fields)
+        try:
+            ranges = tuple((float(lo), float(hi)) for lo, hi in ranges)
+        except (TypeError, ValueError):
+            raise ValueError(f'TopicSpec {self.name!r}: ranges must be (lo, hi) pairs, '
+                             f'got {self.ranges!r}') from None
+        if len(ranges) != len(self.fields):
+            raise ValueError(f'TopicSpec {self.name!r}: {len(self.fields)} fields but '
+                             f'{len(ranges)} ranges')
+        for f, (lo, hi) in zip(self.fields, ranges):
+            if not lo <= hi:   # also rejects NaN bounds
+                raise ValueError(f'TopicSpec {self.name!r}: range of {f!r} [{lo}, {hi}] '
+                                 'is empty')
+        object.__setattr__(self, 'ranges', ranges)
+        # the checks' bounds: an infinite bound becomes the largest float, so that one
+        # comparison per bound rejects NaN and +-inf as well (see decode_cdr)
+        object.__setattr__(self, '_lo', tuple(max(lo, -_BIG) for lo, _ in ranges))
+        object.__setattr__(self, '_hi', tuple(min(hi, _BIG) for _, hi in ranges))
         if not self.name or any(c.isspace() for c in self.name):
             raise ValueError(f'TopicSpec: invalid topic name {self.name!r}')
         if not self.fields:
@@ -223,8 +286,52 @@ class TopicSpec:
 
     @property
     def is_lockstep(self) -> bool:
-        """True if the first two fields are ``k, t`` (see the module docstring)."""
-        return self.fields[:2] == LOCKSTEP_FIELDS
+        """True if the first fields are ``k, t, run`` (see the module docstring)."""
+        return self.fields[:HEADER_SIZE] == LOCKSTEP_FIELDS
+
+    def range(self, field: str) -> tuple[float, float]:
+        """Plausible range ``(lo, hi)`` of ``field``."""
+        return self.ranges[self.index(field)]
+
+    def check_values(self, vals: Sequence[float]) -> None:
+        """Raise :class:`TopicError` naming the first field outside its range (NaN and
+        +-inf always are), or a lockstep header whose ``k`` or ``run`` is no integer.
+
+        One pass of two comparisons per field when every value is plausible.
+        """
+        lo, hi = self._lo, self._hi
+        if all(map(_le, lo, vals)) and all(map(_le, vals, hi)):
+            if self.is_lockstep and not (float(vals[0]).is_integer()
+                                         and float(vals[2]).is_integer()):
+                f = STEP_FIELD if not float(vals[0]).is_integer() else RUN_FIELD
+                v = vals[0] if f == STEP_FIELD else vals[2]
+                raise TopicError(f'topic {self.name!r}: field {f!r} = {float(v)!r} is not '
+                                 'an integer')
+            return
+        for f, v, a, b, r in zip(self.fields, vals, lo, hi, self.ranges):
+            if not a <= v <= b:
+                v = float(v)
+                if not math.isfinite(v):
+                    raise TopicError(f'topic {self.name!r}: field {f!r} is {v!r}')
+                raise TopicError(f'topic {self.name!r}: field {f!r} = {v!r} is outside '
+                                 f'its range [{r[0]:g}, {r[1]:g}]')
+
+    def describe(self) -> dict[str, list]:
+        """``{"fields": [...], "units": [...], "ranges": [[lo, hi], ...]}`` (run_info)."""
+        return {'fields': list(self.fields), 'units': list(self.units),
+                'ranges': [list(r) for r in self.ranges]}
+
+    @classmethod
+    def from_description(cls, name: str, d: Mapping[str, Any],
+                         description: str = '') -> TopicSpec:
+        """The spec :meth:`describe` gave (``ValueError`` if ``d`` is no such dict)."""
+        try:
+            return cls(name, tuple(d['fields']), tuple(d['units']),
+                       description or f'layout of {name} announced in run_info',
+                       ranges=tuple(tuple(r) for r in d['ranges']))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f'topic {name!r}: malformed layout description ({exc!r})') \
+                from None
 
     def index(self, field: str) -> int:
         """Position of ``field`` in the array; ``KeyError`` naming the topic if absent."""
@@ -267,7 +374,8 @@ class TopicSpec:
         ------
         TopicError
             Labels differ from the spec's field names, the length is wrong, or (unless
-            ``allow_nonfinite``) a value is NaN or infinite; the text names topic and field.
+            ``allow_nonfinite``) a value is NaN, infinite or outside its range, or a
+            lockstep ``k``/``run`` is no integer; the text names topic and field.
         """
         if label != self.label:
             if not label:
@@ -280,34 +388,75 @@ class TopicSpec:
             raise TopicError(
                 f'topic {self.name!r}: expected {self.size} values ({self.label}), '
                 f'got {arr.size}')
-        if not allow_nonfinite and not np.isfinite(arr).all():
-            i = int(np.flatnonzero(~np.isfinite(arr))[0])
-            raise TopicError(
-                f'topic {self.name!r}: field {self.fields[i]!r} is {float(arr[i])!r}')
+        if not allow_nonfinite:
+            self.check_values(arr.tolist())
         return arr
 
 
 def lockstep_topic(name: str, fields: Iterable[str], units: Iterable[str],
-                   description: str) -> TopicSpec:
-    """A :class:`TopicSpec` whose fields are ``('k', 't') + fields`` (lockstep message).
+                   description: str,
+                   ranges: Iterable[tuple[float, float]] | None = None) -> TopicSpec:
+    """A :class:`TopicSpec` whose fields are ``('k', 't', 'run') + fields``.
 
     Parameters
     ----------
     name : str
         Relative topic name.
     fields, units : iterable of str
-        The payload fields and their SI units (without ``k`` and ``t``).
+        The payload fields and their SI units (without the header ``k, t, run``).
     description : str
         One line for the topic table.
+    ranges : iterable of (float, float), optional
+        Plausible range of each payload field (default unbounded: finite only); the
+        header's ranges are :data:`LOCKSTEP_RANGES` (``k`` >= -1, ``run`` >= 1, both
+        integers; ``t`` within :data:`TIME_RANGE`).
     """
-    return TopicSpec(name, LOCKSTEP_FIELDS + tuple(fields), LOCKSTEP_UNITS + tuple(units),
-                     description)
+    fields = tuple(fields)
+    payload = tuple(ranges) if ranges is not None else (UNBOUNDED,) * len(fields)
+    return TopicSpec(name, LOCKSTEP_FIELDS + fields, LOCKSTEP_UNITS + tuple(units),
+                     description, ranges=LOCKSTEP_RANGES + payload)
 
 
+_COUNT = (0.0, float(MAX_INDEX))
 RUN_STATUS = lockstep_topic(
     'run_status', ('state', 'steps', 'faults', 'wall_s'), ('1', '1', '1', 's'),
     'End-of-run signal from the stepper: state 0 running, 1 done, 2 aborted; steps '
-    'integrated; messages rejected; wall-clock time of the run.')
+    'integrated; messages rejected; wall-clock time of the run.',
+    # state: RunState; steps, faults: counts; wall_s: wall-clock time of a run of at most
+    # 1e5 s simulated (t_end's bound) at a real-time factor down to 1e-4
+    ranges=((0.0, 2.0), _COUNT, _COUNT, (0.0, 1e9)))
+
+#: ``command`` status values (:func:`command_topic`)
+STATUS_OK = 0
+STATUS_FAULT = 1      # an input was rejected: the valve is zeroed for this step
+STATUS_WATCHDOG = 2   # inputs missing: the valve is zeroed
+COMMAND_FIELDS = ('u', 'u_c', 'status')
+
+
+def command_topic(u_range: tuple[float, float], u_unit: str = '1',
+                  description: str = '') -> TopicSpec:
+    """The lockstep ``command`` spec (``k, t, run, u, u_c, status``) with the plausible
+    range of ``u`` the reader can apply (the one declared layout every stepper reads).
+
+    ``u_c`` (the law's output before compensator and saturation) is only required finite;
+    ``status`` is :data:`STATUS_OK`, :data:`STATUS_FAULT` or :data:`STATUS_WATCHDOG`.
+    """
+    return lockstep_topic(
+        'command', COMMAND_FIELDS, (u_unit, u_unit, '1'),
+        description or 'Input of step k (saturated), the law output before the '
+        'compensator, and status 0 ok / 1 input rejected, zeroed / 2 watchdog, zeroed.',
+        ranges=(tuple(u_range), UNBOUNDED, (float(STATUS_OK), float(STATUS_WATCHDOG))))
+
+
+def status_of(data: Sequence[float] | np.ndarray) -> tuple[int, RunState, int]:
+    """``(run, state, steps)`` of a checked :data:`RUN_STATUS` message's data
+    (``TopicError`` unless ``state`` is exactly 0, 1 or 2 and ``steps`` an integer)."""
+    state = run_state(float(data[3]))
+    steps = float(data[4])
+    if not (math.isfinite(steps) and steps.is_integer() and steps >= 0):
+        raise TopicError(f'topic {RUN_STATUS.name!r}: steps = {steps!r} is not an integer '
+                         '>= 0')
+    return int(data[2]), state, int(steps)
 
 
 def labels_of(msg: Any) -> tuple[str, ...]:
@@ -401,47 +550,40 @@ def from_msg(spec: TopicSpec, msg: Any, *, allow_nonfinite: bool = False) -> np.
 
 
 class FieldReader:
-    """Reads a topic whose full layout another package owns, by the fields it needs.
+    """Reads a topic of a declared layout (another package's spec) by the fields it needs.
 
-    The first message fixes the layout (its labels must include every ``required`` field);
-    every later message is checked against that layout with :func:`from_msg`. Used where the
-    import graph forbids importing the owner's spec (the plant reads ``command`` of
-    pwa_controller) or the layout is not known in advance (a generic controller reading a
-    plant's ``measurement``).
+    The layout always comes from a declared :class:`TopicSpec` (imported, or announced in
+    the publisher's ``run_info``), never from a received message: a message labelled
+    differently is rejected, it cannot change what later messages must look like.
 
     Parameters
     ----------
-    name : str
-        Topic name (for messages).
+    spec : TopicSpec
+        The declared layout (labels, length, ranges).
     required : iterable of str
-        Fields the reader uses.
+        Fields the reader uses; ``ValueError`` at construction if the spec lacks one.
     """
 
-    def __init__(self, name: str, required: Iterable[str]) -> None:
-        self.name = name
+    def __init__(self, spec: TopicSpec, required: Iterable[str] = ()) -> None:
+        if not isinstance(spec, TopicSpec):
+            raise TypeError(f'FieldReader: spec must be a TopicSpec, got {spec!r}')
+        self.spec = spec
+        self.name = spec.name
         self.required = tuple(required)
-        self.spec: TopicSpec | None = None
+        missing = [f for f in self.required if f not in spec.fields]
+        if missing:
+            raise ValueError(f'topic {spec.name!r}: fields {missing} missing from its layout '
+                             f'{spec.label!r}')
 
     def read(self, msg: Any, *, allow_nonfinite: bool = False) -> np.ndarray:
-        """Checked data of ``msg`` (a message or its serialised bytes) in its own field order
-        (see :func:`from_msg`, :func:`decode_cdr`)."""
-        raw = isinstance(msg, (bytes, bytearray, memoryview))
-        if self.spec is None:
-            fields = cdr_layout(msg)[0] if raw else labels_of(msg)
-            missing = [f for f in self.required if f not in fields]
-            if missing:
-                raise TopicError(f'topic {self.name!r}: fields {missing} missing from the '
-                                 f'message labels {",".join(fields)!r}')
-            self.spec = TopicSpec(self.name, fields, ('',) * len(fields),
-                                  f'layout adopted from the first message on {self.name}')
-        if raw:
+        """Checked data of ``msg`` (a message or its serialised bytes) in the spec's field
+        order (see :func:`from_msg`, :func:`decode_cdr`)."""
+        if isinstance(msg, (bytes, bytearray, memoryview)):
             return decode_cdr(self.spec, msg, allow_nonfinite=allow_nonfinite)
         return from_msg(self.spec, msg, allow_nonfinite=allow_nonfinite)
 
     def index(self, field: str) -> int:
-        """Position of ``field`` (after the first message)."""
-        if self.spec is None:
-            raise RuntimeError(f'FieldReader {self.name!r}: no message read yet')
+        """Position of ``field``."""
         return self.spec.index(field)
 
 
@@ -518,7 +660,7 @@ def cdr_layout(raw: bytes | memoryview) -> tuple[tuple[str, ...], int, int]:
         (count,) = _U32.unpack_from(raw, pos)
         pos += 4
         pos += _pad(pos, 8)
-    except (struct.error, UnicodeDecodeError) as exc:
+    except (struct.error, UnicodeDecodeError, TypeError, ValueError, IndexError) as exc:
         raise TopicError(f'malformed Float64MultiArray ({exc})') from None
     if pos + 8 * count > len(raw):
         raise TopicError(f'truncated Float64MultiArray: {count} values announced, '
@@ -533,7 +675,8 @@ def decode_cdr(spec: TopicSpec, raw: bytes | memoryview, *,
     Raises
     ------
     TopicError
-        As :func:`from_msg`: labels, length, NaN/Inf; or bytes that are no Float64MultiArray.
+        As :func:`from_msg`: labels, length, NaN/Inf, a value outside its range, a
+        lockstep ``k``/``run`` that is no integer; or bytes that are no Float64MultiArray.
     """
     pre = _prefix(spec)
     n = len(pre)
@@ -541,18 +684,15 @@ def decode_cdr(spec: TopicSpec, raw: bytes | memoryview, *,
     if (len(raw) == n + 8 * spec.size and raw[:e_lab] == pre[:e_lab]
             and raw[s_int:e_int] == pre[s_int:e_int]):
         vals = unpack.unpack_from(raw, n)
-        if allow_nonfinite or all(map(math.isfinite, vals)):
-            return np.array(vals)
-        arr = np.array(vals)
-    else:
-        try:
-            labels, count, pos = cdr_layout(raw)
-        except TopicError as exc:
-            raise TopicError(f'topic {spec.name!r}: {exc}') from None
-        data = np.frombuffer(raw, dtype='<f8', count=count, offset=pos)
-        return spec.validate(','.join(labels), data, allow_nonfinite=allow_nonfinite)
-    i = int(np.flatnonzero(~np.isfinite(arr))[0])
-    raise TopicError(f'topic {spec.name!r}: field {spec.fields[i]!r} is {float(arr[i])!r}')
+        if not allow_nonfinite:
+            spec.check_values(vals)
+        return np.array(vals)
+    try:
+        labels, count, pos = cdr_layout(raw)
+    except TopicError as exc:
+        raise TopicError(f'topic {spec.name!r}: {exc}') from None
+    data = np.frombuffer(raw, dtype='<f8', count=count, offset=pos)
+    return spec.validate(','.join(labels), data, allow_nonfinite=allow_nonfinite)
 
 
 def step_index(spec: TopicSpec, data: Sequence[float] | np.ndarray) -> int:
@@ -565,10 +705,56 @@ def step_index(spec: TopicSpec, data: Sequence[float] | np.ndarray) -> int:
     """
     if not spec.is_lockstep:
         raise TopicError(f'topic {spec.name!r} has no step index (fields {spec.label})')
-    k = float(data[0])
-    if not math.isfinite(k) or k != math.floor(k) or k < WATCHDOG_STEP:
+    try:
+        k = float(data[0])
+    except (TypeError, ValueError, IndexError):
+        raise TopicError(f'topic {spec.name!r}: no step index in {data!r}') from None
+    if not math.isfinite(k) or k != math.floor(k) or not WATCHDOG_STEP <= k <= MAX_INDEX:
         raise TopicError(f'topic {spec.name!r}: step index k = {k!r} is not an integer >= -1')
     return int(k)
+
+
+def lockstep_header(spec: TopicSpec, msg: Any) -> tuple[int, int]:
+    """``(k, run)`` of a message of exactly ``spec``'s layout (labels, length) whose header
+    ``k, t, run`` passes its checks, though a payload value may not.
+
+    A receiver answers such a message with a fault for step ``k`` of run ``run``; any other
+    bad message is dropped (its step cannot be trusted, it never takes a step).
+
+    Raises
+    ------
+    TopicError
+        Not a lockstep spec, other labels or length, or a header value outside its range
+        or not an integer.
+    """
+    if not spec.is_lockstep:
+        raise TopicError(f'topic {spec.name!r} has no lockstep header (fields {spec.label})')
+    try:
+        if isinstance(msg, (bytes, bytearray, memoryview)):
+            labels, count, pos = cdr_layout(msg)
+            if labels != spec.fields or count != spec.size:
+                raise TopicError(f'topic {spec.name!r}: layout {",".join(labels)!r} x {count} '
+                                 f'is not {spec.label!r}')
+            head = _HEAD.unpack_from(msg, pos)
+        else:
+            if labels_of(msg) != spec.fields or len(msg.data) != spec.size:
+                raise TopicError(f'topic {spec.name!r}: layout is not {spec.label!r}')
+            head = tuple(float(v) for v in msg.data[:HEADER_SIZE])
+    except (AttributeError, TypeError, ValueError, struct.error) as exc:
+        if isinstance(exc, TopicError):
+            raise
+        raise TopicError(f'topic {spec.name!r}: unreadable header ({exc})') from None
+    for f, v, (lo, hi) in zip(LOCKSTEP_FIELDS, head, LOCKSTEP_RANGES):
+        if not lo <= v <= hi:
+            raise TopicError(f'topic {spec.name!r}: header field {f!r} = {v!r} is outside '
+                             f'[{lo:g}, {hi:g}]')
+    if not (head[0].is_integer() and head[2].is_integer()):
+        raise TopicError(f'topic {spec.name!r}: header k = {head[0]!r}, run = {head[2]!r} '
+                         'must be integers')
+    return int(head[0]), int(head[2])
+
+
+_HEAD = struct.Struct('<3d')
 
 
 def lockstep_qos(depth: int = QOS_DEPTH) -> Any:

@@ -5,8 +5,17 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pwa_runtime.lockstep import AHEAD, OK, STALE, StepGate, StepJoin, Stepper, salvage_step
-from pwa_runtime.topics import lockstep_topic, to_msg
+from pwa_runtime.lockstep import (
+    AHEAD,
+    OK,
+    STALE,
+    RunBinding,
+    Silence,
+    StepGate,
+    StepJoin,
+    Stepper,
+)
+from pwa_runtime.topics import TopicError, encode_cdr, lockstep_header, lockstep_topic, to_msg
 
 CMD = lockstep_topic('command', ('u',), ('1',), 'test command')
 
@@ -34,8 +43,8 @@ def test_gate_classifies_steps():
 
 def test_stepper_integrates_only_the_expected_command():
     p = Integrator()
-    s = Stepper(p.step, p.measure, 5e-4, 3)
-    np.testing.assert_array_equal(s.measurement(), [0.0, 0.0, 0.0])
+    s = Stepper(p.step, p.measure, 5e-4, 3, run=42)
+    np.testing.assert_array_equal(s.measurement(), [0.0, 0.0, 42.0, 0.0])
     assert s.on_command(1, 2.0) == AHEAD and p.x == 0.0
     assert s.on_command(-1, 9.0) == 'watchdog' and p.x == 0.0
     assert s.on_command(0, 2.0) == OK
@@ -57,6 +66,7 @@ def test_stepper_time_is_k_dt_exactly():
 
 @pytest.mark.parametrize('kw, match', [
     ({'dt': 0.0}, 'dt must be'), ({'steps': 0}, 'steps must be'), ({'steps': 2.5}, 'steps'),
+    ({'run': 0}, 'run must be'), ({'run': 2 ** 53}, 'run must be'),
 ])
 def test_stepper_bad_arguments(kw, match):
     p = Integrator()
@@ -105,9 +115,37 @@ def test_join_rejected_inputs_and_watchdog():
     assert nj.on_measurement(1, np.zeros(3))[1].valid
 
 
-def test_salvage_step():
-    msg = to_msg(CMD, [7, 0.0, float('nan')])
-    assert salvage_step(CMD, msg) == 7
+def test_lockstep_header_reads_k_and_run_of_a_bad_payload_only():
+    msg = to_msg(CMD, [7, 0.0, 3, float('nan')])
+    assert lockstep_header(CMD, msg) == (7, 3)
+    assert lockstep_header(CMD, encode_cdr(CMD, [7, 0.0, 3, 1e300])) == (7, 3)
     other = lockstep_topic('command', ('v',), ('1',), '')
-    assert salvage_step(CMD, to_msg(other, [7, 0.0, 1.0])) is None
-    assert salvage_step(CMD, to_msg(CMD, [0.5, 0.0, 1.0])) is None
+    bad = [to_msg(other, [7, 0.0, 3, 1.0]),               # another layout: dropped
+           to_msg(CMD, [0.5, 0.0, 3, 1.0]),               # k no integer
+           to_msg(CMD, [float('nan'), 0.0, 3, 1.0]),      # k unreadable
+           to_msg(CMD, [7, 0.0, 0.0, 1.0]),               # run 0
+           to_msg(CMD, [7, 0.0, 2.5, 1.0]),               # run no integer
+           to_msg(CMD, [-2, 0.0, 3, 1.0]),                # k below the watchdog's -1
+           b'\x00\x01\x00\x00garbage']
+    for m in bad:
+        with pytest.raises(TopicError):
+            lockstep_header(CMD, m)
+
+
+def test_run_binding_binds_to_the_first_run_and_counts_others():
+    b = RunBinding()
+    assert not b.bound and b.accept(5.0) and b.bound and b.run == 5
+    assert not b.accept(6.0) and b.accept(5.0) and b.foreign == 1
+    fixed = RunBinding(9)
+    assert not fixed.accept(5.0) and fixed.accept(9.0) and fixed.foreign == 1
+    with pytest.raises(ValueError, match='run_id'):
+        RunBinding(-1)
+
+
+def test_silence_first_input_then_input_timeout():
+    s = Silence(start_timeout=60.0, timeout=2.0, now=100.0)
+    assert s.expired(159.0) is None
+    assert 'no input within 60 s' in s.expired(160.5)
+    s.heard(161.0)
+    assert s.expired(162.9) is None
+    assert 'no input for 2 s' in s.expired(163.5)

@@ -63,8 +63,9 @@ def test_declare_on_a_node_and_reject_changes():
                 'demo', context=ctx, start_parameter_services=False,
                 parameter_overrides=[Parameter('steps', value=42)])
             seen = []
-            values = TABLE.declare(node, on_change=lambda n, v: seen.append((n, v)) or (
-                'too large for this run' if v > 5.0 else None))
+            values = TABLE.declare(
+                node, on_change=lambda n, v: seen.append((n, v)),
+                on_check=lambda b: 'too large for this run' if b.get('gain', 0) > 5.0 else None)
             assert values['steps'] == 42 and values['fields'] == []
             d = node.describe_parameter('gain')
             assert d.floating_point_range[0].to_value == 10.0 and not d.read_only
@@ -72,7 +73,7 @@ def test_declare_on_a_node_and_reject_changes():
             ok = node.set_parameters([Parameter('gain', value=4.0)])[0]
             assert ok.successful and seen == [('gain', 4.0)]
             big = node.set_parameters([Parameter('gain', value=6.0)])[0]
-            assert not big.successful and 'too large' in big.reason
+            assert not big.successful and 'too large' in big.reason and len(seen) == 1
             out = node.set_parameters([Parameter('gain', value=11.0)])[0]
             assert not out.successful
             ro = node.set_parameters([Parameter('model', value='pwa')])[0]
