@@ -3,9 +3,9 @@
 * Two ``scenario e41`` started at once never share a bag: each run gets a ROS domain of its
   own, each bag holds only its own run id, both are complete. Two runs pinned to one domain:
   the second refuses with a clear line and exit 2.
-* SIGTERM or SIGINT (Ctrl-C) to ``scenario`` mid-run is forwarded to the nodes; the launcher
-  waits for them (bounded), leaves no node running and writes run.json with
-  ``complete: false`` and the reason.
+* SIGTERM or SIGINT (Ctrl-C) to ``scenario`` mid-run is forwarded to the stepper, which ends
+  the run ABORTED (recorded in the bag); the launcher waits for every node (bounded), leaves
+  none running and writes run.json with ``complete: false``, the state and the reason.
 
 Needs the workspace built and sourced (``scripts/ws.sh test`` does both).
 """
@@ -128,7 +128,10 @@ def test_a_signal_to_scenario_stops_every_node_and_writes_run_json(tmp_path, sig
     assert run['complete'] is False
     assert run['reason'].startswith(f'interrupted by {name}: '), run['reason']
     assert run['state'] == 'ABORTED' and 0 < run['steps'] < 26000   # the stepper's own word
-    for node, st in run['nodes'].items():
+    nodes = run['nodes']
+    assert nodes['hydraulic_plant']['signals'] == [name]      # forwarded to the stepper
+    for node, st in nodes.items():                            # the others left on ABORTED
         assert st['exit_code'] is not None, node
-        assert st['signals'][:1] == [name], (node, st)        # forwarded, first this signal
+        assert st['signals'][:1] in ([], [name]), (node, st)
+    assert run['completion']['state'] == 'ABORTED'
     assert run['messages']['/measurement'] < 26000

@@ -17,7 +17,9 @@
    prefix (``--host NAME=PREFIX``, e.g. ``--host plant='ip netns exec h1'``), or all in this
    process with ``--composed``. The launcher waits for the stepper, gives the others
    ``--grace`` s to leave, then SIGINTs, SIGTERMs and SIGKILLs what is left. SIGINT or SIGTERM
-   to ``scenario`` is forwarded to the nodes (then the same bounded escalation).
+   to ``scenario`` is forwarded to the stepper (which ends the run ABORTED, so the others
+   leave on their own and the bag records that status), then to whatever is still running
+   after ``--grace`` s (then the same bounded escalation).
 5. ``<DIR>.run/run.json`` records the run: run id, domain, steps, simulated and wall time,
    real-time factor, every node's exit status, message counts, and ``complete`` with its
    ``reason`` from :func:`pwa_runtime.completion.completion` (never from a message count).
@@ -46,6 +48,8 @@ from typing import Any
 
 import yaml
 
+from pwa_runtime.topics import MAX_RUN_ID
+
 from .graph import (
     Graph,
     GraphError,
@@ -62,7 +66,7 @@ __all__ = ['DOMAIN_LOCKS', 'NODES', 'PARTICIPANTS', 'RUN_ID_MAX', 'check_paramet
            'plan_run', 'recorder_expect', 'run_composed', 'run_dir_of', 'run_processes',
            'scenario_parameters', 'write_params_file']
 
-RUN_ID_MAX = 2**53 - 1          # contract item 1: an integer exactly representable as float64
+RUN_ID_MAX = MAX_RUN_ID   # contract item 1: the largest integer a float64 holds exactly
 DOMAIN_LOCKS = Path('/tmp/pwa_hybrid_domains')   # shared with scripts/ws.sh, pwa_runtime.testing
 #: Domain ids the launcher picks from: 1..100, as scripts/ws.sh (0 is everyone's default;
 #: ROS 2 documents 0..101 as safe on Linux; 101..230 are the test helpers').
@@ -410,6 +414,12 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
                 break
             time.sleep(0.05)
         if interrupt is not None and interrupt.signal is not None:
+            # the stepper first: it ends the run ABORTED, and the listeners (the recorder
+            # too, which records that status) leave on it; then whatever is left
+            _stop([stepper], grace, first=interrupt.signal)
+            deadline = time.monotonic() + grace
+            while time.monotonic() < deadline and any(p.popen.poll() is None for p in procs):
+                time.sleep(0.05)
             _stop(procs, grace, first=interrupt.signal)
         deadline = time.monotonic() + grace
         while time.monotonic() < deadline and any(p.popen.poll() is None for p in procs):
