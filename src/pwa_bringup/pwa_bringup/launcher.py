@@ -26,7 +26,8 @@
 
 The bag is ``DIR`` (``DIR/metadata.yaml``, ``DIR/DIR.mcap``); the run's files (run.json,
 params.yaml, one log per node) are in the sibling directory ``DIR.run``. Bad input (unknown
-scenario, broken graph or parameter file, an existing bag) is one line on stderr and exit 2.
+scenario, broken graph or parameter file, an existing bag) is one line on stderr and exit 2;
+exit 0 only for a complete run whose nodes all exited 0, 1 otherwise.
 """
 
 from __future__ import annotations
@@ -777,7 +778,7 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
     if not bag.exists():
         print(f'error: no bag was written to {bag}; logs in {rdir}', file=sys.stderr)
         return 1
-    ok = report['state'] == 'DONE' and all(c == 0 for c in codes.values())
+    ok = report['complete'] and all(c == 0 for c in codes.values())
     return 0 if ok and not report['interrupted'] else 1
 
 
