@@ -143,7 +143,7 @@ cmd_main() {
   if [ ! -x "$scenario" ] || [ ! -x "$analyze" ]; then
     log "the scenario launcher is not built yet (node-graph issue)"; exit 1
   fi
-  rm -rf "$out/bag"
+  rm -rf "$out/bag" "$out/bag.run"   # the bag and its run files (run.json, logs) beside it
   mkdir -p "$out"
   "$scenario" e41 --bag "$out/bag" "$@"
   "$analyze" "$out/bag" --json "$out/analysis.json" --plots "$out/plots"
