@@ -240,3 +240,32 @@ def test_recorder_niceness_out_of_range_is_refused(tmp_path, capsys):
         run_processes(plan_run(load_graph(shipped_graph('e41'))), tmp_path / 'p.yaml',
                       tmp_path / 'bag', tmp_path, timeout=1.0, recorder_nice=-1)
     assert not (tmp_path / 'bag').exists()
+
+
+def test_a_node_behind_a_host_prefix_runs_in_the_graph(tmp_path):
+    """Issue 16 groundwork: the plant on host 'plant', started behind the prefix given by
+    --host (here `nice -n 1`, a stand-in for `ip netns exec h1`) with the run's ROS settings
+    carried by env; the run is complete. Needs the workspace built and sourced."""
+    import yaml
+
+    from pwa_bringup.graph import graph_doc, load_graph, shipped_graph
+    from pwa_bringup.launcher import find_executable, run_dir_of
+
+    try:
+        find_executable('pwa_bringup', 'recorder')
+    except FileNotFoundError as exc:
+        pytest.fail(f'workspace not built/sourced: {exc}')
+    doc = graph_doc(load_graph(shipped_graph('e41')))
+    doc['nodes'][3]['host'] = 'plant'
+    (tmp_path / 'g.yaml').write_text(yaml.safe_dump(doc))
+    bag = tmp_path / 'bag'
+    code = main(['--graph', str(tmp_path / 'g.yaml'), '--bag', str(bag), '--t-end', '0.1',
+                 '--host', 'plant=nice -n 1'])
+    run = _run_json(bag)
+    assert code == 0 and run['complete'], run['reason']
+    assert run['hosts'] == {'plant': 'nice -n 1'} and run['steps'] == 200
+    first = (run_dir_of(bag) / 'hydraulic_plant.log').read_text().splitlines()[0]
+    assert first.startswith(f'# nice -n 1 env ROS_DOMAIN_ID={run["ros_domain_id"]} ')
+    assert f'-p run_id:={run["run_id"]}' in first
+    other = (run_dir_of(bag) / 'controller.log').read_text().splitlines()[0]
+    assert other.startswith('# /') and ' env ' not in other      # no host: no prefix
