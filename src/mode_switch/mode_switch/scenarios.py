@@ -14,7 +14,10 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
 ``paper-d-003``, ``paper-d-007`` (D.4, Table D.2)
     Paper D parameters and Table D.1 gains (no FF); ramp 0.03 / 0.07 m/s from x = 0 into the
     hard stop at 0.11 m, then a constant 3500 / 7000 N; relay (D.12), alpha/beta
-    +-1500 N, xi = 2000 N. *Chosen*: run length 3.3 s past the nominal contact time.
+    +-1500 N, xi = 2000 N. Run length: the nominal contact time (0.11 m / slope) plus the
+    force phase whose sample count Table D.2 implies, ISE / MSE at 2 kHz
+    (:data:`TABLE_D2_SAMPLES`): 1.25e9 / 178e3 = 7022 samples (3.51 s) at 3500 N,
+    3.72e9 / 197e3 = 18883 (9.44 s) at 7000 N.
 ``e41`` (E.4.1, Figs. E.6-E.9)
     Paper E parameters, Table E.2 gains with FF; ramp 0.03 m/s to the hard stop, 3500 N held,
     then a slow half cosine to zero, switch back at F_L <= 500 N (F_H <= beta), -0.03 m/s
@@ -27,14 +30,21 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
     force steps 3375 -> 4500 -> 3150 N; the position reference is recomputed on the fly after
     switching back. *Chosen*: ramp to 0.05 m, sinusoid amplitude 0.02 m and period 6 s; force
     steps at 0, 2.0 and 3.5 s after the switch; end at 14 s (before the next PRV pulse).
-    Experiment setting of the antagonist (not printed): PRV high level 27.5 bar, i.e. about
-    3.6 kN on A_C, above the 3.5 kN switching level and between the force references, so the
-    rod retracts at 3375 / 3150 N and extends at 4500 N (E.4.2: relative motion while the
-    force is held). Known difference: with the plant's fully open BDCV the rod moves at up to
-    ~0.1 m/s in the force phase and touches the stroke ends, which E.4.2 says the chosen
-    steps avoided; a smaller BDCV opening keeps it inside the stroke but then the force
-    controller follows the yielding antagonist after 10 s and the release (F_L <= 500 N)
-    is missed in most runs (0 of 6 seeds with K_bdcv = 1e-7, 3 of 6 with 1.5e-7).
+    Experiment settings of the antagonist (E.4.2 and Appendix F describe them, print no
+    values): the BDCV is driven open loop at a fixed feed-forward opening that "continuously
+    drives" the left cylinder against the right one, the PRV before it is pulsed. *Chosen*:
+    PRV high 27.8 bar (3.6 kN on A_C: above the 3.5 kN switching level and between the force
+    references, so the rod retracts at 3375 / 3150 N and extends at 4500 N, E.4.2's
+    relative motion while the force is held; 27.8 rather than 27.5 bar centres the net
+    excursion, which is retracting); BDCV opening 0.14 of the assumed full K_bdcv (1.4e-7
+    m^3/(s sqrt(Pa))): the force-phase speed of the rod is proportional to it; 0.14 is the
+    smallest opening with which the antagonist yields fast enough at 10 s (with the 10 ms PRV
+    lag of the parameter set) for the load force to drop below the release threshold in
+    every seed tried (0.12: 2 of 4 seeds, 0.08: 1 of 10), and it keeps the rod off both
+    stroke ends (x 5-103 mm over the force phase, 4 seeds; 0.2 and more reach them). With
+    the old fully open BDCV (K_bdcv 1e-6) the rod ran into both stroke ends and F_L spiked
+    to 9.8 kN. Both values are in the ``paper_e`` parameter set (only E.4.2 uses its
+    antagonist), so the ROS graph and the in-process loop run the same plant.
 
 All use force-sensor noise on 16-bit channels (``SensorConfig.rig``) and the 100 Hz LPF. The
 noise level is derived, not printed: D.3.4 reports peaks "of up to 1500 N in either
@@ -57,14 +67,15 @@ from pwa_controller.controller import HybridController
 from pwa_controller.gains import GAIN_PRESETS
 from pwa_controller.loop import LoopResult, run_loop
 from pwa_controller.lpf import SecondOrderLowPass
+from pwa_plant.hydraulics.sensors import FORCE_NOISE_STD
 
 from .indicators import indicators
 from .references import ForceHold, ForceSteps, HoldThenCosine, Ramp, RampThenSine
 from .relays import DelayedRelay, HysteresisRelay, Relay
 from .supervisor import Supervisor
 
-__all__ = ['SCENARIOS', 'ScenarioSpec', 'RelaySpec', 'RampSpec', 'RampSineSpec',
-           'ForceHoldSpec', 'HoldCosineSpec', 'ForceStepsSpec', 'ScenarioResult',
+__all__ = ['SCENARIOS', 'TABLE_D2_SAMPLES', 'ScenarioSpec', 'RelaySpec', 'RampSpec',
+           'RampSineSpec', 'ForceHoldSpec', 'HoldCosineSpec', 'ForceStepsSpec', 'ScenarioResult',
            'make_supervisor', 'make_controller', 'make_plant', 'run_scenario', 'get_spec',
            'scenario_params', 'make_sensors']
 
@@ -217,7 +228,7 @@ class ScenarioSpec:
     t_end: float
     feed_forward: bool | None = None
     param_overrides: tuple[tuple[str, float], ...] = ()
-    force_noise: float = 350.0  # N, derived from D.3.4 (module docstring)
+    force_noise: float = FORCE_NOISE_STD  # N, 350, derived from D.3.4 (module docstring)
     other_noise: tuple[tuple[str, float], ...] = ()
     sensors: bool = True
     lpf_cutoff_hz: float = 100.0
@@ -254,16 +265,29 @@ class ScenarioSpec:
 
 _HYST = RelaySpec()
 
+#: Samples per phase implied by Table D.2 (ISE as a sample sum over MSE):
+#: ``(position, force)`` for 0.03 m/s / 3500 N and 0.07 m/s / 7000 N.
+TABLE_D2_SAMPLES = {'003': (round(0.012 / 5.65e-7), round(1.25e9 / 178e3)),
+                    '007': (round(0.0237 / 2.65e-6), round(3.72e9 / 197e3))}
+
+
+def _paper_d_t_end(slope: float, tag: str) -> float:
+    """Nominal contact (x_s = 0.11 m, D.4) plus the Table D.2 force phase at 2 kHz [s]."""
+    return round(0.11 / slope + TABLE_D2_SAMPLES[tag][1] * DT, 3)
+
+
 SCENARIOS: dict[str, ScenarioSpec] = {
     'paper-d-003': ScenarioSpec(
         name='paper-d-003', source='Paper D, D.4, Figs. D.6-D.7, Table D.2',
         params='paper_d', environment='hard_stop', gains='paper_d', relay=_HYST,
-        position=RampSpec(0.03), force=ForceHoldSpec(3500.0), t_end=7.0,
+        position=RampSpec(0.03), force=ForceHoldSpec(3500.0),
+        t_end=_paper_d_t_end(0.03, '003'),
         description='0.03 m/s ramp into the hard stop, then 3500 N (Table D.1 gains, no FF)'),
     'paper-d-007': ScenarioSpec(
         name='paper-d-007', source='Paper D, D.4, Figs. D.8-D.10, Table D.2',
         params='paper_d', environment='hard_stop', gains='paper_d', relay=_HYST,
-        position=RampSpec(0.07), force=ForceHoldSpec(7000.0), t_end=4.9,
+        position=RampSpec(0.07), force=ForceHoldSpec(7000.0),
+        t_end=_paper_d_t_end(0.07, '007'),
         description='0.07 m/s ramp into the hard stop, then 7000 N (Table D.1 gains, no FF)'),
     'e41': ScenarioSpec(
         name='e41', source='Paper E, E.4.1, Figs. E.6-E.9',
@@ -276,7 +300,6 @@ SCENARIOS: dict[str, ScenarioSpec] = {
         params='paper_e', environment='antagonist', gains='paper_e', relay=_HYST,
         position=RampSineSpec(x1=0.05, t_ramp=1.5, amplitude=0.02, period=6.0),
         force=ForceStepsSpec((0.0, 2.0, 3.5), (3375.0, 4500.0, 3150.0)), t_end=14.0,
-        param_overrides=(('prv_high', 2.75e6),),
         description='dynamic environment: antagonist cylinder, PRV pulse 4-10 s, force steps'),
 }
 
