@@ -18,6 +18,7 @@ from pwa_bringup.bagio import (
     needs_reindex,
     read_arrays,
     reindex,
+    run_dir,
     storage_of,
 )
 from pwa_runtime.topics import from_msg, lockstep_topic, to_msg
@@ -90,18 +91,34 @@ def test_sigkill_leaves_a_bag_that_reindexes(tmp_path, storage):
         proc.wait(10)
     assert proc.returncode == -signal.SIGKILL
     assert needs_reindex(bag)
-    # reading re-indexes on the fly; every flushed message is there, in order
+    before = _snapshot(bag)
+    # reading salvages into a temporary copy; every flushed message is there, in order
     arr = read_arrays(bag)['measurement']
     assert len(arr) == 1234
     np.testing.assert_array_equal(arr['k'], np.arange(1234))
+    assert bag_counts(bag) == {'measurement': 1234}
+    assert _snapshot(bag) == before and needs_reindex(bag)   # the bag read is untouched
+    # a re-indexed copy, then in place on request (the old file kept in <bag>.run/)
+    assert reindex(bag, tmp_path / 'copy') == {'measurement': 1234}
+    assert not needs_reindex(tmp_path / 'copy') and _snapshot(bag) == before
+    assert reindex(bag, in_place=True) == {'measurement': 1234}
     assert not needs_reindex(bag) and bag_counts(bag) == {'measurement': 1234}
+    suffix = '.mcap' if storage == 'mcap' else '.db3'
+    assert (run_dir(bag) / f'bag{suffix}.orig').is_file()
+    assert sorted(f.name for f in bag.iterdir()) == ['bag' + suffix, 'metadata.yaml']
+
+
+def _snapshot(path):
+    return {f.name: f.read_bytes() for f in sorted(path.iterdir())}
 
 
 def test_reindex_of_a_closed_bag_keeps_everything(tmp_path):
     bag = tmp_path / 'bag'
     _write(bag, 'mcap', 10)
-    assert reindex(bag) == {'measurement': 10}
-    assert bag_counts(bag) == {'measurement': 10}
+    assert reindex(bag, tmp_path / 'copy') == {'measurement': 10}
+    assert bag_counts(tmp_path / 'copy') == {'measurement': 10}
+    with pytest.raises(ValueError, match='give dest'):
+        reindex(bag)
 
 
 def test_bad_storage_and_missing_bag(tmp_path):
