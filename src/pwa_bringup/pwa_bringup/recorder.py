@@ -1,26 +1,43 @@
-"""Node ``recorder``: every message of a run into a rosbag2 (rosbags library).
+"""Node ``recorder``: every message of one run into a rosbag2 (rosbags library).
 
 MCAP by default (``storage: sqlite3`` on request); messages are taken serialised (no
 deserialisation) and written with the simulated time of their step as bag timestamp (the
 ``t`` field of lockstep messages, the stamp of ``/clock``), so a bag of a seeded run is the
 same every time. What has been written is made durable every ``flush_period`` s
 (:class:`pwa_bringup.bagio.BagWriter`), so a SIGKILL loses at most that much and the bag is
-rebuilt by :func:`pwa_bringup.bagio.reindex`. SIGINT/SIGTERM close the bag cleanly.
+rebuilt by :func:`pwa_bringup.bagio.reindex`.
 
-The run ends with ``run_status`` (DONE/ABORTED, ``steps`` = N): the recorder then waits up to
-``done_grace`` s until every lockstep topic holds N messages (messages of different writers
-may arrive after the status), writes the counts into the bag's ``custom_data``
-(``pwa.steps``, ``pwa.state``, ``pwa.complete``), closes the bag and exits 0.
+Trust no message (issue 12). The bookkeeping is :class:`RecordBook` (no rclpy):
+
+* **One run.** With ``run_id`` 0 the recorder binds to the run of the first readable
+  ``measurement`` or ``run_status`` (the stepper's topics); every lockstep message of another
+  run is rejected (not written) and counted. A message whose ``k, t`` header cannot be read
+  is dropped and counted; a ``run_status`` whose state is not 0, 1 or 2 (NaN, 3, -1) or whose
+  steps are not an integer is dropped and counted.
+* **Stamps** stay in int64 nanoseconds: a ``t`` that is not finite or beyond 2**63 - 1 ns
+  (t = 1e10 s) is stamped with the last good time and counted.
+* **End.** A DONE/ABORTED ``run_status`` of the run: the recorder waits up to ``done_grace``
+  s until every ``expect`` topic holds every step, then closes the bag and exits 0. Without
+  any input for ``input_timeout`` s once the run started (``first_input_timeout`` before),
+  it closes the bag and exits 1; SIGINT/SIGTERM close it too (exit 130). A callback never
+  raises: the bag always gets its ``metadata.yaml``.
+* **Complete** (:func:`pwa_runtime.completion.completion`, the one definition): the bag's
+  ``custom_data`` holds ``pwa.complete`` (``true``/``false``), ``pwa.reason``,
+  ``pwa.run_id``, ``pwa.steps`` (expected, from the stepper's ``run_info``), ``pwa.state``,
+  ``pwa.expect``, ``pwa.stop`` (why the recorder stopped) and the rejection counts.
 """
 
 from __future__ import annotations
 
+import json
+import math
 import struct
 import sys
 import time
 from collections.abc import Sequence
 from typing import Any
 
+from pwa_runtime.completion import Completion, StepTally, completion, valid_run_id
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     CLOCK_TOPIC,
@@ -29,25 +46,37 @@ from pwa_runtime.topics import (
     RUN_INFO_TOPIC,
     RUN_STATUS,
     STRING,
-    RunState,
+    TopicError,
+    cdr_layout,
     clock_qos,
     lockstep_qos,
 )
 
-__all__ = ['DEFAULT_TOPICS', 'LOCKSTEP_TOPICS', 'PARAMS', 'RecorderNode', 'f64_head', 'main']
+__all__ = ['DEFAULT_TOPICS', 'LOCKSTEP_TOPICS', 'PARAMS', 'RecordBook', 'RecorderNode',
+           'f64_head', 'main']
 
 #: Topics counted against the step counter at the end of a run.
 LOCKSTEP_TOPICS = ('measurement', 'setpoint', 'command')
 DEFAULT_TOPICS = (*LOCKSTEP_TOPICS, RUN_STATUS.name, RUN_INFO_TOPIC, CLOCK_TOPIC)
 CLOCK = 'rosgraph_msgs/msg/Clock'
+INT64_MAX = 2**63 - 1
+#: rule 2 of pwa_runtime.topics: run ids are integers in [1, 2**53 - 1]
+MAX_RUN_ID = 2**53 - 1
 
 PARAMS = ParamTable('recorder', (
     Param('bag', 'bag', '', 'bag directory to create (must not exist)'),
     Param('storage', 'mcap', '', 'rosbag2 storage plugin', choices=('mcap', 'sqlite3')),
     Param('topics', list(DEFAULT_TOPICS), '', 'topics to record (Float64MultiArray, except '
           '/clock: rosgraph_msgs/Clock and run_info: std_msgs/String)'),
-    Param('expect', list(LOCKSTEP_TOPICS), '', 'lockstep topics that must hold one message '
-          'per step (counted against run_status.steps)'),
+    Param('expect', list(LOCKSTEP_TOPICS), '', 'lockstep topics that must hold every step '
+          '0 .. N-1 of the run once (N: the stepper run_info steps)'),
+    Param('run_id', 0, '1', 'run to record; 0: bind to the run of the first measurement or '
+          'run_status (pwa_runtime.topics rule 2)', range=(0, MAX_RUN_ID)),
+    Param('input_timeout', 10.0, 's', 'wall-clock time without any input, once the run has '
+          'started, after which the recorder closes the bag (complete: false) and exits 1',
+          range=(0.01, 3600.0)),
+    Param('first_input_timeout', 120.0, 's', 'wall-clock wait for the first input (longer '
+          "than the stepper's start_timeout)", range=(0.1, 3600.0)),
     Param('flush_period', 0.25, 's', 'make written messages durable this often (wall clock)',
           range=(0.0, 60.0)),
     Param('done_grace', 2.0, 's', 'after the end-of-run signal, wait this long at most for '
@@ -91,11 +120,174 @@ def _msgtype(topic: str) -> str:
     return FLOAT64_MULTI_ARRAY
 
 
+def _cdr_string(raw: bytes | memoryview) -> str:
+    """The text of a CDR std_msgs/String."""
+    (n,) = _U32.unpack_from(raw, 4)
+    return bytes(raw[8:8 + max(n - 1, 0)]).decode()
+
+
+class RecordBook:
+    """What the recorder keeps of a run and whether each message belongs to it (no ROS).
+
+    Parameters
+    ----------
+    expect : sequence of str
+        Topics (as written to the bag) that must hold every step of the run.
+    run_id : int
+        0: bind to the first readable measurement / run_status; else the run to record.
+    """
+
+    _BINDING = ('measurement', RUN_STATUS.name)
+
+    def __init__(self, expect: Sequence[str], run_id: int = 0) -> None:
+        self.expect = list(expect)
+        self.run = int(run_id) if valid_run_id(run_id) else 0
+        self.tallies = {t: StepTally() for t in self.expect}
+        self.statuses: list[dict[str, float]] = []
+        self.final: dict[str, float] | None = None      # the first DONE/ABORTED of the run
+        self.steps_by_run: dict[int, int] = {}           # stepper run_info: run id -> steps
+        self.t_ns = 0                                    # last good stamp
+        self.foreign = 0
+        self.unreadable = 0
+        self.invalid_status = 0
+        self.bad_stamp = 0
+        self.unbound_early = 0     # written before the run was known (not tallied)
+        self._heads: dict[str, tuple[bytes, tuple[str, ...], int, int, int]] = {}
+
+    # --- per message -------------------------------------------------------------------
+    def _head(self, topic: str, raw: bytes | memoryview) -> tuple[tuple[str, ...], int, int]:
+        """(labels, count, data offset), cached per topic while the layout repeats."""
+        c = self._heads.get(topic)
+        if c is not None and bytes(raw[:c[4]]) == c[0] and len(raw) >= c[4] + 8 * c[2]:
+            return c[1], c[2], c[4]
+        labels, count, pos = cdr_layout(raw)
+        self._heads[topic] = (bytes(raw[:pos]), labels, count, 0, pos)
+        return labels, count, pos
+
+    def _stamp(self, t: float) -> int:
+        ns = t * 1e9
+        if math.isfinite(ns) and 0.0 <= ns <= INT64_MAX:
+            ns_i = min(int(round(ns)), INT64_MAX)
+            self.t_ns = ns_i
+            return ns_i
+        self.bad_stamp += 1
+        return self.t_ns
+
+    def lockstep(self, topic: str, raw: bytes | memoryview) -> int | None:
+        """A Float64MultiArray message of ``topic``: its bag stamp (ns), or None if it is
+        rejected (unreadable header, another run, an invalid run_status)."""
+        try:
+            labels, count, pos = self._head(topic, raw)
+        except TopicError:
+            self.unreadable += 1
+            return None
+        if count != len(labels) or labels[:2] != ('k', 't'):
+            self.unreadable += 1
+            return None
+        vals = struct.unpack_from(f'<{count}d', raw, pos)
+        k, t = vals[0], vals[1]
+        if not (math.isfinite(k) and k == int(k) and -1 <= k <= MAX_RUN_ID):
+            self.unreadable += 1        # a k that cannot be read never stands for a step
+            return None
+        base = topic.rsplit('/', 1)[-1]
+        run = vals[2] if len(labels) > 2 and labels[2] == 'run' else None
+        if run is not None:
+            if not valid_run_id(run):
+                self.unreadable += 1
+                return None
+            if self.run and run != self.run:
+                self.foreign += 1
+                return None
+        row = dict(zip(labels, vals))
+        if base == RUN_STATUS.name:
+            if not self._status_ok(row):
+                self.invalid_status += 1
+                return None
+        if not self.run and run is not None and base in self._BINDING:
+            self.run = int(run)
+        if base == RUN_STATUS.name:
+            self.statuses.append(row)
+            if row['state'] != 0 and self.final is None:
+                self.final = row
+        tally = self.tallies.get(topic)
+        if tally is not None:
+            if self.run or run is None:
+                tally.add(k)
+            else:
+                self.unbound_early += 1
+        return self._stamp(t)
+
+    @staticmethod
+    def _status_ok(row: dict[str, float]) -> bool:
+        st, steps = row.get('state'), row.get('steps')
+        return (st in (0.0, 1.0, 2.0) and steps is not None and math.isfinite(steps)
+                and steps == int(steps) and 0 <= steps <= MAX_RUN_ID)
+
+    def clock(self, raw: bytes | memoryview) -> int:
+        """A rosgraph_msgs/Clock message: its stamp (ns; the last good one if absurd)."""
+        try:
+            sec, nsec = _II.unpack_from(raw, 4)
+        except struct.error:
+            self.unreadable += 1
+            return self.t_ns
+        ns = sec * 1_000_000_000 + nsec
+        if sec < 0 or nsec >= 1_000_000_000:
+            self.bad_stamp += 1
+            return self.t_ns
+        self.t_ns = ns
+        return ns
+
+    def run_info(self, raw: bytes | memoryview) -> None:
+        """A run_info message: remember the stepper's ``steps`` (per run id)."""
+        try:
+            d = json.loads(_cdr_string(raw))
+            steps = d['parameters']['steps']
+            rid = int(d.get('run_id', 0) or 0)
+        except (ValueError, KeyError, TypeError, struct.error, UnicodeDecodeError,
+                RecursionError):
+            return
+        if isinstance(steps, int) and not isinstance(steps, bool) and steps >= 0:
+            self.steps_by_run[rid] = steps
+
+    # --- end of run ----------------------------------------------------------------------
+    @property
+    def expected_steps(self) -> int | None:
+        """N of the bound run (a run_info without run id counts for any run)."""
+        if self.run in self.steps_by_run:
+            return self.steps_by_run[self.run]
+        return self.steps_by_run.get(0)
+
+    def all_steps_in(self) -> bool:
+        """Every expected topic holds N distinct steps (the end-of-run wait is over)."""
+        n = self.expected_steps
+        if n is None:
+            return False
+        return all(tl.summary(n).missing == 0 for tl in self.tallies.values())
+
+    def verdict(self) -> Completion:
+        """The run's :class:`~pwa_runtime.completion.Completion`."""
+        return completion(self.run or None, self.expected_steps, self.statuses,
+                          self.tallies, expected_topics=self.expect)
+
+    def custom_data(self, stop: str) -> dict[str, str]:
+        """The bag's ``custom_data`` (metadata.yaml): the verdict, counts, why it stopped."""
+        c = self.verdict()
+        reason = c.reason if c.complete or not stop or stop == 'end of run' \
+            else f'{c.reason}; recorder stopped: {stop}'
+        return {'pwa.complete': str(c.complete).lower(), 'pwa.reason': reason,
+                'pwa.run_id': str(self.run), 'pwa.steps': str(c.expected_steps),
+                'pwa.state': str(c.state), 'pwa.expect': ','.join(self.expect),
+                'pwa.stop': stop, 'pwa.rejected_other_run': str(self.foreign),
+                'pwa.unreadable': str(self.unreadable),
+                'pwa.invalid_status': str(self.invalid_status),
+                'pwa.bad_stamp': str(self.bad_stamp)}
+
+
 class RecorderNode:
     """The recorder participant (see :func:`pwa_runtime.node.spin`)."""
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
-                 name: str = 'recorder', bag: str | None = None) -> None:
+                 name: str = 'recorder', bag: str | None = None, stop: Any = None) -> None:
         from rosgraph_msgs.msg import Clock
         from std_msgs.msg import Float64MultiArray, String
 
@@ -107,15 +299,18 @@ class RecorderNode:
         self.p = p = PARAMS.declare(self.node)
         self.log = self.node.get_logger()
         self.bag_path = bag if bag is not None else p['bag']
+        if not str(self.bag_path).strip():
+            raise ValueError("node 'recorder': parameter bag is empty (give a new directory)")
         self.writer = BagWriter(self.bag_path, storage=p['storage'],
                                 flush_period=p['flush_period'])
+        _LIVE.append(self)
         types = {FLOAT64_MULTI_ARRAY: Float64MultiArray, STRING: String, CLOCK: Clock}
         self.fast = []
         self.batch_period = p['batch_period']   # node_runtime.spin: drain queues this often
         self._subs = []
-        self.t_ns = 0
         self._types = types
         self._gate_topic = None
+        self._stop_flag = stop
         for topic in p['topics']:
             mt = _msgtype(topic)
             name = self.node.resolve_topic_name(topic)   # bags hold absolute names
@@ -125,13 +320,17 @@ class RecorderNode:
                 continue
             self._subscribe(topic, name, mt)
         self._expect = [self.node.resolve_topic_name(t) for t in p['expect']]
+        self.book = RecordBook(self._expect, p['run_id'])
         self._gate_on = [s for s in self._subs if s.topic_name in self._expect]
-        self.status: tuple[int, int] | None = None   # (state, steps)
         self._t_done = 0.0
+        self._t_start = time.monotonic()
+        self._t_input: float | None = None
+        self.errors = 0
+        self.stop_reason = ''
         self.finished = False
         self.exit_code = 0
         self.log.info(f'recording {len(p["topics"])} topics to {self.bag_path} '
-                      f'({p["storage"]})')
+                      f'({p["storage"]}), run {p["run_id"] or "bound to the first message"}')
 
     def _subscribe(self, topic: str, name: str, mt: str) -> None:
         qos = clock_qos() if mt == CLOCK else lockstep_qos(20 if mt == STRING else QOS_DEPTH)
@@ -154,85 +353,105 @@ class RecorderNode:
 
     def _callback(self, topic: str, mt: str):
         w = self.writer
+        book = self.book
 
         if mt == FLOAT64_MULTI_ARRAY:
-            is_status = topic.rsplit('/', 1)[-1] == RUN_STATUS.name
-
-            def cb(raw: bytes) -> None:
-                try:
-                    k, t = f64_head(raw)
-                    ns = int(round(t * 1e9))
-                except (struct.error, ValueError, OverflowError):
-                    ns = self.t_ns   # malformed: keep it, stamped with the last time seen
-                if ns < 0:
-                    ns = self.t_ns
-                w.write(topic, ns, raw)
-                if is_status:
-                    self._on_status(raw)
+            def handle(raw: bytes) -> None:
+                ns = book.lockstep(topic, raw)
+                if ns is not None:
+                    w.write(topic, ns, raw)
+                    if book.final is not None and not self._t_done:
+                        self._t_done = time.monotonic()
         elif mt == CLOCK:
-            def cb(raw: bytes) -> None:
-                sec, nsec = _II.unpack_from(raw, 4)
-                self.t_ns = sec * 1_000_000_000 + nsec
-                w.write(topic, self.t_ns, raw)
+            def handle(raw: bytes) -> None:
+                w.write(topic, book.clock(raw), raw)
         else:
-            def cb(raw: bytes) -> None:
-                w.write(topic, self.t_ns, raw)
+            def handle(raw: bytes) -> None:
+                book.run_info(raw)
+                w.write(topic, book.t_ns, raw)
+
+        def cb(raw: bytes) -> None:
+            if self.writer.closed:
+                return
+            self._t_input = time.monotonic()
+            try:
+                handle(raw)
+            except Exception as exc:  # noqa: BLE001 - a callback must never kill the bag
+                self.errors += 1
+                if self.errors <= 3:
+                    self.log.error(f'{topic}: message not recorded ({type(exc).__name__}: '
+                                   f'{exc})')
         return cb
 
-    def _on_status(self, raw: bytes) -> None:
-        from rclpy.serialization import deserialize_message
-        from std_msgs.msg import Float64MultiArray
-
-        msg = deserialize_message(raw, Float64MultiArray)
-        if len(msg.data) >= 4 and int(msg.data[2]) != RunState.RUNNING:
-            self.status = (int(msg.data[2]), int(msg.data[3]))
-            self._t_done = time.monotonic()
-
     def complete(self) -> bool:
-        """True when every expected lockstep topic holds ``steps`` messages."""
-        if self.status is None:
-            return False
-        steps = self.status[1]
-        counts = self.writer.counts
-        return all(counts[t] >= steps for t in self._expect if t in counts)
+        """True when the run is complete by :func:`pwa_runtime.completion.completion`."""
+        return self.book.verdict().complete
 
     def tick(self, now: float) -> None:
-        """Periodic flush; close after the end of the run."""
+        """Periodic flush; close after the end of the run or after input silence."""
         if self.finished:
             return
         if self._gate_topic is not None:
             self._open_gate()
         if now - self.writer._last_flush >= self.writer.flush_period:
             self.writer.flush()
-        if self.status is not None and (self.complete()
-                                        or now - self._t_done > self.p['done_grace']):
-            self.close()
-            self.finished = True
+        if self._t_done and (self.book.all_steps_in()
+                             or now - self._t_done > self.p['done_grace']):
+            self._finish('end of run', 0)
+            return
+        if self._t_input is None:
+            if now - self._t_start > self.p['first_input_timeout']:
+                self._finish(f'no input within {self.p["first_input_timeout"]:g} s of start '
+                             '(first_input_timeout): is the stepper running?', 1)
+        elif not self._t_done and now - self._t_input > self.p['input_timeout']:
+            self._finish(f'no input for {self.p["input_timeout"]:g} s (input_timeout): the '
+                         'stepper is gone', 1)
+
+    def _finish(self, why: str, code: int) -> None:
+        self.stop_reason = why
+        if code:
+            self.log.error(f'closing the bag: {why}')
+        self.close()
+        self.finished = True
+        self.exit_code = code
 
     def close(self) -> None:
-        """Close the bag (idempotent), with the counts against the step counter."""
+        """Close the bag (idempotent) with the run's verdict in its custom_data."""
         if self.writer.closed:
             return
+        if not self.stop_reason:
+            sig = getattr(self._stop_flag, 'signal', None)
+            self.stop_reason = ('end of run' if self.finished else
+                                f'signal {sig}' if sig else 'stopped (SIGINT/SIGTERM)')
         counts = dict(self.writer.counts)
-        if self.status is not None:
-            state, steps = self.status
-            w = self.writer._writer
-            w.set_custom_data('pwa.steps', str(steps))
-            w.set_custom_data('pwa.state', RunState(state).name)
-            w.set_custom_data('pwa.complete', str(self.complete()).lower())
-            short = {t: counts[t] for t in self._expect if t in counts and counts[t] < steps}
-            if short:
-                self.log.warning(f'bag incomplete: {short} messages for {steps} steps')
+        custom = {}
+        try:
+            custom = self.book.custom_data(self.stop_reason)
+            for key, value in custom.items():
+                self.writer.set_custom_data(key, value)
+        except Exception as exc:  # noqa: BLE001 - the bag is closed whatever happens
+            self.log.error(f'bag verdict failed ({type(exc).__name__}: {exc})')
         self.writer.close()
-        self.log.info(f'bag {self.bag_path} closed: {counts}')
+        verdict = ('complete' if custom.get('pwa.complete') == 'true'
+                   else f'INCOMPLETE: {custom.get("pwa.reason", "?")}')
+        self.log.info(f'bag {self.bag_path} closed ({verdict}): {counts}')
+
+
+#: recorders of this process, closed by main() whatever happens
+_LIVE: list[RecorderNode] = []
 
 
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``recorder``."""
     from pwa_runtime.node import main_wrapper
 
-    return main_wrapper(lambda ctx, _s: [RecorderNode(ctx)], args,
-                        lambda parts: parts[0].p['spin'])
+    try:
+        return main_wrapper(lambda ctx, stop: [RecorderNode(ctx, stop=stop)], args,
+                            lambda parts: parts[0].p['spin'])
+    finally:
+        for rec in _LIVE:
+            if not rec.writer.closed:
+                rec.close()
 
 
 if __name__ == '__main__':
