@@ -18,9 +18,10 @@ Trust no message (issue 12). The bookkeeping is :class:`RecordBook` (no rclpy):
   (t = 1e10 s) is stamped with the last good time and counted.
 * **End.** A DONE/ABORTED ``run_status`` of the run: the recorder waits up to ``done_grace``
   s until every ``expect`` topic holds every step, then closes the bag and exits 0. Without
-  any input for ``input_timeout`` s once the run started (``first_input_timeout`` before),
-  it closes the bag and exits 1; SIGINT/SIGTERM close it too (exit 130). A callback never
-  raises: the bag always gets its ``metadata.yaml``.
+  any message from the stepper (measurement, run_status, /clock) for ``input_timeout`` s once
+  the run started (``first_input_timeout`` before), it closes the bag and exits 1;
+  SIGINT/SIGTERM close it too (exit 130). A callback never raises: the bag always gets its
+  ``metadata.yaml``.
 * **Complete** (:func:`pwa_runtime.completion.completion`, the one definition): the bag's
   ``custom_data`` holds ``pwa.complete`` (``true``/``false``), ``pwa.reason``,
   ``pwa.run_id``, ``pwa.steps`` (expected, from the stepper's ``run_info``), ``pwa.state``,
@@ -138,6 +139,7 @@ class RecordBook:
     """
 
     _BINDING = ('measurement', RUN_STATUS.name)
+    _PENDING_MAX = 100_000       # ~10 MB of held messages at most
 
     def __init__(self, expect: Sequence[str], run_id: int = 0) -> None:
         self.expect = list(expect)
@@ -151,7 +153,11 @@ class RecordBook:
         self.unreadable = 0
         self.invalid_status = 0
         self.bad_stamp = 0
-        self.unbound_early = 0     # written before the run was known (not tallied)
+        # lockstep messages heard before the run was known (the queues of different topics
+        # are drained in any order): (topic, k, run, stamp, raw), written once it is known
+        self._pending: list[tuple[str, float, float, int, bytes]] = []
+        self.ready: list[tuple[str, int, bytes]] = []   # (topic, stamp, raw) to write now
+        self.unbound_early = 0     # beyond _PENDING_MAX before binding: dropped
         self._heads: dict[str, tuple[bytes, tuple[str, ...], int, int, int]] = {}
 
     # --- per message -------------------------------------------------------------------
@@ -175,7 +181,8 @@ class RecordBook:
 
     def lockstep(self, topic: str, raw: bytes | memoryview) -> int | None:
         """A Float64MultiArray message of ``topic``: its bag stamp (ns), or None if it is
-        rejected (unreadable header, another run, an invalid run_status)."""
+        not to be written now: rejected (unreadable header, another run, an invalid
+        run_status) or held until the run is known (then in :attr:`ready`)."""
         try:
             labels, count, pos = self._head(topic, raw)
         except TopicError:
@@ -204,18 +211,34 @@ class RecordBook:
                 self.invalid_status += 1
                 return None
         if not self.run and run is not None and base in self._BINDING:
-            self.run = int(run)
+            self._bind(int(run))
         if base == RUN_STATUS.name:
             self.statuses.append(row)
             if row['state'] != 0 and self.final is None:
                 self.final = row
-        tally = self.tallies.get(topic)
-        if tally is not None:
-            if self.run or run is None:
-                tally.add(k)
+        if not self.run and run is not None:       # an answer before the run is known
+            if len(self._pending) < self._PENDING_MAX:
+                self._pending.append((topic, k, run, self._stamp(t), bytes(raw)))
             else:
                 self.unbound_early += 1
+            return None
+        tally = self.tallies.get(topic)
+        if tally is not None:
+            tally.add(k)
         return self._stamp(t)
+
+    def _bind(self, run: int) -> None:
+        """The run is known: what was held of it goes to :attr:`ready` and is tallied;
+        another run's is rejected and counted."""
+        self.run = run
+        for topic, k, r, ns, raw in self._pending:
+            if r == run:
+                if topic in self.tallies:
+                    self.tallies[topic].add(k)
+                self.ready.append((topic, ns, raw))
+            else:
+                self.foreign += 1
+        self._pending.clear()
 
     @staticmethod
     def _status_ok(row: dict[str, float]) -> bool:
@@ -303,7 +326,6 @@ class RecorderNode:
             raise ValueError("node 'recorder': parameter bag is empty (give a new directory)")
         self.writer = BagWriter(self.bag_path, storage=p['storage'],
                                 flush_period=p['flush_period'])
-        _LIVE.append(self)
         types = {FLOAT64_MULTI_ARRAY: Float64MultiArray, STRING: String, CLOCK: Clock}
         self.fast = []
         self.batch_period = p['batch_period']   # node_runtime.spin: drain queues this often
@@ -311,6 +333,16 @@ class RecorderNode:
         self._types = types
         self._gate_topic = None
         self._stop_flag = stop
+        self._expect = [self.node.resolve_topic_name(t) for t in p['expect']]
+        self.book = RecordBook(self._expect, p['run_id'])
+        self._t_done = 0.0
+        self._t_start = time.monotonic()
+        self._t_input: float | None = None
+        self.errors = 0
+        self.stop_reason = ''
+        self.finished = False
+        self.exit_code = 0
+        _LIVE.append(self)
         for topic in p['topics']:
             mt = _msgtype(topic)
             name = self.node.resolve_topic_name(topic)   # bags hold absolute names
@@ -319,16 +351,7 @@ class RecorderNode:
                 self._gate_topic = (topic, name)    # subscribed once the rest is connected
                 continue
             self._subscribe(topic, name, mt)
-        self._expect = [self.node.resolve_topic_name(t) for t in p['expect']]
-        self.book = RecordBook(self._expect, p['run_id'])
         self._gate_on = [s for s in self._subs if s.topic_name in self._expect]
-        self._t_done = 0.0
-        self._t_start = time.monotonic()
-        self._t_input: float | None = None
-        self.errors = 0
-        self.stop_reason = ''
-        self.finished = False
-        self.exit_code = 0
         self.log.info(f'recording {len(p["topics"])} topics to {self.bag_path} '
                       f'({p["storage"]}), run {p["run_id"] or "bound to the first message"}')
 
@@ -358,6 +381,10 @@ class RecorderNode:
         if mt == FLOAT64_MULTI_ARRAY:
             def handle(raw: bytes) -> None:
                 ns = book.lockstep(topic, raw)
+                if book.ready:                  # held until the run was known
+                    for item in book.ready:
+                        w.write(*item)
+                    book.ready.clear()
                 if ns is not None:
                     w.write(topic, ns, raw)
                     if book.final is not None and not self._t_done:
@@ -370,10 +397,14 @@ class RecorderNode:
                 book.run_info(raw)
                 w.write(topic, book.t_ns, raw)
 
+        # the stepper's topics say it is alive (a controller's watchdog answers do not)
+        from_stepper = topic.rsplit('/', 1)[-1] in ('measurement', RUN_STATUS.name, 'clock')
+
         def cb(raw: bytes) -> None:
             if self.writer.closed:
                 return
-            self._t_input = time.monotonic()
+            if from_stepper:
+                self._t_input = time.monotonic()
             try:
                 handle(raw)
             except Exception as exc:  # noqa: BLE001 - a callback must never kill the bag

@@ -140,3 +140,20 @@ def test_run_info_of_another_run_does_not_set_the_step_count():
     b.run_info(cdr_string('{"parameters": {"steps": "12"}}'))
     run(b, 10)
     assert b.expected_steps == 10 and b.verdict().complete
+
+
+def test_answers_heard_before_the_measurement_are_tallied_once_bound():
+    b = RecordBook(EXPECT)
+    b.run_info(info(5))
+    for k in range(5):                            # the command queue drained first
+        b.lockstep('/command', encode_cdr(CMD, [k, k * 1e-3, RUN, 0]))
+    b.lockstep('/command', encode_cdr(CMD, [0, 0, RUN + 1, 0]))
+    assert b.run == 0 and b.ready == []
+    for k in range(5):
+        b.lockstep('/measurement', encode_cdr(MEAS, [k, k * 1e-3, RUN, 0]))
+        if k == 0:      # bound: the 5 held commands of the run are ready to write
+            assert [(t, ns) for t, ns, _ in b.ready] == [('/command', round(i * 1e6))
+                                                         for i in range(5)]
+    b.lockstep('/run_status', encode_cdr(STATUS, [5, 5e-3, RUN, 1, 5, 0, 0]))
+    assert b.run == RUN and b.foreign == 1
+    assert b.verdict().complete, b.verdict().reason

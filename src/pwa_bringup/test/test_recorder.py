@@ -14,12 +14,17 @@ import pytest
 
 from pwa_bringup.bagio import bag_counts, needs_reindex, read_arrays
 from pwa_bringup.recorder import f64_head
-from pwa_plant.topics import MEASUREMENT
 from pwa_runtime.graph_testing import Peer, ros_context, run
-from pwa_runtime.topics import RUN_STATUS, encode_cdr
+from pwa_runtime.topics import TopicSpec, encode_cdr
 
 DT = 5e-4
 N = 500
+RUN = 99
+# the contract layout (issue 12): k, t, run first
+MEASUREMENT = TopicSpec('measurement', ('k', 't', 'run', 'x', 'x_dot', 'p_a', 'p_b', 'p_l',
+                                        'f_l', 'spool'), ('1', 's', '1') + ('',) * 7, '')
+RUN_STATUS = TopicSpec('run_status', ('k', 't', 'run', 'state', 'steps', 'faults', 'wall_s'),
+                       ('1', 's', '1', '1', '1', '1', 's'), '')
 
 
 def _start_recorder(bag, *extra):
@@ -34,10 +39,10 @@ def _publish(ctx, n, status=False, timeout=60.0):
     """Publish n measurements once the recorder listens; optionally the end of the run."""
     def start(p):
         for k in range(n):
-            p.send('measurement', encode_cdr(MEASUREMENT, [k, k * DT, 1e-3 * k, 0, 0, 0, 0,
-                                                           0, 0]))
+            p.send('measurement', encode_cdr(MEASUREMENT, [k, k * DT, RUN, 1e-3 * k, 0, 0, 0,
+                                                           0, 0, 0]))
         if status:
-            p.send('run_status', encode_cdr(RUN_STATUS, [n, n * DT, 1, n, 0, 0.5]))
+            p.send('run_status', encode_cdr(RUN_STATUS, [n, n * DT, RUN, 1, n, 0, 0.5]))
         p.state['t_sent'] = time.monotonic()
 
     peer = Peer(ctx, publish=('measurement', 'run_status'), start=start,
@@ -47,7 +52,8 @@ def _publish(ctx, n, status=False, timeout=60.0):
 
 
 def test_cdr_head_reads_k_and_t():
-    assert f64_head(encode_cdr(MEASUREMENT, [7, 7 * DT, 1, 2, 3, 4, 5, 6, 7])) == (7.0, 7 * DT)
+    assert f64_head(encode_cdr(MEASUREMENT, [7, 7 * DT, RUN, 1, 2, 3, 4, 5, 6, 7])) \
+        == (7.0, 7 * DT)
 
 
 def test_end_of_run_closes_the_bag_with_every_message(tmp_path):
@@ -80,6 +86,6 @@ def test_signal_leaves_a_bag_that_opens(tmp_path, sig):
             proc.kill()
     assert proc.returncode == (130 if sig == signal.SIGTERM else -signal.SIGKILL), out
     assert needs_reindex(bag) == (sig == signal.SIGKILL)   # SIGTERM: closed cleanly
-    arr = read_arrays(bag)['/measurement']                 # re-indexes after SIGKILL
+    arr = read_arrays(bag)['/measurement']                 # a salvaged copy after SIGKILL
     np.testing.assert_array_equal(arr['k'], np.arange(N))
-    assert not needs_reindex(bag)
+    assert needs_reindex(bag) == (sig == signal.SIGKILL)   # reading never modifies it
