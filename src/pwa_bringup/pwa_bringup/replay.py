@@ -50,6 +50,7 @@ class _Driver:
                                                  qos, raw=True)
         self.fast = [(self.sub, self.on_command)]
         self.n = min(len(meas), len(setp)) if setp is not None else len(meas)
+        self.run = float(meas['run'][0]) if 'run' in meas.fields and len(meas) else 1.0
         self.answers: dict[int, np.ndarray] = {}
         self.labels: tuple[str, ...] = ()
         self.started = False
@@ -60,11 +61,13 @@ class _Driver:
         self.error = ''
 
     def _send(self, i: int) -> None:
-        from pwa_runtime.node import publish_status
-        from pwa_runtime.topics import RunState, encode_cdr
+        from pwa_runtime.topics import RUN_STATUS, RunState, encode_cdr
 
         if i >= self.n:
-            publish_status(self.pub_st, i, 0.0, RunState.DONE, i, 0)
+            # DONE of the recorded run (field by name: the run id if the layout has one)
+            vals = {'k': i, 't': 0.0, 'run': self.run, 'state': int(RunState.DONE),
+                    'steps': i, 'faults': 0, 'wall_s': 0.0}
+            self.pub_st.publish(encode_cdr(RUN_STATUS, [vals[f] for f in RUN_STATUS.fields]))
             self.finished = True
             return
         self.pub_m.publish(encode_cdr(self.meas_spec, self.meas.data[i]))

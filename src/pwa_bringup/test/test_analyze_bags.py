@@ -210,3 +210,22 @@ def test_huge_stamps_do_not_overflow(tmp_path):
     assert res['messages'] == {'/measurement': 3} and not res['complete']
     arr = read_arrays(tmp_path / 'bag')['/measurement']
     assert arr.stamps_ns.dtype == np.int64 and arr.stamps_ns[-1] == int(9.2e9 * 1e9)
+
+
+def test_a_real_diode_run_analyses_and_plots_without_key_error(tmp_path):
+    """``scenario diode-0200 --bag B && analyze B --plots P`` (issue 13), composed and short."""
+    from pwa_bringup.launcher import main as scenario
+    from pwa_runtime.testing import isolated_ros_domain
+
+    bag = tmp_path / 'B'
+    with isolated_ros_domain():
+        assert scenario(['diode-0200', '--bag', str(bag), '--composed', '--t-end', '2e-3']) == 0
+    plots = tmp_path / 'P'
+    assert main([str(bag), '--plots', str(plots), '--json', str(tmp_path / 'a.json')]) == 0
+    d = json.loads((tmp_path / 'a.json').read_text())
+    assert d['indicators'] == {} and d['messages']['/measurement'] >= 1
+    names = {f.name for f in plots.iterdir()}
+    assert {'topic_measurement.png', 'topic_command.png'} <= names
+    assert not {'position.png', 'force.png'} & names        # no hydraulic figures
+    meas_units = d['units']['/measurement']
+    assert meas_units['t'] == 's' and any(u == 'V' for u in meas_units.values())
