@@ -3,9 +3,12 @@ recorder:
   ros__parameters:
     bag: bag
     batch_period: 0.01
-    done_grace: 2.0
+    done_grace: 5.0
     expect: [measurement, setpoint, command]
+    first_input_timeout: 120.0
     flush_period: 0.25
+    input_timeout: 10.0
+    run_id: 0
     spin: fast
     storage: mcap
     topics: [measurement, setpoint, command, run_status, run_info, /clock]

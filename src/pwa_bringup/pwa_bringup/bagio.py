@@ -342,13 +342,22 @@ def _salvage_mcap(file: Path):
 
 
 def _salvage_sqlite(file: Path):
-    """(connections, messages) committed in a sqlite3 bag file."""
+    """(connections, messages) committed in a sqlite3 bag file; rows a damaged file cannot
+    give (NULL fields, pages lost) are left out, everything read before is kept."""
     con = sqlite3.connect(f'file:{file}?mode=ro', uri=True)
+    channels: dict[int, tuple[str, str]] = {}
+    messages: list[tuple[int, int, bytes]] = []
     try:
-        channels = {int(i): (name, typ) for i, name, typ in
-                    con.execute('SELECT id, name, type FROM topics')}
-        messages = [(int(c), int(t), bytes(d)) for c, t, d in
-                    con.execute('SELECT topic_id, timestamp, data FROM messages ORDER BY id')]
+        for i, name, typ in con.execute('SELECT id, name, type FROM topics'):
+            if isinstance(i, int) and isinstance(name, str) and isinstance(typ, str):
+                channels[i] = (name, typ)
+        try:
+            for c, t, d in con.execute(
+                    'SELECT topic_id, timestamp, data FROM messages ORDER BY id'):
+                if isinstance(c, int) and isinstance(t, int) and isinstance(d, bytes):
+                    messages.append((c, t, d))
+        except sqlite3.DatabaseError:
+            pass    # a damaged page: the rows before it are kept
     finally:
         con.close()
     return channels, messages

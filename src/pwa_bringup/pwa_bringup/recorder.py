@@ -73,15 +73,18 @@ PARAMS = ParamTable('recorder', (
           '0 .. N-1 of the run once (N: the stepper run_info steps)'),
     Param('run_id', 0, '1', 'run to record; 0: bind to the run of the first measurement or '
           'run_status (pwa_runtime.topics rule 2)', range=(0, MAX_RUN_ID)),
-    Param('input_timeout', 10.0, 's', 'wall-clock time without any input, once the run has '
-          'started, after which the recorder closes the bag (complete: false) and exits 1',
+    Param('input_timeout', 10.0, 's', 'wall-clock time without a message from the stepper '
+          '(measurement, run_status, /clock), once the run has started, after which the '
+          'recorder closes the bag (complete: false) and exits 1',
           range=(0.01, 3600.0)),
-    Param('first_input_timeout', 120.0, 's', 'wall-clock wait for the first input (longer '
-          "than the stepper's start_timeout)", range=(0.1, 3600.0)),
+    Param('first_input_timeout', 120.0, 's', 'wall-clock wait for the first message from the '
+          "stepper (longer than the stepper's start_timeout)", range=(0.1, 3600.0)),
     Param('flush_period', 0.25, 's', 'make written messages durable this often (wall clock)',
           range=(0.0, 60.0)),
-    Param('done_grace', 2.0, 's', 'after the end-of-run signal, wait this long at most for '
-          'the last messages', range=(0.0, 60.0)),
+    Param('done_grace', 5.0, 's', 'after the end-of-run signal, wait this long at most for '
+          'the last messages (the recorder leaves as soon as every expected step is in; a '
+          'full reader queue, QOS_DEPTH = 5000 samples, is 2.5 s of a 2 kHz run)',
+          range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     Param('batch_period', 0.01, 's', 'wake at most this often and take every queued message '
@@ -205,14 +208,13 @@ class RecordBook:
             if self.run and run != self.run:
                 self.foreign += 1
                 return None
-        row = dict(zip(labels, vals))
-        if base == RUN_STATUS.name:
-            if not self._status_ok(row):
-                self.invalid_status += 1
-                return None
+        row = dict(zip(labels, vals)) if base == RUN_STATUS.name else None
+        if row is not None and not self._status_ok(row):
+            self.invalid_status += 1
+            return None
         if not self.run and run is not None and base in self._BINDING:
             self._bind(int(run))
-        if base == RUN_STATUS.name:
+        if row is not None:
             self.statuses.append(row)
             if row['state'] != 0 and self.final is None:
                 self.final = row

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from pwa_bringup.analyze import analyze_bag, load_bag
@@ -154,6 +154,7 @@ damage = st.tuples(st.sampled_from(['mcap', 'sqlite3']),
 
 @settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
 @given(damage)
+@example(('sqlite3', [], 0.9375, 'drop'))     # found: NULL timestamp rows in the salvage
 def test_damaged_bags_give_one_line_or_a_result(good_bags, dmg):
     storage, cuts, keep, meta = dmg
     with tempfile.TemporaryDirectory() as tmp:
