@@ -28,13 +28,14 @@ from collections.abc import Iterable, Mapping
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
+from .topics import MAX_RUN_ID, RunState
+
 __all__ = ['Completion', 'StepTally', 'TopicSteps', 'completion', 'valid_run_id']
 
 #: Run ids are integers in [1, 2**53 - 1] stored as float64 (contract item 1).
-RUN_ID_MAX = 2**53 - 1
-#: RunState values (pwa_runtime.topics.RunState); repeated here as names only for reasons.
-_STATE_NAMES = {0: 'RUNNING', 1: 'DONE', 2: 'ABORTED'}
-_RUNNING, _DONE, _ABORTED = 0, 1, 2
+RUN_ID_MAX = MAX_RUN_ID
+_STATE_NAMES = {int(s): s.name for s in RunState}
+_RUNNING, _DONE, _ABORTED = int(RunState.RUNNING), int(RunState.DONE), int(RunState.ABORTED)
 
 
 def valid_run_id(value: Any) -> bool:
