@@ -134,6 +134,21 @@ def test_a_whole_run_is_complete_in_the_bag_and_in_analyze(tmp_path):
     assert c['pwa.run_id'] == str(RUN) and c['pwa.steps'] == str(N) and c['pwa.state'] == 'DONE'
     res = analyze_bag(bag)
     assert res['complete'] and res['run_id'] == RUN and res['steps'] == N
+    # as rosbag2 (Jazzy) writes it (issue 14): distro, type hashes, no empty chunk
+    from mcap.reader import make_reader
+
+    from pwa_bringup.bagio import typestore
+
+    assert bag_metadata(bag)['ros_distro'] == 'jazzy'
+    with open(bag / 'bag.mcap', 'rb') as f:
+        summary = make_reader(f).get_summary()
+    assert summary.chunk_indexes
+    assert all(c.message_start_time <= c.message_end_time < 2**63 - 1
+               for c in summary.chunk_indexes)
+    for ch in summary.channels.values():
+        name = summary.schemas[ch.schema_id].name
+        assert ch.metadata['topic_type_hash'] == typestore().hash_rihs01(name)
+    assert sorted(f.name for f in bag.iterdir()) == ['bag.mcap', 'metadata.yaml']
 
 
 def test_absurd_run_status_and_huge_t_never_crash_the_recorder(tmp_path):
