@@ -42,7 +42,10 @@ def switched_system(reverse: bool = False, mode: int | None = None) -> PWASystem
     """(1.14): ``A1`` where ``x1 x2 <= 0`` (quadrants II, IV), ``A2`` where ``x1 x2 > 0``.
 
     ``mode=1`` or ``2`` gives the single subsystem on the same four cells (for Figs.
-    1.5a, b); ``reverse=True`` negates the matrices (time reversal). Domain: ``[-1, 1]^2``.
+    1.5a, b); ``reverse=True`` negates the matrices (time reversal). Domain: ``[-1e6, 1e6]^2``:
+    the switched system grows by ``sqrt(10) e^{-t_q}`` ~ 3 per quarter turn (Fig. 1.5c), and
+    a simulation ends with ``'left_domain'`` when it leaves the declared domain, so the box
+    is wide enough for the runs of the studies (12 quarter turns from radius 1).
     """
     s = -1.0 if reverse else 1.0
     A = {1: s * A1_SWITCHED, 2: s * A2_SWITCHED}
@@ -50,7 +53,7 @@ def switched_system(reverse: bool = False, mode: int | None = None) -> PWASystem
             'Q3': ([-1, 0, 0], [0, -1, 0], 2), 'Q4': ([1, 0, 0], [0, -1, 0], 1)}
     cells = [Cell(name, np.array([r1, r2], float), A[mode or m], None, np.zeros(2))
              for name, (r1, r2, m) in quad.items()]
-    return PWASystem(cells, 2, 0, domain=[(-1.0, 1.0), (-1.0, 1.0)])
+    return PWASystem(cells, 2, 0, domain=[(-1e6, 1e6), (-1e6, 1e6)])
 
 
 @dataclass(frozen=True)
@@ -92,11 +95,12 @@ def msd_damper_pwa(p: MSDParams = MSDParams()) -> PiecewiseAffine1D:
 
 
 def msd_pwa(p: MSDParams = MSDParams(), damper: PiecewiseAffine1D | None = None,
-            v_max: float = 4.0) -> PWASystem:
+            v_max: float = 10.0) -> PWASystem:
     """(2.25)-(2.26): ``A_q = [[0, 1], [-s/m, -k_q/m]]``, ``b = [0, 1/m]``,
     ``f_q = [0, -d_q/m]``, cells sliced on the velocity ``x2`` at the damper's breaks.
 
-    Domain: ``|x1| <= 1 m``, ``|x2| <= v_max``, ``|F| <= 50 N``.
+    Domain: ``|x1| <= 10 m``, ``|x2| <= v_max``, ``|F| <= 50 N`` (a run that leaves it ends
+    with ``'left_domain'``).
     """
     damper = damper or msd_damper_pwa(p)
     Gs = slab_cells(damper.breaks, 1, 3)
@@ -105,7 +109,7 @@ def msd_pwa(p: MSDParams = MSDParams(), damper: PiecewiseAffine1D | None = None,
         A = np.array([[0.0, 1.0], [-p.s / p.m, -k / p.m]])
         cells.append(Cell(name, G, A, np.array([0.0, 1.0 / p.m]), np.array([0.0, -d / p.m]),
                           C=np.array([[1.0, 0.0]])))
-    return PWASystem(cells, 2, 1, domain=[(-1.0, 1.0), (-v_max, v_max), (-50.0, 50.0)])
+    return PWASystem(cells, 2, 1, domain=[(-10.0, 10.0), (-v_max, v_max), (-50.0, 50.0)])
 
 
 def thermostat(a: float = 0.1, T_out: float = 0.0, T_on: float = 30.0, T_min: float = 19.0,

@@ -107,16 +107,82 @@ class PWAResult:
 
 
 def _scaled_faces(system: PWASystem):
-    out = []
-    for c in system.cells:
+    """Per cell ``(Gx, Gu, g0)``: its face rows with unit normals over ``[x; u]``, followed
+    by the rows of the declared state domain that the cell reaches (all ``2 n_x`` of them
+    for a cell that is not a box), so that leaving the domain is a face crossing found like
+    any other. Cached on the system; :func:`_domain_mask` tells which rows are the domain's."""
+    cached = getattr(system, '_faces_cache', None)
+    if cached is not None:
+        return cached[0]
+    nx = system.n_x
+    nz = nx + system.n_u
+    dom = system.domain
+    bx = system.boxes() if dom is not None else None
+    out, masks = [], []
+    for q, c in enumerate(system.cells):
         G = c.G
         nrm = np.linalg.norm(G[:, :-1], axis=1)
         nrm[nrm == 0] = 1.0
         Gs = G / nrm[:, None]
-        nx = system.n_x
+        extra = []
+        if dom is not None:
+            for i in range(nx):
+                lo, hi = dom[i]
+                # a box cell strictly inside the domain on this side needs no domain row
+                if bx is None or not bx[0][q, i] > lo:
+                    r = np.zeros(nz + 1)
+                    r[i], r[-1] = 1.0, -lo
+                    extra.append(r)
+                if bx is None or not bx[1][q, i] < hi:
+                    r = np.zeros(nz + 1)
+                    r[i], r[-1] = -1.0, hi
+                    extra.append(r)
+        if extra:
+            Gs = np.vstack([Gs, extra])
+        mask = np.zeros(len(Gs), bool)
+        mask[len(G):] = True
         out.append((np.ascontiguousarray(Gs[:, :nx]), np.ascontiguousarray(Gs[:, nx:-1]),
                     Gs[:, -1].copy()))
+        masks.append(mask)
+    system._faces_cache = (out, masks)
     return out
+
+
+def _domain_mask(system: PWASystem) -> list[np.ndarray]:
+    """Per cell, which rows of :func:`_scaled_faces` are the declared domain's."""
+    _scaled_faces(system)
+    return system._faces_cache[1]
+
+
+def _leaves_domain(system: PWASystem, faces, q: int, x, u) -> bool:
+    """Whether the flow of cell ``q`` at ``x`` (on or beyond a domain row) heads out of the
+    declared domain: some domain row of the cell is at or below its tolerance and its rate
+    is negative (or the point is already clearly outside)."""
+    mask = _domain_mask(system)[q]
+    if not mask.any():
+        return False
+    Gx, Gu, g0 = faces[q]
+    c0 = Gu @ u + g0
+    vals = (Gx @ x + c0)[mask]
+    tol = 1e-7 * (np.abs(c0[mask]) + np.abs(Gx[mask]) @ np.abs(x) + 1e-7) + 1e-300
+    if np.any(vals < -1e3 * tol):
+        return True
+    rates = Gx[mask] @ system.cells[q].rhs(x, u)
+    return bool(np.any((vals <= tol) & (rates < 0.0)))
+
+
+def _input_outside(system: PWASystem, u) -> str:
+    """'' when the held input lies in the domain's input range, else a phrase naming it."""
+    dom = system.domain
+    if dom is None or not system.n_u:
+        return ''
+    lo, hi = dom[system.n_x:, 0], dom[system.n_x:, 1]
+    s = 1e-9 * (1.0 + np.abs(dom[system.n_x:]).max(axis=1))
+    bad = np.flatnonzero((u < lo - s) | (u > hi + s))
+    if not bad.size:
+        return ''
+    i = int(bad[0])
+    return f'input u[{i}] = {u[i]:.6g} outside the domain [{lo[i]:.6g}, {hi[i]:.6g}]'
 
 
 def _tolerance(Gx, x, c0, rel: float = 1e-9) -> np.ndarray:
@@ -327,24 +393,40 @@ def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
     covers in that time.
     """
     v_exit = system.cells[exclude].rhs(x, u) if exclude is not None else None
-    GX, GU, G0, starts, sizes = _stack(system, faces)
-    aGX = getattr(system, '_face_stack_abs', None)
-    if aGX is None or aGX.shape != GX.shape:
-        aGX = system._face_stack_abs = np.abs(GX)
-    c0 = GU @ u + G0
-    vals = GX @ x + c0
-    ax = np.abs(x)
-    tol = 1e-7 * (np.abs(c0) + aGX @ ax + 1e-7 * np.max(ax, initial=0.0)) + 1e-300
-    if v_exit is not None and slack_time:
-        tol = tol + 4.0 * np.abs(GX @ v_exit) * slack_time
-    ok = vals >= -tol
+    cand = system.candidates(x, u, tol=1e-6)
     holders = []
-    for q in range(len(faces)):
-        if q == exclude:
-            continue
-        a, k = starts[q], sizes[q]
-        if k == 0 or ok[a:a + k].all():
-            holders.append((q, vals[a:a + k], tol[a:a + k]))
+    ax = np.abs(x)
+    if len(cand) < len(faces):
+        # grid index or box test: only the cells that may hold x are evaluated
+        for q in cand.tolist():
+            if q == exclude:
+                continue
+            Gx, Gu, g0 = faces[q]
+            c0 = Gu @ u + g0
+            vals = Gx @ x + c0
+            tol = 1e-7 * (np.abs(c0) + np.abs(Gx) @ ax + 1e-7 * np.max(ax, initial=0.0)) \
+                + 1e-300
+            if v_exit is not None and slack_time:
+                tol = tol + 4.0 * np.abs(Gx @ v_exit) * slack_time
+            if (vals >= -tol).all():
+                holders.append((q, vals, tol))
+    else:
+        GX, GU, G0, starts, sizes = _stack(system, faces)
+        aGX = getattr(system, '_face_stack_abs', None)
+        if aGX is None or aGX.shape != GX.shape:
+            aGX = system._face_stack_abs = np.abs(GX)
+        c0 = GU @ u + G0
+        vals = GX @ x + c0
+        tol = 1e-7 * (np.abs(c0) + aGX @ ax + 1e-7 * np.max(ax, initial=0.0)) + 1e-300
+        if v_exit is not None and slack_time:
+            tol = tol + 4.0 * np.abs(GX @ v_exit) * slack_time
+        ok = vals >= -tol
+        for q in range(len(faces)):
+            if q == exclude:
+                continue
+            a, k = starts[q], sizes[q]
+            if k == 0 or ok[a:a + k].all():
+                holders.append((q, vals[a:a + k], tol[a:a + k]))
     if not holders:
         return None, 'left_domain'
     for q, vals, tol in holders:
@@ -388,6 +470,7 @@ class PWAStepper:
         self.outcome = 'ok'
         self.message = ''
         self._faces = _scaled_faces(system)
+        self._has_domain = system.domain is not None
         self._cache: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._fused: dict[tuple[int, float], np.ndarray] = {}
         self._modal_cache: dict[tuple[int, float], tuple | None] = {}
@@ -527,6 +610,11 @@ class PWAStepper:
     def _advance(self, u: np.ndarray, dt: float) -> np.ndarray:
         """:meth:`step` without the input checks (``u`` a float array of n_u entries)."""
         sys_ = self.system
+        if self._has_domain and sys_.n_u:
+            why = _input_outside(sys_, u)
+            if why:
+                self._stop('left_domain', self.t, self.x, self.q, why)
+                return self.x
         if self._udep[self.q] and not self._reselect(u):
             return self.x
         remaining, cached, n_sw = dt, True, 0
@@ -571,6 +659,11 @@ class PWAStepper:
                 continue
             tau, xs = hit
             t_s = self.t + tau
+            if self._has_domain and _leaves_domain(sys_, self._faces, q, xs, u):
+                dom = sys_.domain[:sys_.n_x]
+                self._stop('left_domain', t_s, xs, q, 'the state left the declared domain '
+                           + ', '.join(f'[{lo:.6g}, {hi:.6g}]' for lo, hi in dom))
+                return self.x
             nq, why = next_cell(sys_, self._faces, xs, u, exclude=q,
                                 slack_time=self._xtol(h))
             if nq is None:
@@ -619,7 +712,7 @@ class PWAStepper:
         advances with the careful single-step path.
         """
         q = self.q
-        if self._omega[q] * h > 1.0:
+        if self._omega[q] * h > 1.0 or not len(U):
             return np.empty((0, self.system.n_x))
         modal = self._modal(q, h)
         if modal is None:
@@ -668,11 +761,14 @@ class PWAStepper:
             self.t += len(X) * h
         return X
 
-    def _stop(self, why: str, t: float, x: np.ndarray, q: int) -> None:
+    def _stop(self, why: str, t: float, x: np.ndarray, q: int, detail: str = '') -> None:
         names = self.system.names
         self.x, self.t = x, t
         self.outcome = why
-        if why == 'sliding':
+        if why == 'left_domain' and detail:
+            self.message = (f'left_domain at t = {t:.6g} s, x = {_fmt(x)} (last cell '
+                            f'{names[q]!r}): {detail}')
+        elif why == 'sliding':
             self.message = (f'the flow slides along a face of cell {names[q]!r} at t = {t:.6g} '
                             f's, x = {_fmt(x)}: the neighbouring fields point '
                             'back into the face')
@@ -1004,9 +1100,16 @@ def simulate_pwa(system: PWASystem, x0, u=None, dt: float = 5e-4, n_steps: int |
         U[:] = Uall
         st.q = st._initial_cell(Uall[0])
         Q[0] = st.q
+        first_bad = n
+        if system.domain is not None and system.n_u:
+            dom = system.domain[system.n_x:]
+            s = 1e-9 * (1.0 + np.abs(dom).max(axis=1))
+            bad = np.flatnonzero(np.any((Uall < dom[:, 0] - s) | (Uall > dom[:, 1] + s),
+                                        axis=1))
+            first_bad = int(bad[0]) if bad.size else n
         k, K = 0, 32
         while k < n:
-            blk = st._advance_block(Uall[k:k + K], dt)
+            blk = st._advance_block(Uall[k:min(k + K, first_bad)], dt)
             m = len(blk)
             X[k + 1:k + 1 + m] = blk
             Q[k + 1:k + 1 + m] = st.q
@@ -1073,6 +1176,10 @@ def simulate_pwa_ivp(system: PWASystem, x0, u=None, dt: float = 5e-4,
         t0, t1 = k * dt, (k + 1) * dt
         uk = system._u(uf(k, t0, x))
         U[k] = uk
+        why = _input_outside(system, uk)
+        if why:
+            outcome, t_stop, message = 'left_domain', t0, f'left_domain at t = {t0:.6g} s: {why}'
+            break
         if q is None:
             q, why = next_cell(system, faces, x, uk, None)
             if q is None:
@@ -1109,9 +1216,14 @@ def simulate_pwa_ivp(system: PWASystem, x0, u=None, dt: float = 5e-4,
             sol = solve_ivp(lambda _t, y, A=c.A, bu=bu: A @ y + bu, (t, t1), x,
                             method='RK45', rtol=rtol, atol=atol, events=events or None)
             hit = [(te[0], ye[0]) for te, ye in zip(sol.t_events or [], sol.y_events or [])
-                   if len(te) and te[0] > t]
+                   if len(te) and te[0] >= t]     # >=: a face reached exactly at t
             if sol.status == 1 and hit:
                 te, ye = min(hit, key=lambda p: p[0])
+                if system.domain is not None and _leaves_domain(system, faces, q, ye, uk):
+                    outcome, t_stop, x = 'left_domain', te, ye
+                    message = (f'left_domain at t = {te:.6g} s: the state left the declared '
+                               f'domain in cell {system.names[q]!r}')
+                    break
                 # the event point carries the solver's dense-output error: loosen the faces
                 # by the distance the flow covers in 1e-9 dt
                 nq, why = next_cell(system, faces, ye, uk, exclude=q, slack_time=1e-9 * dt)

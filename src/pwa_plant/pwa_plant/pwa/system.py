@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import linprog
 
 __all__ = ['Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells',
-           'grid_system']
+           'grid_system', 'Equilibrium', 'equilibria', 'shift_to_equilibrium']
 
 _TOL = 1e-9
 
@@ -246,6 +246,79 @@ class PWASystem:
         self._G_all = np.vstack([c.G for c in cells]) if any(c.G.shape[0] for c in cells) \
             else np.zeros((0, n_x + n_u + 1))
         self._rows = np.cumsum([0] + [c.G.shape[0] for c in cells])
+        # grid structure (set by grid_system): ((index, breaks), ...) per split, the cells in
+        # row-major order of the split cells; None for a general partition
+        self.grid: tuple[tuple[int, np.ndarray], ...] | None = None
+        self._box_cache: tuple | None | bool = False
+
+    # ------------------------------------------------------------------ structure
+    def boxes(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Every cell as a box ``lo <= [x; u] <= hi`` (arrays (N, n_z)), clipped to the
+        domain (``+-inf`` without one), when every face is axis-aligned (one non-zero
+        coefficient over ``[x; u]``, as for :func:`grid_system`); ``None`` otherwise.
+        Empty cells (within the domain) have some ``lo > hi``."""
+        if self._box_cache is not False:
+            return self._box_cache
+        nz = self.n_x + self.n_u
+        N = len(self.cells)
+        lo = np.full((N, nz), -np.inf)
+        hi = np.full((N, nz), np.inf)
+        if self.domain is not None:
+            lo[:] = self.domain[:, 0]
+            hi[:] = self.domain[:, 1]
+        out: tuple | None = (lo, hi)
+        for q, c in enumerate(self.cells):
+            for row in c.G:
+                nzs = np.flatnonzero(row[:-1])
+                if nzs.size == 0:
+                    if row[-1] < -_TOL:
+                        lo[q, 0], hi[q, 0] = 1.0, 0.0     # infeasible row: empty cell
+                    continue
+                if nzs.size > 1:
+                    out = None
+                    break
+                i = int(nzs[0])
+                v = -row[-1] / row[i]
+                if row[i] > 0:
+                    lo[q, i] = max(lo[q, i], v)
+                else:
+                    hi[q, i] = min(hi[q, i], v)
+            if out is None:
+                break
+        self._box_cache = out
+        return out
+
+    def candidates(self, x, u=None, tol: float = 1e-7) -> np.ndarray:
+        """Indices of the cells that may hold ``[x; u]`` (a superset of :meth:`containing`),
+        found without scanning the cells: by the grid index (a ``searchsorted`` per split)
+        for grid systems, by one vectorised box test for axis-aligned cells, else all.
+        ``tol`` is relative to the size of each coordinate (plus an absolute ``tol``)."""
+        z = np.concatenate([self._x(x), self._u(u)])
+        if self.grid is not None:
+            ranges, shape = [], []
+            for index, breaks in self.grid:
+                v = z[index]
+                s = tol * (1.0 + abs(v))
+                a = int(np.searchsorted(breaks, v - s, side='right'))
+                b = int(np.searchsorted(breaks, v + s, side='right'))
+                ranges.append(np.arange(a, b + 1))
+                shape.append(len(breaks) + 1)
+            mesh = np.meshgrid(*ranges, indexing='ij')
+            return np.ravel_multi_index([m.ravel() for m in mesh], shape)
+        bx = self.boxes()
+        if bx is not None:
+            s = tol * (1.0 + np.abs(z))
+            inside = np.all((bx[0] <= z + s) & (z - s <= bx[1]), axis=1)
+            return np.flatnonzero(inside)
+        return np.arange(len(self.cells))
+
+    def in_domain(self, z, tol: float = 1e-9) -> bool:
+        """Whether ``z = [x; u]`` lies in the declared domain (True without one)."""
+        if self.domain is None:
+            return True
+        z = np.asarray(z, float)
+        s = tol * (1.0 + np.abs(self.domain).max(axis=1))
+        return bool(np.all((z >= self.domain[:, 0] - s) & (z <= self.domain[:, 1] + s)))
 
     # ------------------------------------------------------------------ evaluation
     def index(self, name: str) -> int:
@@ -273,9 +346,9 @@ class PWASystem:
     def containing(self, x, u=None, tol: float = _TOL) -> list[int]:
         """Indices of every cell whose closure holds ``[x; u]``."""
         x, u = self._x(x), self._u(u)
-        vals = self._G_all @ np.concatenate([x, u, [1.0]])
-        r = self._rows
-        return [q for q in range(len(self.cells)) if np.all(vals[r[q]:r[q + 1]] >= -tol)]
+        z1 = np.concatenate([x, u, [1.0]])
+        return [int(q) for q in self.candidates(x, u, tol=max(tol, 1e-7))
+                if np.all(self.cells[q].G @ z1 >= -tol)]
 
     def find_cell(self, x, u=None, tol: float = _TOL) -> int:
         """Index of the (first) cell holding ``[x; u]``.
@@ -343,6 +416,8 @@ class PWASystem:
         """
         dom = self._need_domain('check_partition')
         nz = self.n_x + self.n_u
+        if self.boxes() is not None:
+            return self._check_partition_boxes(n_samples, seed, max_listed)
         rng = np.random.default_rng(seed)
         pts = dom[:, 0] + (dom[:, 1] - dom[:, 0]) * rng.random((n_samples, nz))
         corners = np.array(np.meshgrid(*dom, indexing='ij')).reshape(nz, -1).T
@@ -367,6 +442,43 @@ class PWASystem:
                 res = self._lp(np.r_[np.zeros(nz), 1.0], [Ga, Gb], t_var=True)
                 if res.status == 0 and -res.fun > 1e-7:
                     overlaps.append((self.names[a], self.names[b], float(-res.fun)))
+        return PartitionReport(tuple(tuple(map(float, h)) for h in holes[:max_listed]),
+                               int(len(holes)), int(len(pts)), tuple(overlaps))
+
+    def _check_partition_boxes(self, n_samples: int, seed: int,
+                               max_listed: int) -> PartitionReport:
+        """:meth:`check_partition` for axis-aligned cells: overlaps exactly from the boxes
+        (interiors meet iff every side of the intersection has positive length), holes by
+        sampling tested against the boxes (a grid system covers by construction: then
+        the samples only confirm it)."""
+        dom = self.domain
+        nz = self.n_x + self.n_u
+        lo, hi = self.boxes()
+        scale = 1e-9 * (1.0 + np.abs(dom).max(axis=1))
+        rng = np.random.default_rng(seed)
+        pts = dom[:, 0] + (dom[:, 1] - dom[:, 0]) * rng.random((n_samples, nz))
+        corners = np.array(np.meshgrid(*dom, indexing='ij')).reshape(nz, -1).T
+        pts = np.vstack([pts, corners])
+        inside = np.zeros(len(pts), bool)
+        if self.grid is not None:
+            inside[:] = True         # the slabs of every split cover the line: no holes
+        else:
+            for q in range(len(self.cells)):
+                inside |= np.all((pts >= lo[q] - scale) & (pts <= hi[q] + scale), axis=1)
+        holes = pts[~inside]
+        overlaps = []
+        for a in range(len(self.cells) - 1):
+            ilo = np.maximum(lo[a], lo[a + 1:])
+            ihi = np.minimum(hi[a], hi[a + 1:])
+            w = ihi - ilo
+            # the LP depth of the general check: the largest t with every face slack >= t
+            # (the domain bounds are no faces), capped at 1
+            n_faces = (ilo > dom[:, 0] + scale).astype(int) + (ihi < dom[:, 1] - scale)
+            per = np.where(n_faces == 2, 0.5 * w, np.where(n_faces == 1, w, np.inf))
+            depth = np.minimum(per.min(axis=1), 1.0)
+            for j in np.flatnonzero(np.all(w > scale, axis=1) & (depth > 1e-7)):
+                b = a + 1 + int(j)
+                overlaps.append((self.names[a], self.names[b], float(depth[j])))
         return PartitionReport(tuple(tuple(map(float, h)) for h in holes[:max_listed]),
                                int(len(holes)), int(len(pts)), tuple(overlaps))
 
@@ -406,6 +518,9 @@ class PWASystem:
         per component and sign. Requires ``domain``.
         """
         nz = self.n_x + self.n_u
+        if self.boxes() is not None:
+            self._need_domain('continuity')
+            return self._continuity_boxes()
         best = (0.0, None, None, None)
         pairs = []
         for a in range(len(self.cells)):
@@ -432,6 +547,48 @@ class PWASystem:
                 if worst[0] >= best[0]:
                     best = (float(worst[0]), (ca.name, cb.name),
                             tuple(map(float, worst[1])), int(worst[2]))
+        return ContinuityReport(best[0], best[1], best[2], best[3], tuple(pairs))
+
+    def _continuity_boxes(self) -> ContinuityReport:
+        """:meth:`continuity` for axis-aligned cells, without LPs: two cells meet where
+        their boxes intersect (a box), and the largest ``|J_i z + j_i|`` of the affine jump
+        over a box ``c +- r`` is ``|J_i c + j_i| + |J_i| r``, vectorised over all pairs."""
+        lo, hi = self.boxes()
+        N = len(self.cells)
+        scale = 1e-9 * (1.0 + np.abs(self.domain).max(axis=1))
+        AB = np.array([np.hstack([c.A, c.B]) for c in self.cells])        # (N, n_x, n_z)
+        F = np.array([c.f for c in self.cells])                           # (N, n_x)
+        nonempty = np.all(hi >= lo - scale, axis=1)
+        best = (0.0, None, None, None)
+        pairs = []
+        for a in range(N - 1):
+            if not nonempty[a]:
+                continue
+            ilo = np.maximum(lo[a], lo[a + 1:])
+            ihi = np.minimum(hi[a], hi[a + 1:])
+            meet = np.flatnonzero(np.all(ihi >= ilo - scale, axis=1) & nonempty[a + 1:])
+            if not meet.size:
+                continue
+            b = a + 1 + meet
+            ilo, ihi = ilo[meet], np.maximum(ihi[meet], ilo[meet])
+            c = 0.5 * (ilo + ihi)
+            r = 0.5 * (ihi - ilo)
+            J = AB[a][None] - AB[b]                                       # (k, n_x, n_z)
+            j0 = F[a][None] - F[b]
+            mid = np.einsum('kij,kj->ki', J, c) + j0
+            spread = np.einsum('kij,kj->ki', np.abs(J), r)
+            worst = np.abs(mid) + spread                                  # (k, n_x)
+            comp = worst.argmax(axis=1)
+            val = worst[np.arange(len(b)), comp]
+            for k, bb in enumerate(b):
+                pairs.append((self.names[a], self.names[bb], float(val[k])))
+            k = int(np.argmax(val))
+            if val[k] >= best[0]:
+                i = int(comp[k])
+                sgn = np.sign(mid[k, i]) or 1.0
+                where = c[k] + sgn * np.sign(J[k, i]) * r[k]
+                best = (float(val[k]), (self.names[a], self.names[b[k]]),
+                        tuple(map(float, where)), i)
         return ContinuityReport(best[0], best[1], best[2], best[3], tuple(pairs))
 
     # ------------------------------------------------------------------ Lyapunov matrices
@@ -577,6 +734,15 @@ class PWASystem:
     def _range_on_cell(self, q: int, h: np.ndarray, u: np.ndarray) -> tuple[float, float]:
         """min and max of ``h [x; 1]`` over cell ``q`` (at input ``u``) within the domain."""
         nx = self.n_x
+        bx = self.boxes()
+        if bx is not None:
+            lo, hi = bx[0][q], bx[1][q]
+            s = 1e-9 * (1.0 + np.abs(u))
+            if np.any(lo > hi) or np.any(u < lo[nx:] - s) or np.any(u > hi[nx:] + s):
+                return 0.0, 0.0     # empty cell at this input: either side will do
+            hx = h[:-1]
+            return (float(h[-1] + np.minimum(hx * lo[:nx], hx * hi[:nx]).sum()),
+                    float(h[-1] + np.maximum(hx * lo[:nx], hx * hi[:nx]).sum()))
         c = self.cells[q]
         dom = self.domain[:nx]
         E = np.hstack([c.G[:, :nx], (c.G[:, -1] + c.G[:, nx:-1] @ u)[:, None]])
@@ -661,6 +827,7 @@ def grid_system(splits: Sequence[tuple[int, object]], n_x: int, n_u: int, dynami
 
     n_z = n_x + n_u
     per_split = []
+    grid = []
     for index, cuts in splits:
         if isinstance(cuts, PiecewiseAffine1D):
             breaks, names = cuts.breaks, cuts.names
@@ -670,6 +837,7 @@ def grid_system(splits: Sequence[tuple[int, object]], n_x: int, n_u: int, dynami
         if not 0 <= int(index) < n_z:
             raise ValueError(f'grid_system: split index {index} outside [x; u] of size {n_z}')
         per_split.append((names, slab_cells(breaks, int(index), n_z)))
+        grid.append((int(index), np.asarray(breaks, dtype=float)))
     cells = []
     for idx in product(*[range(len(G)) for _, G in per_split]):
         G = np.vstack([per_split[j][1][i] for j, i in enumerate(idx)])
@@ -679,4 +847,72 @@ def grid_system(splits: Sequence[tuple[int, object]], n_x: int, n_u: int, dynami
             raise ValueError(f'grid_system: dynamics{idx} must return (A, B, f) or '
                              f'(A, B, f, C, D, g), got {len(dyn)} items')
         cells.append(Cell(name, G, *dyn))
-    return PWASystem(cells, n_x, n_u, domain=domain)
+    system = PWASystem(cells, n_x, n_u, domain=domain)
+    system.grid = tuple(grid)
+    return system
+
+
+@dataclass(frozen=True)
+class Equilibrium:
+    """An equilibrium ``A_q x + B_q u + f_q = 0`` lying in its own cell ``q``."""
+
+    cell: str
+    index: int
+    x: tuple[float, ...]
+    eigenvalues: tuple[complex, ...]
+    stable: bool                    # every eigenvalue of A_q in the open left half-plane
+
+
+def equilibria(system: PWASystem, u=None) -> list[Equilibrium]:
+    """Every equilibrium of ``system`` at the constant input ``u`` that lies in its cell.
+
+    In each cell with an invertible ``A_q``, ``x = -A_q^-1 (B_q u + f_q)`` is solved and kept
+    when the cell (closed, tolerance 1e-9) holds ``[x; u]``; cells with singular ``A_q``
+    are skipped. Local stability is that of ``A_q`` (meaningful for an interior point).
+    """
+    u = system._u(u)
+    out = []
+    for q, c in enumerate(system.cells):
+        try:
+            x = np.linalg.solve(c.A, -(c.B @ u + c.f))
+        except np.linalg.LinAlgError:
+            continue
+        if c.contains(x, u, tol=1e-9 * (1.0 + float(np.abs(x).max(initial=0.0)))):
+            ev = np.linalg.eigvals(c.A)
+            out.append(Equilibrium(c.name, q, tuple(map(float, x)),
+                                   tuple(complex(e) for e in ev), bool(np.all(ev.real < 0))))
+    return out
+
+
+def shift_to_equilibrium(system: PWASystem, x_star, u=None, domain=None) -> PWASystem:
+    """``system`` at the constant input ``u`` in coordinates ``z = x - x_star``, autonomous.
+
+    The input is folded into the affine terms (``f + B u``) and the faces (``G`` offsets),
+    every cell keeps ``A``, its affine term becomes ``A x* + B u + f`` (set exactly to zero
+    in the cells holding ``x*`` when it is zero to rounding) and its faces move with the
+    origin: the form :func:`pwa_controller.design.lmi.pwq_lyapunov` asks for. ``domain``
+    (absolute state coordinates, ``n_x`` pairs; default the state part of the system's)
+    is shifted too. The grid index is kept.
+    """
+    u = system._u(u)
+    nx = system.n_x
+    xs = np.asarray(x_star, float).reshape(-1)
+    if xs.shape != (nx,):
+        raise ValueError(f'shift_to_equilibrium: x_star has {xs.size} entries, system has '
+                         f'n_x = {nx}')
+    home = system.containing(xs, u)
+    cells = []
+    for q, c in enumerate(system.cells):
+        G = np.hstack([c.G[:, :nx], (c.G[:, -1] + c.G[:, nx:-1] @ u)[:, None]])
+        G[:, -1] = G[:, -1] + G[:, :nx] @ xs
+        f = c.A @ xs + c.B @ u + c.f
+        if q in home and np.max(np.abs(f)) <= 1e-9 * (1.0 + np.max(np.abs(c.A @ xs))):
+            f = np.zeros_like(f)
+        cells.append(Cell(c.name, G, c.A, None, f, c.C, None, c.C @ xs + c.D @ u + c.g))
+    dom = system.domain[:nx] if domain is None and system.domain is not None else domain
+    if dom is not None:
+        dom = [(lo - x, hi - x) for (lo, hi), x in zip(np.asarray(dom, float), xs)]
+    out = PWASystem(cells, nx, 0, domain=dom)
+    if system.grid is not None and all(i < nx for i, _ in system.grid):
+        out.grid = tuple((i, b - xs[i]) for i, b in system.grid)
+    return out
