@@ -10,6 +10,8 @@ ROS-free (numpy and scipy only); every other package builds its PWA models on it
   automatic breakpoints, per-cell error reports;
 - :mod:`.simulate` — exact per-cell ZOH simulation (:func:`simulate_pwa`, :class:`PWAStepper`)
   and the solve_ivp reference (:func:`simulate_pwa_ivp`);
+- :mod:`.modelfile` — model files (YAML, versioned): :func:`load_model`, :func:`save_model`,
+  :class:`PWAModel` (names, units, domain, sources; cells or a grid of 1-D characteristics);
 - :mod:`.automaton` — :class:`HybridAutomaton` (1.3) with Zeno detection;
 - :mod:`.examples` — the thesis' examples (1.14), (2.4)-(2.26), Figs. 1.1 and 1.6;
 - :mod:`.benchmark` — PWA against nonlinear simulation cost at equal error.
@@ -27,9 +29,20 @@ from .linearise import (
     tangent_linearise,
     tangent_linearise_2d,
 )
+from .modelfile import Characteristic, PWAModel, Variable, load_model, save_model
 from .piecewise import PiecewiseAffine1D
 from .simulate import OUTCOMES, PWAResult, PWAStepper, simulate_pwa, simulate_pwa_ivp
-from .system import Cell, ContinuityReport, PartitionReport, PWASystem, grid_system, slab_cells
+from .system import (
+    Cell,
+    ContinuityReport,
+    Equilibrium,
+    PartitionReport,
+    PWASystem,
+    equilibria,
+    grid_system,
+    shift_to_equilibrium,
+    slab_cells,
+)
 
 __all__ = [
     'PiecewiseAffine1D',
@@ -38,4 +51,6 @@ __all__ = [
     'AffinePiece', 'PiecewiseAffine2D', 'tangent_linearise_2d', 'secant_linearise_2d',
     'PWAStepper', 'PWAResult', 'simulate_pwa', 'simulate_pwa_ivp', 'OUTCOMES',
     'Mode', 'Edge', 'HybridAutomaton', 'HybridResult',
+    'Equilibrium', 'equilibria', 'shift_to_equilibrium',
+    'PWAModel', 'Variable', 'Characteristic', 'load_model', 'save_model',
 ]
