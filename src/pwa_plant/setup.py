@@ -28,6 +28,7 @@ setup(
         'console_scripts': [
             # EXECUTABLES (pwa_plant) -- keep one per line, sorted
             'hydraulic_plant = pwa_plant.node:main',
+            'pwa = pwa_plant.pwa.cli:main',
         ],
     },
 )

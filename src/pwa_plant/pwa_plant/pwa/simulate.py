@@ -439,6 +439,23 @@ def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
     return None, 'sliding'
 
 
+def _onto_faces(faces, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """``x`` (a crossing point, accepted by :func:`next_cell` within its tolerance) moved
+    onto the faces of its new cell that it misses by rounding, so the step that starts there
+    does not see itself outside (a face through 0, such as a break at ``omega = 0``, has no
+    size to scale a relative tolerance with). The move is the rounding of the crossing."""
+    Gx, Gu, g0 = faces
+    if not len(g0):
+        return x
+    v = Gx @ x + Gu @ u + g0
+    neg = np.flatnonzero(v < 0.0)
+    for i in neg.tolist():
+        n2 = float(Gx[i] @ Gx[i])
+        if n2 > 0.0:
+            x = x - (v[i] / n2) * Gx[i]
+    return x
+
+
 class PWAStepper:
     """Advance a PWA system by zero-order-hold steps, ``step(u, dt)``, exactly per cell.
 
@@ -671,7 +688,7 @@ class PWAStepper:
                 return self.x
             self.switches.append((t_s, sys_.names[q], sys_.names[nq]))
             n_sw += 1
-            self.x, self.t, self.q = xs, t_s, nq
+            self.x, self.t, self.q = _onto_faces(self._faces[nq], xs, u), t_s, nq
             remaining -= tau
             cached = False
             if n_sw > self.max_switches:

@@ -868,7 +868,8 @@ def equilibria(system: PWASystem, u=None) -> list[Equilibrium]:
 
     In each cell with an invertible ``A_q``, ``x = -A_q^-1 (B_q u + f_q)`` is solved and kept
     when the cell (closed, tolerance 1e-9) holds ``[x; u]``; cells with singular ``A_q``
-    are skipped. Local stability is that of ``A_q`` (meaningful for an interior point).
+    are skipped; a point on a face shared by several cells is listed once (first cell).
+    Local stability is that of ``A_q`` (meaningful for an interior point).
     """
     u = system._u(u)
     out = []
@@ -877,6 +878,9 @@ def equilibria(system: PWASystem, u=None) -> list[Equilibrium]:
             x = np.linalg.solve(c.A, -(c.B @ u + c.f))
         except np.linalg.LinAlgError:
             continue
+        x = x + 0.0      # no signed zeros in reports
+        if any(np.allclose(x, e.x, rtol=1e-9, atol=1e-12) for e in out):
+            continue     # the same point on a face shared by several cells: listed once
         if c.contains(x, u, tol=1e-9 * (1.0 + float(np.abs(x).max(initial=0.0)))):
             ev = np.linalg.eigvals(c.A)
             out.append(Equilibrium(c.name, q, tuple(map(float, x)),
