@@ -30,7 +30,7 @@ import numpy as np
 
 from pwa_plant.pwa import PiecewiseAffine1D
 from pwa_plant.pwa.simulate import PWAStepper
-from pwa_plant.pwa.system import Cell, PWASystem, slab_cells
+from pwa_plant.pwa.system import Cell, PWASystem, shift_to_equilibrium, slab_cells
 
 from .circuit import CircuitParams
 from .closed_loop import TABLE_B5, LoopGains, check_reference
@@ -187,35 +187,6 @@ def equilibrium_analysis(system: PWASystem) -> CellEquilibrium:
     return CellEquilibrium(system.names[q], tuple(float(v) for v in x),
                            tuple(complex(e) for e in ev), bool(np.all(ev.real < 0)),
                            not any(hurwitz))
-
-
-def shift_to_equilibrium(system: PWASystem, x_star, domain=None) -> PWASystem:
-    """The autonomous ``system`` in coordinates ``z = x - x_star``.
-
-    Each cell keeps ``A``; its affine term becomes ``A x* + f`` (zero, to rounding, in the
-    cell whose equilibrium ``x*`` is, and set exactly to zero there) and its faces move with
-    the origin. ``domain`` (absolute coordinates, default the system's) is shifted too.
-    """
-    if system.n_u:
-        raise ValueError(f'shift_to_equilibrium: needs an autonomous system, n_u = '
-                         f'{system.n_u}')
-    xs = np.asarray(x_star, float).reshape(-1)
-    if xs.shape != (system.n_x,):
-        raise ValueError(f'shift_to_equilibrium: x_star has {xs.size} entries, system has '
-                         f'n_x = {system.n_x}')
-    home = system.containing(xs)
-    cells = []
-    for q, c in enumerate(system.cells):
-        G = c.G.copy()
-        G[:, -1] = G[:, -1] + G[:, :-1] @ xs
-        f = c.A @ xs + c.f
-        if q in home and np.max(np.abs(f)) <= 1e-9 * (1.0 + np.max(np.abs(c.A @ xs))):
-            f = np.zeros_like(f)
-        cells.append(Cell(c.name, G, c.A, None, f))
-    dom = system.domain if domain is None else np.asarray(domain, float)
-    if dom is not None:
-        dom = [(lo - x, hi - x) for (lo, hi), x in zip(np.asarray(dom, float), xs)]
-    return PWASystem(cells, system.n_x, 0, domain=dom)
 
 
 def lyapunov_certificate(circuit: CircuitParams, reference: float,

@@ -280,7 +280,7 @@ def cmd_verify(args) -> int:
     txt = ', '.join(f'{n} = {v:.6g}' for n, v in zip(names, xs))
     print(f'equilibrium {txt} in cell {eq.cell!r} (eigenvalues '
           f'{", ".join(f"{complex(e):.4g}" for e in eq.eigenvalues)})')
-    shifted = shift_to_equilibrium(s, xs, u, domain=box)
+    shifted = shift_to_equilibrium(s, xs, box, u=u)
     local = restrict(shifted, box - xs[:, None])
     print(f'cells meeting the box {box.tolist()}: {len(local.cells)}')
     try:

@@ -888,7 +888,7 @@ def equilibria(system: PWASystem, u=None) -> list[Equilibrium]:
     return out
 
 
-def shift_to_equilibrium(system: PWASystem, x_star, u=None, domain=None) -> PWASystem:
+def shift_to_equilibrium(system: PWASystem, x_star, domain=None, *, u=None) -> PWASystem:
     """``system`` at the constant input ``u`` in coordinates ``z = x - x_star``, autonomous.
 
     The input is folded into the affine terms (``f + B u``) and the faces (``G`` offsets),
