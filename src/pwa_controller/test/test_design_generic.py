@@ -87,3 +87,21 @@ def test_input_dependent_plant_cells_are_substituted():
     for x in np.linspace(-5, 5, 41):
         u = float(np.clip(-3.0 * x, -1.0, 1.0))
         assert_allclose(loop.rhs([x]), [-x + (2.0 if u < 0 else 1.0) * u], atol=1e-12)
+
+
+def test_verify_on_the_hydraulic_model_at_a_held_command():
+    # the equilibrium's own cell (stiction cell, in contact, last flow cell) is certified;
+    # with the Stribeck cells of negative slope (Table C.5 III, V) in the box no piecewise
+    # quadratic function exists
+    from pwa_plant.hydraulics import load_params
+    from pwa_plant.hydraulics.pwa_system import pwa_model_at
+    from pwa_plant.pwa.cli import restrict
+
+    s = pwa_model_at(load_params('paper_e'), 0.3).system
+    eq, = equilibria(s)
+    out = {}
+    for v in (0.005, 0.01):
+        box = np.array([(0.11, 0.1102), (-v, v), (9.75e6, 1.05e7)])
+        local = restrict(shift_to_equilibrium(s, eq.x, box), box - np.asarray(eq.x)[:, None])
+        out[v] = (len(local.cells), pwq_lyapunov(local, bound_domain=True).status)
+    assert out == {0.005: (1, 'feasible'), 0.01: (3, 'infeasible')}

@@ -867,9 +867,9 @@ def equilibria(system: PWASystem, u=None) -> list[Equilibrium]:
     """Every equilibrium of ``system`` at the constant input ``u`` that lies in its cell.
 
     In each cell with an invertible ``A_q``, ``x = -A_q^-1 (B_q u + f_q)`` is solved and kept
-    when the cell (closed, tolerance 1e-9) holds ``[x; u]``; cells with singular ``A_q``
-    are skipped; a point on a face shared by several cells is listed once (first cell).
-    Local stability is that of ``A_q`` (meaningful for an interior point).
+    when the cell (closed, relative tolerance 1e-9 per face) holds ``[x; u]``; cells with
+    singular ``A_q`` are skipped; a point on a face shared by several cells is listed once
+    (first cell). Local stability is that of ``A_q`` (meaningful for an interior point).
     """
     u = system._u(u)
     out = []
@@ -881,7 +881,10 @@ def equilibria(system: PWASystem, u=None) -> list[Equilibrium]:
         x = x + 0.0      # no signed zeros in reports
         if any(np.allclose(x, e.x, rtol=1e-9, atol=1e-12) for e in out):
             continue     # the same point on a face shared by several cells: listed once
-        if c.contains(x, u, tol=1e-9 * (1.0 + float(np.abs(x).max(initial=0.0)))):
+        z1 = np.concatenate([x, u, [1.0]])
+        # per face: relative to the size of the terms it sums (states of mixed units)
+        tol = 1e-9 * (np.abs(c.G) @ np.abs(z1)) + 1e-300
+        if np.all(c.G @ z1 >= -tol):
             ev = np.linalg.eigvals(c.A)
             out.append(Equilibrium(c.name, q, tuple(map(float, x)),
                                    tuple(complex(e) for e in ev), bool(np.all(ev.real < 0))))
