@@ -439,6 +439,22 @@ def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
     return None, 'sliding'
 
 
+class _PerCell:
+    """``values[q]`` computed by ``fn(q)`` on first use, then kept."""
+
+    __slots__ = ('_v', '_fn')
+
+    def __init__(self, n: int, fn) -> None:
+        self._v = [None] * n
+        self._fn = fn
+
+    def __getitem__(self, q: int):
+        v = self._v[q]
+        if v is None:
+            v = self._v[q] = self._fn(q)
+        return v
+
+
 def _onto_faces(faces, x: np.ndarray, u: np.ndarray) -> np.ndarray:
     """``x`` (a crossing point, accepted by :func:`next_cell` within its tolerance) moved
     onto the faces of its new cell that it misses by rounding, so the step that starts there
@@ -488,30 +504,42 @@ class PWAStepper:
         self.message = ''
         self._faces = _scaled_faces(system)
         self._has_domain = system.domain is not None
+        self._u_lo = self._u_hi = None
+        if self._has_domain and system.n_u:
+            dom = system.domain[system.n_x:]
+            slack = 1e-9 * (1.0 + np.abs(dom).max(axis=1))
+            self._u_lo, self._u_hi = dom[:, 0] - slack, dom[:, 1] + slack
         self._cache: dict[tuple[int, float], tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._fused: dict[tuple[int, float], np.ndarray] = {}
         self._modal_cache: dict[tuple[int, float], tuple | None] = {}
         self._cm: list = [False] * len(system.cells)     # per-cell _CellModal, lazily
         self._grids: dict[tuple[int, float], tuple] = {}
         self._fused_parts: dict[int, tuple[np.ndarray, np.ndarray]] = {}
-        self._aug = []
+        # per-cell data, computed when a run first enters the cell (a grid of thousands of
+        # cells is mostly never visited: setting all up front cost more than the run)
+        cells, faces = system.cells, self._faces
         n, m = system.n_x, system.n_u
-        for c in system.cells:
+
+        def aug(q):
+            c = cells[q]
             M = np.zeros((n + m + 1, n + m + 1))
             M[:n, :n] = c.A
             M[:n, n:n + m] = c.B
             M[:n, -1] = c.f
-            self._aug.append(M)
+            return M
+
+        self._aug = _PerCell(len(cells), aug)
         # largest oscillation frequency per cell: a step is split so that omega h <= 1, so
         # the end-point derivative test for excursions stays meaningful
-        self._omega = [float(np.max(np.abs(np.linalg.eigvals(c.A).imag), initial=0.0))
-                       for c in system.cells]
-        self._anorm = [_balanced_norm(c.A) for c in system.cells]
-        self._absGx = [np.abs(f[0]) for f in self._faces]
-        self._udep = [bool(np.any(c.G[:, system.n_x:-1])) for c in system.cells]
+        self._omega = _PerCell(len(cells), lambda q: float(
+            np.max(np.abs(np.linalg.eigvals(cells[q].A).imag), initial=0.0)))
+        self._anorm = _PerCell(len(cells), lambda q: _balanced_norm(cells[q].A))
+        self._absGx = _PerCell(len(cells), lambda q: np.abs(faces[q][0]))
+        self._udep = _PerCell(len(cells), lambda q: bool(np.any(cells[q].G[:, n:-1])))
         # face rates: d/dt (Gx x) = GA x + GB u + Gf inside the cell
-        self._rates = [(Gx @ c.A, Gx @ c.B, Gx @ c.f)
-                       for (Gx, _, _), c in zip(self._faces, system.cells)]
+        self._rates = _PerCell(len(cells), lambda q: (faces[q][0] @ cells[q].A,
+                                                      faces[q][0] @ cells[q].B,
+                                                      faces[q][0] @ cells[q].f))
 
     # -------------------------------------------------------------- discretisation
     def _blocks(self, q: int, h: float, cache: bool = True):
@@ -627,7 +655,7 @@ class PWAStepper:
     def _advance(self, u: np.ndarray, dt: float) -> np.ndarray:
         """:meth:`step` without the input checks (``u`` a float array of n_u entries)."""
         sys_ = self.system
-        if self._has_domain and sys_.n_u:
+        if self._u_lo is not None and ((u < self._u_lo).any() or (u > self._u_hi).any()):
             why = _input_outside(sys_, u)
             if why:
                 self._stop('left_domain', self.t, self.x, self.q, why)
