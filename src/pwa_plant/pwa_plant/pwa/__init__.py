@@ -9,7 +9,11 @@ ROS-free (numpy and scipy only); every other package builds its PWA models on it
 - :mod:`.linearise` — tangent (2.18)-(2.21) and secant (2.22) cells in one and two variables,
   automatic breakpoints, per-cell error reports;
 - :mod:`.simulate` — exact per-cell ZOH simulation (:func:`simulate_pwa`, :class:`PWAStepper`)
-  and the solve_ivp reference (:func:`simulate_pwa_ivp`);
+  and the solve_ivp reference (:func:`simulate_pwa_ivp`); its parts: :mod:`.stepping`
+  (the stepper), :mod:`.crossing` (first-crossing search), :mod:`.bulk` (in-cell bulk
+  advance), :mod:`.faces` (faces, domain, next cell);
+- :mod:`.cutting` — a Python nonlinear model (named 1-D characteristics) cut into a model
+  file; :mod:`.cli` — the ``pwa`` command;
 - :mod:`.modelfile` — model files (YAML, versioned): :func:`load_model`, :func:`save_model`,
   :class:`PWAModel` (names, units, domain, sources; cells or a grid of 1-D characteristics);
 - :mod:`.automaton` — :class:`HybridAutomaton` (1.3) with Zeno detection;
