@@ -1,6 +1,7 @@
 """docs/tutorial.md: every `pwa` command of its sh blocks, run exactly as written."""
 
 import re
+import runpy
 import shlex
 import shutil
 from pathlib import Path
@@ -43,10 +44,20 @@ def test_tutorial_commands_run_as_written(tmp_path, monkeypatch, capsys):
         if argv[:2] == ['mkdir', '-p']:
             Path(argv[2]).mkdir(parents=True, exist_ok=True)
             continue
-        assert argv[0] == 'pwa', f'the tutorial test runs mkdir and pwa only: {cmd}'
         capsys.readouterr()
+        if argv[0] == 'python':
+            # an example script with a main(argv) (it needs pwa_controller, as verify does)
+            pytest.importorskip('pwa_controller.design.placement')
+            mod = runpy.run_path(argv[1])
+            assert mod['main'](argv[2:]) == code, cmd
+            outputs[argv[1], code] = capsys.readouterr().out
+            continue
+        assert argv[0] == 'pwa', f'the tutorial test runs mkdir, pwa and python: {cmd}'
+        verb = argv[1]
+        while (verb, code) in outputs:      # the second run of a verb: 'check2', ...
+            verb += '2'
         assert main(argv[1:]) == code, cmd
-        outputs[argv[1], code] = capsys.readouterr().out
+        outputs[verb, code] = capsys.readouterr().out
     # the numbers the text quotes
     cut = outputs['cut', 0]
     assert re.search(r'gravity\s+18\s+0\.01\s', cut) and re.search(r'coulomb\s+8\s+0\.05', cut)
@@ -66,3 +77,15 @@ def test_tutorial_commands_run_as_written(tmp_path, monkeypatch, capsys):
     t = float(re.search(r'left_domain at t = (\S+) s', over).group(1))
     assert abs(t - 0.385) < 1e-3
     assert 'feasible' in outputs['verify', 0]
+    # section 6: the designed loop
+    design = outputs['examples/pendulum/design.py', 0]
+    assert 'closed loop: 144 cells' in design and 'achieved poles -6+0j, -5+0j, -4+0j' in design
+    assert 'partition: ok' in outputs['check2', 0]
+    jump = float(re.search(r'largest jump of the vector field (\S+)', outputs['check2', 0])[1])
+    assert jump < 1e-12
+    loop = outputs['simulate2', 0]
+    assert 'outcome: ok' in loop
+    assert abs(float(re.search(r'final theta = (\S+) rad', loop)[1]) - 0.3) < 1e-3
+    ver = outputs['verify2', 0]
+    assert 'equilibrium theta = 0.3, omega = 0, e = -0.185' in ver
+    assert ': feasible' in ver

@@ -308,7 +308,10 @@ def close_saturated_loop(plant, gain, u_max, r=None, C=None, e_domain=None,
                          f'{nx} states')
     if C is None:
         C = plant.cells[0].C if p else np.zeros((0, nx))
-    C = np.atleast_2d(np.asarray(C, float)).reshape(p, nx)
+        if C.shape[0] != p:
+            raise ValueError(f'close_saturated_loop: {p} integral states but the plant has '
+                             f'{C.shape[0]} outputs; give C (the integrated outputs)')
+    C = np.asarray(C, float).reshape(p, nx)
     r = np.zeros(p) if r is None else np.asarray(r, float).reshape(p)
     if p and (e_domain is None or len(e_domain) != p):
         raise ValueError(f'close_saturated_loop: give e_domain, {p} (lo, hi) pairs for the '
@@ -331,8 +334,15 @@ def close_saturated_loop(plant, gain, u_max, r=None, C=None, e_domain=None,
         for (M, m0, rows), tag in zip(pieces, names):
             # plant faces with u = M z + m0
             Gz = np.hstack([Gx, np.zeros((len(g0), p))]) + np.outer(Gu, M)
-            G = (np.vstack([np.hstack([Gz, (g0 + Gu * m0)[:, None]]), *rows]) if len(g0)
-                 else np.vstack(rows))
+            Gc = np.hstack([Gz, (g0 + Gu * m0)[:, None]])
+            # rows that no longer depend on z (a plant face in u at a saturated, constant u)
+            # hold or fail everywhere; on such a face (constant 0) the cell above it in u
+            # holds the point, the convention of PiecewiseAffine1D ([w_{i-1}, w_i))
+            const = np.all(np.abs(Gz) <= 1e-12 * (1.0 + np.abs(Gc[:, -1:])), axis=1)
+            if np.any(const & ((Gc[:, -1] < -1e-12) | ((np.abs(Gc[:, -1]) <= 1e-12)
+                                                       & (Gu < 0)))):
+                continue
+            G = np.vstack([Gc[~const], *rows])
             res = linprog(np.zeros(n), A_ub=-G[:, :-1], b_ub=G[:, -1],
                           bounds=[tuple(b) for b in domain], method='highs')
             if res.status != 0:

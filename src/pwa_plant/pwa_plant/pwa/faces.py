@@ -170,13 +170,29 @@ def next_cell(system: PWASystem, faces, x: np.ndarray, u: np.ndarray,
                 holders.append((q, vals[a:a + k], tol[a:a + k]))
     if not holders:
         return None, 'left_domain'
+    first = None
     for q, vals, tol in holders:
-        v = system.cells[q].rhs(x, u)
+        c = system.cells[q]
+        v = c.rhs(x, u)
         active = vals <= tol
-        rates = faces[q][0][active] @ v
-        scale = 1e-12 * (1.0 + np.abs(faces[q][0][active]) @ np.abs(v))
-        if np.all(rates >= -scale):
+        Ga = faces[q][0][active]
+        rates = Ga @ v
+        scale = 1e-12 * (1.0 + np.abs(Ga) @ np.abs(v))
+        if not np.all(rates >= -scale):
+            continue
+        # a face the flow only grazes (rate 0, e.g. at rest on a break) decides by the
+        # second derivative, d2/dt2 (g x) = g A v with the input held: a cell the flow
+        # curves out of at once is passed over (it would be left at tau = 0, over and over)
+        graze = np.abs(rates) <= scale
+        if not graze.any():
             return q, ''
+        acc = Ga[graze] @ (c.A @ v)
+        if np.all(acc >= -1e-12 * (1.0 + np.abs(Ga[graze]) @ np.abs(c.A @ v))):
+            return q, ''
+        if first is None:
+            first = q
+    if first is not None:
+        return first, ''
     return None, 'sliding'
 
 

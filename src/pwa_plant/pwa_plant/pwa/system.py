@@ -523,8 +523,16 @@ class PWASystem:
             return self._continuity_boxes()
         best = (0.0, None, None, None)
         pairs = []
+        # bounding boxes (2 n_z LPs per cell) rule out most pairs before their own LPs
+        boxes = [self._box(q) for q in range(len(self.cells))]
+        dom = self.domain
+        slack = 1e-7 * (1.0 + np.abs(dom).max(axis=1))
         for a in range(len(self.cells)):
             for b in range(a + 1, len(self.cells)):
+                if boxes[a] is None or boxes[b] is None or \
+                        np.any(np.minimum(boxes[a][1], boxes[b][1])
+                               < np.maximum(boxes[a][0], boxes[b][0]) - slack):
+                    continue
                 ca, cb = self.cells[a], self.cells[b]
                 feas = self._lp(np.zeros(nz), [ca.G, cb.G], t_var=False)
                 if feas.status != 0:
