@@ -105,3 +105,18 @@ def test_verify_on_the_hydraulic_model_at_a_held_command():
         local = restrict(shift_to_equilibrium(s, eq.x, box), box - np.asarray(eq.x)[:, None])
         out[v] = (len(local.cells), pwq_lyapunov(local, bound_domain=True).status)
     assert out == {0.005: (1, 'feasible'), 0.01: (3, 'infeasible')}
+
+
+def test_plant_saturation_faces_at_the_saturated_input_go_to_the_cell_above():
+    # the plant's own saturation cut at u = +-1 (cells 'lo' [.., -1], 'mid', 'hi' [1, ..]),
+    # the loop saturates at the same 1: at u = -1 the cell 'mid' (above the face) holds it,
+    # at u = +1 the cell 'hi'; no hole, no overlap
+    cells = [Cell('lo', [[0.0, -1.0, -1.0]], [[-1.0]], [[0.0]], [-1.0]),
+             Cell('mid', [[0.0, 1.0, 1.0], [0.0, -1.0, 1.0]], [[-1.0]], [[1.0]], [0.0]),
+             Cell('hi', [[0.0, 1.0, -1.0]], [[-1.0]], [[0.0]], [1.0])]
+    plant = PWASystem(cells, 1, 1, domain=[(-5.0, 5.0), (-2.0, 2.0)])
+    loop = close_saturated_loop(plant, [2.0], 1.0)
+    assert set(loop.names) == {'mid|low', 'mid|lin', 'hi|high'}
+    assert loop.check_partition().ok and loop.continuity().max_jump < 1e-12
+    for x in np.linspace(-5, 5, 21):
+        assert_allclose(loop.rhs([x]), [-x + np.clip(-2.0 * x, -1.0, 1.0)], atol=1e-12)

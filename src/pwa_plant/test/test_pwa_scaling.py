@@ -134,3 +134,18 @@ def test_459_cell_checks_run_on_the_grid():
     assert rep.max_jump < 1e-12
     # neighbours only: each interior cell meets its 8 neighbours
     assert len(rep.pairs) == (17 - 1) * 27 + 17 * (27 - 1) + 2 * (17 - 1) * (27 - 1)
+
+
+def test_a_run_started_at_rest_on_a_corner_picks_the_cell_it_curves_into():
+    # x1_dot = x2, x2_dot = 1 (constant push) on the four quadrants, started at the corner
+    # (0, 0): the velocity is 0, so both faces are grazed; the acceleration points into
+    # x2 > 0, x1 > 0 (second derivative of x1 is x2_dot = 1 > 0)
+    cells = []
+    for name, s1, s2 in (('--', -1, -1), ('-+', -1, 1), ('+-', 1, -1), ('++', 1, 1)):
+        G = np.array([[s1, 0.0, 0.0], [0.0, s2, 0.0]])
+        cells.append(Cell(name, G, [[0.0, 1.0], [0.0, 0.0]], None, [0.0, 1.0]))
+    s = PWASystem(cells, 2, 0, domain=[(-1.0, 1.0), (-1.0, 1.0)])
+    r = simulate_pwa(s, [0.0, 0.0], dt=0.1, n_steps=5)
+    assert r.outcome == 'ok'
+    assert s.names[r.cell[1]] == '++'
+    assert_allclose(r.x[-1], [0.5 * 0.5 ** 2, 0.5], rtol=1e-12)
