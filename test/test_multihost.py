@@ -53,7 +53,7 @@ def _scenario():
         pytest.fail(f'workspace not built/sourced: {exc}')
 
 
-def _graph(tmp_path: Path, hosts: bool, **plant) -> Path:
+def _graph(tmp_path: Path, hosts: bool, listeners: dict | None = None, **plant) -> Path:
     """The shipped e41 graph, each node placed on its host (or all local)."""
     from pwa_bringup.graph import resolve_path, shipped_graph
 
@@ -66,6 +66,8 @@ def _graph(tmp_path: Path, hosts: bool, **plant) -> Path:
             n['host'] = PLACEMENT[n['name']]
         if n['name'] == 'hydraulic_plant':
             n['parameters'] = {'t_end': T_END, **plant}
+        elif listeners and n['name'] in ('controller', 'supervisor'):
+            n['parameters'] = dict(listeners)
     out = tmp_path / f'e41-{"hosts" if hosts else "local"}.yaml'
     out.write_text(yaml.safe_dump(doc, sort_keys=False))
     return out
@@ -131,14 +133,15 @@ def test_link_down_mid_run_aborts_and_every_node_leaves(tmp_path):
     _need_netns()
     scenario = _scenario()
     bag = tmp_path / 'cut'
-    graph = _graph(tmp_path, True, t_end=60.0, command_timeout=2.0)
+    graph = _graph(tmp_path, True, listeners={'input_timeout': 4.0}, t_end=60.0,
+                   command_timeout=2.0)
     with Hosts(list(dict.fromkeys(PLACEMENT.values()))) as h:
         proc = subprocess.Popen([scenario, '--graph', str(graph), '--bag', str(bag),
                                  '--run-id', str(RUN_ID), *_host_args(h)],
                                 stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                 env=_env(True))
         try:
-            logs = Path(f'{bag}.run') / 'logs'
+            logs = Path(f'{bag}.run')
             t_end = time.monotonic() + 120
             plant_log = logs / 'hydraulic_plant.log'
             while time.monotonic() < t_end and not (
