@@ -36,6 +36,8 @@ ENTRIES: list[Entry] = [
           'diode identification on a simulated rig: kappa, error, peak and valley'),
     Entry('fig-a7-a9', 'Figs. A.7-A.9 / B.7-B.9, Tables A.1, A.4', studies.study_fig_a7_a9,
           'step responses of the reference circuit and V.1-V.3, small-signal FRF of V.3'),
+    Entry('fig-a8-b8', 'Figs. A.8 / B.8, Tables A.4 / B.4', studies.study_fig_a8_b8,
+          'pulse responses of V.1-V.3 on the true diode against the identified model'),
     Entry('fig-b16', 'Fig. B.16 / 2.8, Table B.6', studies.study_fig_b16,
           'Table B.6 against the identified characteristic; its secants re-derived'),
     Entry('fig-a10', 'Fig. A.10', studies.study_fig_a10,

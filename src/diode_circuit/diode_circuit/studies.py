@@ -36,8 +36,9 @@ from .experiments import (
 from .identification import datasheet_error, project_kappa
 from .physical_diode import fit_residuals, load_physical_diode
 
-__all__ = ['TABLE_A5', 'diode_benchmark', 'linear_frf', 'rise_time', 'secant_cells',
-           'static_thresholds', 'study_bench_diode', 'study_fig_a7_a9', 'study_fig_b16',
+__all__ = ['MEASURE_DT', 'PULSE_AMPLITUDE', 'PULSE_WIDTHS', 'TABLE_A5', 'diode_benchmark',
+           'linear_frf', 'pulse_response', 'rise_time', 'secant_cells', 'static_thresholds',
+           'study_bench_diode', 'study_fig_a7_a9', 'study_fig_a8_b8', 'study_fig_b16',
            'study_fig_a10', 'study_fig_b6', 'study_fig_b10_b12', 'study_fig_b17_b20',
            'study_lmi_pwa', 'study_table_a5']
 
@@ -655,6 +656,89 @@ def study_fig_a7_a9(out_dir: Path, quick: bool) -> StudyResult:
              '1N3715, so its phase goes beyond -180 deg; ours cannot); A.9 reads "starting '
              'from about 100 Hz, a magnitude decrease is already observable".')
     return StudyResult(ours, thesis, notes, names, expected, derivation)
+
+
+# --------------------------------------------------------------------------- Figs. A.8 / B.8
+PULSE_AMPLITUDE = 10.0   # V: the MicroLabBox's output limit (B.6: "limited by +-10V"); above
+#                          the up threshold (7.1 V), so every circuit switches up and back
+PULSE_WIDTHS = {'V.1': 100e-9, 'V.2': 50e-3, 'V.3': 100e-3}   # s: not printed; each several
+#                          times the configuration's slowest (fall) time, so both edges settle
+MEASURE_DT = 1e-6        # s: A.3, the MicroLabBox input channels sample at 1e6 Hz
+
+
+def pulse_response(p, h, amplitude: float, width: float, n: int = 4001) -> dict:
+    """Open-loop response from rest to one pulse ``u = amplitude`` on ``[0, width)``, 0 after,
+    over ``2 width``: 10-90 % rise and fall times of ``x1``, the plateau, the trajectory."""
+    t = np.linspace(0.0, 2 * width, 2 * n - 1)
+    t, x = simulate_open_loop(p, h, lambda tt: amplitude if tt < width else 0.0, 2 * width,
+                              t_eval=t, breakpoints=[width], max_step=width / 400)
+    up = t < width
+    return {'t': t, 'x': x, 'rise_s': rise_time(t[up], x[up, 0]),
+            'fall_s': rise_time(t[~up], x[~up, 0]), 'high_v': float(x[up][-1, 0]),
+            'high_a': float(x[up][-1, 1]), 'end_v': float(x[-1, 0])}
+
+
+def study_fig_a8_b8(out_dir: Path, quick: bool) -> StudyResult:
+    """Figs. A.8 / B.8: pulse responses of V.1-V.3 (Tables A.4 / B.4), the rig's true diode
+    (the "experiment") against the identified polynomial (2.7) (the "simulation")."""
+    truth, model = load_physical_diode(), load_kappa()
+    n = 801 if quick else 4001
+    plt = _plt()
+    fig, axs = plt.subplots(1, 3, figsize=(15, 4))
+    ours: dict = {}
+    for ax, name in zip(axs, ('V.1', 'V.2', 'V.3')):
+        p, w = load_circuit(name), PULSE_WIDTHS[name]
+        key = name.replace('.', '').lower()
+        rt = pulse_response(p, truth, PULSE_AMPLITUDE, w, n)
+        rm = pulse_response(p, model, PULSE_AMPLITUDE, w, n)
+        ours[f'rise_time_{key}_s'] = rt['rise_s']
+        ours[f'fall_time_{key}_s'] = rt['fall_s']
+        ours[f'high_x1_{key}_v'] = rt['high_v']
+        ours[f'high_x2_{key}_ma'] = 1e3 * rt['high_a']
+        ours[f'rise_time_{key}_model_s'] = rm['rise_s']
+        ours[f'fall_time_{key}_model_s'] = rm['fall_s']
+        ours[f'rise_ratio_model_{key}'] = rm['rise_s'] / rt['rise_s']
+        ours[f'fall_ratio_model_{key}'] = rm['fall_s'] / rt['fall_s']
+        ours[f'high_x1_diff_model_{key}_mv'] = 1e3 * (rm['high_v'] - rt['high_v'])
+        ours[f'max_x1_diff_model_{key}_v'] = float(np.max(np.abs(rm['x'][:, 0] - rt['x'][:, 0])))
+        ours[f'samples_in_rise_{key}'] = rt['rise_s'] / MEASURE_DT
+        scale, unit = (1e9, 'ns') if w < 1e-6 else (1e3, 'ms')
+        u = np.where(rt['t'] < w, PULSE_AMPLITUDE, 0.0)
+        ax.plot(rt['t'] * scale, u / 20, 'k:', lw=0.8, label='u / 20 [V]')
+        ax.plot(rt['t'] * scale, rt['x'][:, 0], label='x1 true (rig)')
+        ax.plot(rm['t'] * scale, rm['x'][:, 0], '--', label='x1 identified (2.7)')
+        ax.plot(rt['t'] * scale, 50 * rt['x'][:, 1], label='50 x2 true [A]')
+        ax.set(title=f'{name}: rise {rt["rise_s"] * scale:.3g} {unit}, fall '
+                     f'{rt["fall_s"] * scale:.3g} {unit}', xlabel=f't [{unit}]')
+        ax.title.set_fontsize(9)
+        ax.legend(fontsize=7)
+    axs[0].set_ylabel('V, A')
+    fig.suptitle(f'Figs. A.8 / B.8: {PULSE_AMPLITUDE:g} V pulse, Table A.4 configurations',
+                 fontsize=10)
+    fig.tight_layout()
+    name = 'fig-a8-b8_pulses.png'
+    fig.savefig(out_dir / name, dpi=110)
+    plt.close(fig)
+    expected = {'rise_time_v3_s': 100e-6, 'samples_in_rise_v1': 1.0}
+    derivation = {
+        'rise_time_v3_s': 'A.5: "the circuits time response is required to be slower than '
+                          'about 100us" (a lower bound read as a value; V.3 was chosen as '
+                          'slow enough)',
+        'samples_in_rise_v1': 'A.5: the Table A.1 experimental set (= V.1) is "significantly '
+                              'faster than available sampling time" (1 us, A.3): fewer than '
+                              'one sample in the rise (an upper bound)'}
+    notes = ('Fig. A.8 / B.8 show simulation against measurement for V.1-V.3 and print no '
+             'numbers; the thesis reads them as "well in accord ... in both steady-state and '
+             'transient (rise time) phases". Here the "measurement" is the rig\'s truth (the '
+             'smooth diode, diode_circuit.physical_diode) and the "simulation" the identified '
+             'quintic (2.7) (rise/fall_ratio_model, high_x1_diff_model). Pulse: 0 -> '
+             f'{PULSE_AMPLITUDE:g} V (the +-10 V output limit of B.6; the amplitude is not '
+             'printed) for 100 ns (V.1), 50 ms (V.2), 100 ms (V.3), then 0 V; 10-90 % times of '
+             'x1. The fall is slower than the rise: x1 creeps down the high branch until the '
+             'valley, then drops; max_x1_diff_model is the down jump arriving earlier on the '
+             'model (its valley is higher). samples_in_rise at the 1 us sampling of A.3.'
+             + (' Quick mode: 801 samples per pulse instead of 4001.' if quick else ''))
+    return StudyResult(ours, {}, notes, [name], expected, derivation)
 
 
 # --------------------------------------------------------------------------- Fig. B.16 / 2.8

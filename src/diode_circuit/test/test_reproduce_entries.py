@@ -17,9 +17,9 @@ KEYS = {
 
 
 def test_entry_names():
-    assert [e.name for e in ENTRIES] == ['fig-b6', 'fig-a7-a9', 'fig-b16', 'fig-a10',
-                                         'table-a5', 'fig-b10-b12', 'fig-b17-b20', 'lmi-pwa',
-                                         'bench-diode', 'bench-pwa']
+    assert [e.name for e in ENTRIES] == ['fig-b6', 'fig-a7-a9', 'fig-a8-b8', 'fig-b16',
+                                         'fig-a10', 'table-a5', 'fig-b10-b12', 'fig-b17-b20',
+                                         'lmi-pwa', 'bench-diode', 'bench-pwa']
 
 
 @pytest.mark.parametrize('name', sorted(KEYS))
@@ -45,3 +45,28 @@ def test_quick_entries_give_the_issue_keys(name, tmp_path):
         assert 3.5 < res.ours['peak_ma'] < 4.3 and res.ours['true_peak_ma'] > 4.69
         assert res.expected['switch_up_static_true_v'] == pytest.approx(7.115)
         assert res.ours['switch_up_static_true_v'] == pytest.approx(7.12, abs=0.02)
+
+
+def test_fig_a8_b8_pulse_responses(tmp_path):
+    """V.1 switches in nanoseconds (below one 1 us sample), V.2/V.3 in milliseconds (above
+    the 100 us of A.5); the identified model agrees with the true diode within 20 %."""
+    entry = next(e for e in ENTRIES if e.name == 'fig-a8-b8')
+    res = entry.run(tmp_path, True)
+    check_flat(entry.name, res.ours)
+    o = res.ours
+    assert o['rise_time_v1_s'] == pytest.approx(2.45e-9, rel=0.1)
+    assert o['samples_in_rise_v1'] < res.expected['samples_in_rise_v1']
+    assert o['rise_time_v2_s'] == pytest.approx(2.2e-3, rel=0.1)
+    assert o['rise_time_v3_s'] == pytest.approx(4.7e-3, rel=0.1)
+    assert o['rise_time_v3_s'] > 10 * res.expected['rise_time_v3_s']
+    assert o['fall_time_v3_s'] == pytest.approx(16.4e-3, rel=0.1)
+    for key in ('v1', 'v2', 'v3'):
+        # same plateau for every set: u = 10 V on the high branch, x2 = (u - x1) / R
+        assert o[f'high_x1_{key}_v'] == pytest.approx(0.508, abs=0.002)
+        assert o[f'high_x2_{key}_ma'] == pytest.approx((10 - o[f'high_x1_{key}_v']) / 1.5,
+                                                       rel=1e-3)
+        assert 0.8 < o[f'rise_ratio_model_{key}'] < 1.1
+        assert 0.75 < o[f'fall_ratio_model_{key}'] < 1.0
+        assert 0 < o[f'high_x1_diff_model_{key}_mv'] < 15
+    assert res.plots == ['fig-a8-b8_pulses.png']
+    assert (tmp_path / res.plots[0]).stat().st_size > 10_000
