@@ -191,8 +191,36 @@ def test_stribeck_fit_provenance_and_sweep():
 
 def test_entries_registered():
     names = {e.name for e in ENTRIES}
-    assert names == {'fig-c10', 'fig-c9', 'table-c2', 'fig-c6', 'fig-c8', 'table-c6-c9',
-                     'bench-hydraulics'}
+    assert names == {'fig-c10', 'fig-c9', 'table-c2', 'fig-c6', 'fig-c8', 'table-c3-c5',
+                     'table-c6-c9', 'bench-hydraulics'}
+
+
+def test_table_c3_c5_entry(tmp_path):
+    entry = next(e for e in ENTRIES if e.name == 'table-c3-c5')
+    assert 'Table C.5' in entry.circular
+    res = entry.run(tmp_path, True)
+    o, t = res.ours, res.thesis
+    # C.3: the cylinder code's areas; the print rounds A_A up by 3.5 %
+    assert o['A_A'] == pytest.approx(t['A_A'], rel=0.04) and o['A_A'] < t['A_A']
+    assert o['A_B'] == pytest.approx(t['A_B'], rel=0.01)
+    assert o['A_bar'] == pytest.approx(t['A_bar'], rel=0.015)        # Paper E's 0.001
+    assert o['K_rated_flow_lpm_at_70bar'] == pytest.approx(40.0, rel=1e-3)
+    # C.4: cells I, II, IV, V are (C.2) with alpha = 1, beta = 0.1, exactly
+    assert o['k_g'] == t['k_g'] and o['d_g'] == t['d_g']
+    assert o['dz_breaks'] == pytest.approx([-1.1, -0.1 / 0.96, 0.1 / 0.96, 1.1])
+    # C.5: the printed cell IV gives breaks out of order (III and V of negative width)
+    b = o['c5_breaks_as_printed']
+    assert b[2] < b[1] and b[3] > b[4]
+    assert o['c5_breaks_fixed'] == sorted(o['c5_breaks_fixed'])
+    # the re-linearised fit: outer and plateau cells close, the steep Stribeck cells not
+    assert o['k_w'][0] == pytest.approx(1105.0, rel=0.1)
+    assert o['d_w'][1] == pytest.approx(-90.8, abs=1.0) and o['d_w'][5] == pytest.approx(90.7,
+                                                                                       abs=1.0)
+    assert o['k_w'][2] > 0 > t['k_w'][2]
+    # E.3.5's position-mode friction line: sigma within 0.1 %, F_c 33 % above d_s
+    assert o['sigma_fit'] == pytest.approx(res.expected['sigma_fit'], rel=1e-3)
+    assert o['f_c_fit'] == pytest.approx(1.33 * res.expected['f_c_fit'], rel=0.01)
+    assert (tmp_path / res.plots[0]).stat().st_size > 10_000
 
 
 def test_table_c6_c9_entry(tmp_path):

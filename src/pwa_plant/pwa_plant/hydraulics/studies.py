@@ -236,6 +236,120 @@ def _fig_c8(out_dir: Path, quick: bool) -> StudyResult:
                'retracting, 45 extending runs: 91, as here in the full run).'))
 
 
+# Table C.1: cylinder CD25-40 25x200: bore 40 mm, rod 25 mm, stroke 200 mm (the printed
+# A_A = 1.3E-3 and A_B = 0.76E-3 m^2 are these areas to two digits)
+CYLINDER_BORE = 0.040    # m
+CYLINDER_ROD = 0.025     # m
+CYLINDER_STROKE = 0.200  # m
+THESIS_C4_K = [0.0, 1.0, 0.04, 1.0, 0.0]   # Table C.4 as printed
+THESIS_C4_D = [-1.0, 0.1, 0.0, -0.1, 1.0]
+THESIS_C5_K = [1105.0, -0.254, -3867.0, 1.833e3, -3867.0, -0.819, 1105.0]   # Table C.5
+THESIS_C5_D = [-30.7, -90.8, -147.0, 0.0, 147.0, 90.7, 30.7]
+STRIBECK_V_MAX = 0.15    # m/s: outer end of cells I / VII for the re-linearisation, the
+#                          fastest regenerated point (fit_stribeck.regenerate_measurements)
+
+
+def relinearise(f, breaks, v_max: float = STRIBECK_V_MAX, n: int = 400):
+    """Least-squares line of ``f`` on each cell ``[-v_max, b1], [b1, b2], ..., [bn, v_max]``:
+    slopes and offsets (the rule C.6.3 does not print; least squares is ours)."""
+    edges = [-v_max, *breaks, v_max]
+    k, d = [], []
+    for a, b in zip(edges[:-1], edges[1:]):
+        v = np.linspace(a, b, n)
+        slope, off = np.polyfit(v, f(v), 1)
+        k.append(float(slope))
+        d.append(float(off))
+    return k, d
+
+
+def _table_c3_c5(out_dir: Path, quick: bool) -> StudyResult:
+    from .friction import stribeck
+    p = load_params('paper_c')
+    a_a = np.pi / 4 * CYLINDER_BORE ** 2
+    a_b = np.pi / 4 * (CYLINDER_BORE ** 2 - CYLINDER_ROD ** 2)
+    dz = p.deadzone.linearised
+    lin = p.stribeck_linearised
+    k_w, d_w = relinearise(lambda v: stribeck(v, p.stribeck), lin.breaks)
+    # printed Table C.5 (cell IV as printed): where consecutive cells meet
+    meet = [(THESIS_C5_D[i + 1] - THESIS_C5_D[i]) / (THESIS_C5_K[i] - THESIS_C5_K[i + 1])
+            for i in range(6)]
+    ours = {
+        'A_A': float(a_a), 'A_B': float(a_b), 'A_bar': float(0.5 * (a_a + a_b)),
+        'l': CYLINDER_STROKE, 'V_t': p.V_t,
+        'K_rated_flow_lpm_at_70bar': float(p.K * np.sqrt(70e5) * 6e4),
+        'k_g': [float(x) for x in dz.slopes], 'd_g': [float(x) for x in dz.offsets],
+        'dz_breaks': [float(x) for x in dz.breaks],
+        'k_w': k_w, 'd_w': d_w,
+        'c5_breaks_as_printed': [float(x) for x in meet],
+        'c5_breaks_fixed': [float(x) for x in lin.breaks],
+        'sigma_fit': p.stribeck.sigma, 'f_c_fit': p.stribeck.f_c,
+    }
+    thesis = {'A_A': 1.3e-3, 'A_B': 0.76e-3, 'l': 0.2,
+              'A_bar': 0.001, 'V_t': 0.0014,        # E.3.5 (Paper E prints these two)
+              'k_g': THESIS_C4_K, 'd_g': THESIS_C4_D, 'k_w': THESIS_C5_K, 'd_w': THESIS_C5_D}
+    expected = {'A_bar': 0.5 * (1.3e-3 + 0.76e-3), 'dz_breaks': [-1.1, -0.1, 0.1, 1.1],
+                'k_w': [1105.0, -0.254, -3867.0, 1.833e4, -3867.0, -0.819, 1105.0],
+                'sigma_fit': 1015.1, 'f_c_fit': 30.755}
+    derivation = {
+        'A_bar': '(C.14) 0.5 (A_A + A_B) from the printed Table C.3 areas (Paper E prints 0.001)',
+        'dz_breaks': '(C.2): dead band +-beta = +-0.1 (C.6.2 "around 10%"), saturation from '
+                     '+-(alpha + beta) = +-1.1 with alpha = 1 (Table C.4 cells I/V)',
+        'k_w': 'Table C.5 with cell IV read as 1.833E4 (docs/misprints.md)',
+        'sigma_fit': 'E.3.5 position mode k_s = 1.0151E3 N s/m, read as the viscous slope of '
+                     '(C.11) (the "purely viscous and Coulomb" cells of C.6.3)',
+        'f_c_fit': 'E.3.5 position mode d_s = 30.755 N, read as the Coulomb level F_c'}
+    plt = _plt()
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(12, 4))
+    u = np.linspace(-1.3, 1.3, 1001)
+    a1.plot(u, [p.deadzone(x) for x in u], label='(C.2) with creep (plant)')
+    for i, (k, d) in enumerate(zip(THESIS_C4_K, THESIS_C4_D)):
+        seg = u[(u >= [-1.3, -1.1, -0.1, 0.1, 1.1][i]) & (u <= [-1.1, -0.1, 0.1, 1.1, 1.3][i])]
+        a1.plot(seg, k * seg + d, 'k--', lw=0.8, label='Table C.4 (printed breaks)' if i == 0
+                else None)
+    a1.set(xlabel='u [1]', ylabel='z [1]', title='Table C.4: dead zone and saturation')
+    a1.legend(fontsize=8)
+    v = np.linspace(-STRIBECK_V_MAX, STRIBECK_V_MAX, 1201)
+    a2.plot(v, stribeck(v, p.stribeck), label='(C.11) fitted (plant)')
+    a2.plot(v, lin(v), 'k--', lw=0.8, label='Table C.5 (cell IV 1.833E4)')
+    edges = [-STRIBECK_V_MAX, *lin.breaks, STRIBECK_V_MAX]
+    for i in range(7):
+        seg = np.linspace(edges[i], edges[i + 1], 50)
+        a2.plot(seg, k_w[i] * seg + d_w[i], 'r:', lw=1.2, label='re-linearised (C.11)'
+                if i == 0 else None)
+    a2.set(xlabel='x_dot [m/s]', ylabel='friction [N]', title='Table C.5: Stribeck cells')
+    a2.legend(fontsize=8)
+    fig.tight_layout()
+    name = 'table-c3-c5_cells.png'
+    fig.savefig(out_dir / name, dpi=90)
+    plt.close(fig)
+    notes = (
+        'Where each table comes from. Table C.3: A_A, A_B, l "taken from the available '
+        'technical drawings" - re-derived from Table C.1\'s cylinder CD25-40 25x200 (bore '
+        '40, rod 25, stroke 200 mm): the print rounds A_A = 1.2566E-3 to 1.3E-3 (+3.5 %), '
+        'so its A_bar (1.03E-3) is 1.9 % above the geometric one; Paper E prints 0.001, '
+        'the geometric value to 1 %. The project keeps the printed areas. K = Q_n / '
+        'sqrt(p_n) (C.8) from the valve data sheet, whose Q_n, p_n are not printed: '
+        'K_rated_flow_lpm_at_70bar is the rated flow the printed K implies at 70 bar. m '
+        '("from the data sheets of all moving components"), E, V_A, V_B, P_T, F_L, C_L are '
+        'inputs with nothing to re-derive them from. Table C.4: cells I, II, IV, V follow '
+        'from (C.2) with alpha = 1, beta = 0.1 (k_g, d_g: DeadZone.linearised, exact); cell '
+        'III\'s creep slope 0.04 is read off the measurement (Fig. C.6) [circular here: '
+        'the plant\'s dead zone is Table C.4; fig-c6 sweeps it back]. dz_breaks: the '
+        'project\'s meeting points (+-0.1042, docs/misprints.md). Table C.5: the seven '
+        'cells linearise the (C.11) fit to the Fig. C.8 measurements, neither printed '
+        '[circular here: our (C.11) is fitted to points read off Table C.5 '
+        '(fit_stribeck); k_w, d_w re-linearise it by least squares over the fixed cells, '
+        '|v| <= 0.15 m/s]. c5_breaks_as_printed: where the printed cells meet (cell IV at '
+        '1.833E3 puts breaks out of order: cells III and V negative width). Result: cells '
+        'I/VII (1012 against 1105 N s/m) and the plateaus II/VI (d 91 against 90.8 N) come '
+        'back; the falling Stribeck cells III/V (-3867 N s/m, 147 N) do not (+76 N s/m, '
+        '106 N): a smooth (C.11) cannot drop 30 N within 8 mm/s, so the fit averages them '
+        'out. The one check '
+        'against another print: E.3.5\'s position-mode friction line (k_s 1015.1 N s/m, '
+        'd_s 30.755 N) against our fit\'s sigma and F_c.')
+    return StudyResult(ours, thesis, notes, [name], expected, derivation)
+
+
 def _table_c6_c9(out_dir: Path, quick: bool) -> StudyResult:
     from .pwa_model import cq_exact, cqp_exact, flow_cells
     plt = _plt()
@@ -392,6 +506,10 @@ ENTRIES += [
     Entry('fig-c8', 'Fig. C.8, C.6.3', _fig_c8,
           'Stribeck sweep against a counter-force and the (C.11) fit',
           circular='the plant friction is (C.11) fitted to Table C.5, swept and fitted back'),
+    Entry('table-c3-c5', 'Tables C.3-C.5, C.1, (C.2), (C.11), E.3.5', _table_c3_c5,
+          'Table C.3 areas from the cylinder code, C.4 cells from (C.2), C.5 re-linearised',
+          circular='Table C.4 cell III and Table C.5 are the plant\'s inputs (the creep slope; '
+                   '(C.11) fitted to Table C.5), derived back'),
     Entry('table-c6-c9', 'Tables C.6-C.9, (C.18)-(C.21)', _table_c6_c9,
           'C_q and C_qp cells regenerated for 100 bar beside the printed tables'),
     Entry('bench-hydraulics', 'issue 4 (speed)', _bench,
