@@ -1,4 +1,5 @@
 import numpy as np
+import pytest
 from numpy.testing import assert_allclose
 
 from pwa_plant.pwa.studies import ENTRIES
@@ -49,4 +50,9 @@ def test_fig_1_6_quick(tmp_path):
     assert o['jumps'] == 63
     assert 0 < o['t_zeno_analytic'] - o['t_end'] < 1e-4
     assert np.isfinite(o['t_end'])
+    # apexes a^2 h0, a^4 h0 (0.64, 0.41 m), exact and in the plotted samples
+    assert o['peak_1_m'] == pytest.approx(0.64, abs=1e-6)
+    assert o['peak_2_m'] == pytest.approx(r.expected['peak_2_m'], abs=1e-6)
+    assert o['peak_2_m'] == pytest.approx(0.4096, abs=1e-6)
+    assert o['peak_2_sampled_m'] == pytest.approx(0.4096, abs=1e-4)
     assert (tmp_path / r.plots[0]).exists()

@@ -185,10 +185,18 @@ def run_fig_2_9(out_dir: Path, quick: bool = False) -> StudyResult:
 def run_fig_1_6(out_dir: Path, quick: bool = False) -> StudyResult:
     """Fig. 1.6: the bouncing ball is Zeno; the run ends with that outcome, no hang."""
     e, h0 = 0.8, 1.0
-    r = bouncing_ball(e=e).simulate('fly', [h0, 0.0], 10.0)
+    g = 9.81
+    r = bouncing_ball(e=e, g=g).simulate('fly', [h0, 0.0], 10.0, max_step=1e-3)
     t_z = bouncing_ball_zeno_time(h0, e)
+    # apex of each flight, exact: the post-impact velocity v+ (the sample after each jump)
+    # rises to v+^2 / (2 g); the solver steps (<= 1 ms) only plot it
+    t_jump = np.array([j[0] for j in r.jumps])
+    v_up = [float(r.x[np.flatnonzero(r.t == tj)[-1], 1]) for tj in t_jump[:2]]
+    seg = (r.t > t_jump[1]) & (r.t < t_jump[2])
     ours = {'zeno': int(r.outcome == 'zeno'), 'jumps': r.n_jumps, 't_end': r.t_end,
-            't_zeno_analytic': t_z, 'outcome': r.outcome}
+            't_zeno_analytic': t_z, 'outcome': r.outcome,
+            'peak_1_m': v_up[0] ** 2 / (2 * g), 'peak_2_m': v_up[1] ** 2 / (2 * g),
+            'peak_2_sampled_m': float(np.max(r.x[seg, 0]))}
     plt = _plt()
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(7, 5), sharex=True)
     a1.plot(r.t, r.x[:, 0])
@@ -207,8 +215,11 @@ def run_fig_1_6(out_dir: Path, quick: bool = False) -> StudyResult:
         ours=ours, thesis={'zeno': 1},
         notes=(f'Restitution a = {e} (the thesis: 0 < a < 1, no value), h0 = {h0} m, g = 9.81. '
                'The run ends as zeno when two impacts come closer than 1 us; the analytic Zeno '
-               'time is sqrt(2 h0/g) (1 + 2a/(1-a)).'),
-        plots=[name])
+               'time is sqrt(2 h0/g) (1 + 2a/(1-a)). peak_k: apex after the k-th impact, '
+               'v+^2 / (2 g) from the post-jump velocity; plotted: solver steps <= 1 ms.'),
+        plots=[name], expected={'peak_1_m': e ** 2 * h0, 'peak_2_m': e ** 4 * h0},
+        expected_derivation={'peak_1_m': 'a^2 h0: each impact keeps a of the speed, a^2 of '
+                                         'the height', 'peak_2_m': 'a^4 h0'})
 
 
 ENTRIES: list[Entry] = [
