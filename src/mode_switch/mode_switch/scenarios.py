@@ -74,12 +74,27 @@ from .references import ForceHold, ForceSteps, HoldThenCosine, Ramp, RampThenSin
 from .relays import DelayedRelay, HysteresisRelay, Relay
 from .supervisor import Supervisor
 
-__all__ = ['SCENARIOS', 'TABLE_D2_SAMPLES', 'ScenarioSpec', 'RelaySpec', 'RampSpec',
-           'RampSineSpec', 'ForceHoldSpec', 'HoldCosineSpec', 'ForceStepsSpec', 'ScenarioResult',
+__all__ = ['PASSIVE_ANTAGONIST', 'SCENARIOS', 'TABLE_D2_SAMPLES', 'ScenarioSpec', 'RelaySpec',
+           'RampSpec', 'RampSineSpec', 'ForceHoldSpec', 'HoldCosineSpec', 'ForceStepsSpec',
+           'ScenarioResult',
            'make_supervisor', 'make_controller', 'make_plant', 'run_scenario', 'get_spec',
            'scenario_params', 'make_sensors']
 
 DT = 5e-4  # s; equals pwa_plant.hydraulics.DT (checked in the tests)
+
+# E.4.1's passive antagonist, in process only: "the BDCV is in zero position, thus opening both
+# cylinder chamber lines to the tank and providing no active counteraction force but passive
+# additional load only". The 'antagonist' environment feeds the left cap chamber from the PRV
+# through the BDCV and drains the rod chamber to tank; with the PRV at tank pressure (1 / 2 Pa:
+# the parameter check wants 0 < prv_low < prv_high; 2 Pa on A_C is 3 mN) both lines go to
+# tank, and the BDCV fully open (opening 1 of the assumed K_bdcv: the zero position's A/B -> T
+# passages, not printed). The dragged left cylinder then adds its friction, its inertia and
+# the throttling through the BDCV to F_L. The ROS graph cannot run it: the plant node takes
+# only a parameter set name (paper_c/d/e) and an environment, and paper_e's PRV/BDCV values
+# are E.4.2's (docs/misprints.md, "E.4.1 environment"); so e41 keeps the hard stop and
+# fig-e8-e9 reports this variant beside it.
+PASSIVE_ANTAGONIST: tuple[tuple[str, float], ...] = (
+    ('bdcv_opening', 1.0), ('prv_low', 1.0), ('prv_high', 2.0))
 
 
 @dataclass(frozen=True)

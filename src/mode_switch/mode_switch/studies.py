@@ -30,7 +30,14 @@ from pwa_plant.reproduce_api import StudyResult
 from .indicators import indicators
 from .references import ForceSteps, HoldThenCosine
 from .relays import DelayedRelay, HysteresisRelay, Relay
-from .scenarios import DT, TABLE_D2_SAMPLES, ScenarioResult, get_spec, run_scenario
+from .scenarios import (
+    DT,
+    PASSIVE_ANTAGONIST,
+    TABLE_D2_SAMPLES,
+    ScenarioResult,
+    get_spec,
+    run_scenario,
+)
 
 __all__ = ['switching_signal', 'count_switches', 'switching_study', 'repeat_scenario',
            'error_statistics', 'filtered_error', 'run_fig36', 'run_table_d2', 'run_fig_e8_e9',
@@ -330,9 +337,33 @@ def _repeated_study(scenario: str, entry: str, out_dir: Path, quick: bool, title
     return ours, plots, results
 
 
+def passive_antagonist_comparison(hard: ScenarioResult) -> dict:
+    """E.4.1 in process with the dragged left cylinder (:data:`PASSIVE_ANTAGONIST`) against
+    the hard-stop run ``hard`` of the same seed: true F_L on both ramps, switch-time shifts."""
+    r = run_scenario('e41', seed=hard.seed, environment='antagonist',
+                     param_overrides=PASSIVE_ANTAGONIST)
+    i, h = r.indicators, hard.indicators
+    t, f = r.loop.t, r.loop.true('f_l')
+    out_ramp = (t >= 0.5) & (t <= i['t_switch_force_s'] - 0.5)
+    back_ramp = (t >= i['t_switch_position_s'] + 1.0) & (t <= i['t_switch_position_s'] + 3.0)
+    return {'f_l_ramp_out_passive_n': float(np.mean(f[out_ramp])),
+            'f_l_ramp_back_passive_n': float(np.mean(f[back_ramp])),
+            'f_l_ramp_out_hard_stop_n': float(np.mean(hard.loop.true('f_l')[out_ramp])),
+            'switches_passive': int(i['switches_to_force'] + i['switches_to_position']),
+            'switch_force_shift_passive_ms': 1e3 * (i['t_switch_force_s']
+                                                    - h['t_switch_force_s']),
+            'switch_position_shift_passive_ms': 1e3 * (i['t_switch_position_s']
+                                                       - h['t_switch_position_s']),
+            'overshoot_at_contact_passive_true_n':
+                float(r.indicators_true['overshoot_at_contact_n']),
+            'overshoot_at_contact_hard_stop_true_n':
+                float(hard.indicators_true['overshoot_at_contact_n'])}
+
+
 def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
-    ours, plots, _ = _repeated_study('e41', 'fig-e8-e9', out_dir, quick,
-                                     'E.4.1 hard stop, Table E.2 gains with FF', None)
+    ours, plots, results = _repeated_study('e41', 'fig-e8-e9', out_dir, quick,
+                                           'E.4.1 hard stop, Table E.2 gains with FF', None)
+    ours.update(passive_antagonist_comparison(results[0]))
     notes = ('E.4.1 on the full-order model, force noise std 350 N (derived from D.3.4, '
              'see mode_switch.scenarios), one run per seed (quick: 2 seeds). Only the force '
              'sensor is noisy (D.3.4 gives no other noise level), so the outbound ramp is '
@@ -343,7 +374,14 @@ def run_fig_e8_e9(out_dir: Path, quick: bool) -> StudyResult:
              '*_mean = time average of |mean|, *_std = time average of std, *_max = largest '
              '|mean|. The thesis prints no numbers for Figs. E.8/E.9; it reports one switch '
              'each way, the switch back near 8.5 s (Fig. E.6 zoom) and a return to the start '
-             'position. Force-plan timing (hold 2 s, fall 5 s) is chosen (not printed).')
+             'position. Force-plan timing (hold 2 s, fall 5 s) is chosen (not printed). '
+             'The runs use the hard stop, so F_L is 0 on the ramps; E.4.1 says the dragged '
+             'left cylinder (BDCV in zero position, both lines to tank) adds a passive load '
+             'there (Fig. E.7). *_passive: seed 0 in process with that left cylinder '
+             '(mode_switch.scenarios.PASSIVE_ANTAGONIST, in process only: the plant node '
+             'cannot take these PRV/BDCV values; docs/misprints.md): mean true F_L on the '
+             'outbound and the return ramp, switch-time shifts against the hard-stop run, '
+             'and the true force overshoot at contact (the left mass and friction damp it).')
     thesis = {'switches_to_force': 1, 'switches_to_position': 1, 'final_position_mm': 0.0}
     return StudyResult(ours=ours, thesis=thesis, notes=notes, plots=plots)
 

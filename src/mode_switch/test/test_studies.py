@@ -44,3 +44,26 @@ def test_error_statistics_filters_measurement_and_reference_alike():
     both = _lowpass(r.loop['x']) - _lowpass(r.loop.ref_position)
     np.testing.assert_allclose(filtered_error(r.loop['x'], r.loop.ref_position), both,
                                atol=1e-12)
+
+
+def test_e41_passive_antagonist_adds_load_on_the_ramps_only():
+    """E.4.1 with the dragged left cylinder (BDCV in zero position, lines to tank): ~0.1 kN
+    of friction/throttling on both ramps, against 0 with the bare hard stop; the switches
+    stay within a few ms; the left cylinder's mass and friction damp the contact swing."""
+    import pytest
+
+    from mode_switch.scenarios import PASSIVE_ANTAGONIST, run_scenario
+    from mode_switch.studies import passive_antagonist_comparison
+
+    assert dict(PASSIVE_ANTAGONIST)['bdcv_opening'] == 1.0
+    hard = run_scenario('e41', seed=0, record_true=True)
+    c = passive_antagonist_comparison(hard)
+    assert c['f_l_ramp_out_hard_stop_n'] == 0.0
+    # left friction at 30 mm/s (Table C.5 cell VI, ~90.7 N) plus the BDCV throttling
+    assert 90.0 < c['f_l_ramp_out_passive_n'] < 120.0
+    assert -120.0 < c['f_l_ramp_back_passive_n'] < -85.0
+    assert c['switches_passive'] == 2
+    assert abs(c['switch_force_shift_passive_ms']) < 10.0
+    assert abs(c['switch_position_shift_passive_ms']) < 10.0
+    assert c['overshoot_at_contact_hard_stop_true_n'] == pytest.approx(265.0, abs=30.0)
+    assert 0.0 <= c['overshoot_at_contact_passive_true_n'] < 100.0
