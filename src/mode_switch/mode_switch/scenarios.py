@@ -43,8 +43,14 @@ Scenarios (sources; values the thesis does not print are marked *chosen* and exp
     every seed tried (0.12: 2 of 4 seeds, 0.08: 1 of 10), and it keeps the rod off both
     stroke ends (x 5-103 mm over the force phase, 4 seeds; 0.2 and more reach them). With
     the old fully open BDCV (K_bdcv 1e-6) the rod ran into both stroke ends and F_L spiked
-    to 9.8 kN. Both values are in the ``paper_e`` parameter set (only E.4.2 uses its
-    antagonist), so the ROS graph and the in-process loop run the same plant.
+    to 9.8 kN. PRV low level 0.5 bar (65 N on A_C): the release at 10 s needs the load force
+    (left pressure force plus left friction, ~90 N) well below the 500 N release threshold;
+    at 2 bar (260 N) seed 7 of 20 missed it and the rod ran into the 110 mm stop in force
+    control (F_L 6.3 kN); at 0.5 bar 40 of 40 seeds switch once each way (4.026-4.036 s,
+    10.01-10.06 s) with the rod at 2.8-104.6 mm in the force phase. (A 5 ms PRV lag instead
+    also rescues seed 7, but is faster than such valves settle.) All these values are in the
+    ``paper_e`` parameter set (only E.4.2 uses its antagonist), so the ROS graph and the
+    in-process loop run the same plant.
 
 All use force-sensor noise on 16-bit channels (``SensorConfig.rig``) and the 100 Hz LPF. The
 noise level is derived, not printed: D.3.4 reports peaks "of up to 1500 N in either
@@ -85,8 +91,8 @@ DT = 5e-4  # s; equals pwa_plant.hydraulics.DT (checked in the tests)
 # E.4.1's passive antagonist, in process only: "the BDCV is in zero position, thus opening both
 # cylinder chamber lines to the tank and providing no active counteraction force but passive
 # additional load only". The 'antagonist' environment feeds the left cap chamber from the PRV
-# through the BDCV and drains the rod chamber to tank; with the PRV at tank pressure (1 / 2 Pa:
-# the parameter check wants 0 < prv_low < prv_high; 2 Pa on A_C is 3 mN) both lines go to
+# through the BDCV and drains the rod chamber to tank; with the PRV at tank pressure (0 / 1 Pa:
+# the parameter check wants prv_low < prv_high; 1 Pa on A_C is 1 mN) both lines go to
 # tank, and the BDCV fully open (opening 1 of the assumed K_bdcv: the zero position's A/B -> T
 # passages, not printed). The dragged left cylinder then adds its friction, its inertia and
 # the throttling through the BDCV to F_L. The ROS graph cannot run it: the plant node takes
@@ -94,7 +100,7 @@ DT = 5e-4  # s; equals pwa_plant.hydraulics.DT (checked in the tests)
 # are E.4.2's (docs/misprints.md, "E.4.1 environment"); so e41 keeps the hard stop and
 # fig-e8-e9 reports this variant beside it.
 PASSIVE_ANTAGONIST: tuple[tuple[str, float], ...] = (
-    ('bdcv_opening', 1.0), ('prv_low', 1.0), ('prv_high', 2.0))
+    ('bdcv_opening', 1.0), ('prv_low', 0.0), ('prv_high', 1.0))
 
 
 @dataclass(frozen=True)

@@ -403,7 +403,7 @@ def run_fig_e10_e13(out_dir: Path, quick: bool) -> StudyResult:
     ours['f_l_force_max_true_n'] = max(fmax) if fmax else 'none'
     notes = ('E.4.2 on the full-order model with the antagonist environment of pwa_plant: '
              'the BDCV at a fixed feed-forward opening (0.14 of the assumed full K_bdcv), '
-             'the PRV before it pulsed to 27.8 bar from 4 s to 10 s with a 10 ms lag '
+             'the PRV before it pulsed from 0.5 to 27.8 bar from 4 s to 10 s with a 10 ms lag '
              '(hydraulics_paper_e.yaml; reasoning in mode_switch.scenarios); quick: 1 seed, '
              '11 s. The position reference after the switch back is recomputed from the '
              'measured position (offset fading over 2 s). Ramp amplitude, sinusoid and '

@@ -13,12 +13,15 @@ from pwa_plant.hydraulics import load_params
 def test_e42_parameters_are_the_documented_experiment_settings():
     p = scenario_params('e42')
     assert p.bdcv_opening == 0.14 and p.prv_high == 2.78e6 and p.prv_tau == 0.01
+    # 0.5 bar low level: the load force after the pulse (+ ~90 N left friction) stays well
+    # under the 500 N release threshold
+    assert p.prv_low == 5e4 and p.prv_low * p.A_C + 90.0 < 500.0 - 250.0
     assert p.K_bdcv * p.bdcv_opening == pytest.approx(1.4e-7)
     # 3.6 kN on A_C: above the 3.5 kN switching level, between the force references
     assert 3500.0 < p.prv_high * p.A_C < 4500.0
 
 
-@pytest.mark.parametrize('seed', [0, 3])
+@pytest.mark.parametrize('seed', [0, 3, 7])   # 7 missed the release with the 2 bar low level
 def test_e42_switches_once_each_way_and_stays_inside_the_stroke(seed):
     r = run_scenario('e42', seed=seed, t_end=11.0)
     L = r.loop

@@ -41,7 +41,7 @@ parameters:
   V_D: {value: 0.0007, unit: "m^3", source: "assumed: as V_B"}
   K_bdcv: {value: 1.0e-06, unit: "m^3/(s sqrt(Pa))", source: "assumed: BDCV (WRL 43) fully open, not printed; chosen so that the left rod chamber, drawing oil from tank, stays above -1 bar at 0.1 m/s"}
   bdcv_opening: {value: 0.14, unit: "1", source: "chosen (E.4.2 drives the BDCV open loop at a feed-forward opening, not printed): the smallest opening with which the antagonist yields fast enough at 10 s for the release, and the rod stays off both stroke ends in the force phase; reasoning in mode_switch.scenarios (e42)"}
-  prv_low: {value: 200000.0, unit: "Pa", source: "chosen: low PRV level; 2 bar * A_C = 260 N stays below the relay release (F_L < 500 N, (E.24))"}
+  prv_low: {value: 50000.0, unit: "Pa", source: "chosen (not printed): low PRV level 0.5 bar, 65 N on A_C; with the left cylinder's friction (~90 N) the load force after the pulse is ~0.2 kN, 0.3 kN below the relay release (F_L < 500 N, (E.24)). At 2 bar (260 N) the release at 10 s failed in 1 of 20 E.4.2 seeds (seed 7: the rod ran into the 110 mm stop in force control, F_L 6.3 kN); at 0.5 bar 40 of 40 seeds switch back at 10.01-10.06 s; reasoning in mode_switch.scenarios (e42)"}
   prv_high: {value: 2780000.0, unit: "Pa", source: "chosen (not printed): 27.8 bar * A_C = 3.6 kN, above the 3.5 kN switching level and between the E.4.2 force references (the rod retracts at 3375 / 3150 N, extends at 4500 N); reasoning in mode_switch.scenarios (e42)"}
   prv_period: {value: 10.0, unit: "s", source: "E.4.2: pulsed with 10 s period"}
   prv_width: {value: 0.6, unit: "1", source: "E.4.2: 60 % pulse width (high from 4 s to 10 s of each period)"}
