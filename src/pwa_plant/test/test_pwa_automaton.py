@@ -43,6 +43,17 @@ def test_bouncing_ball_fig_1_6_is_zeno():
     assert len(times) == int(np.ceil(np.log(1e-6 / (2 * t1)) / np.log(0.8))) + 1
 
 
+def test_sampled_output_survives_flights_shorter_than_the_sample_period():
+    # with t_eval_dt the late flights hold no sample point (scipy then returns y as a list);
+    # the samples that exist follow the parabola between the analytic jump times
+    r = bouncing_ball(e=0.8).simulate('fly', [1.0, 0.0], 10.0, t_eval_dt=0.05)
+    assert r.outcome == 'zeno'
+    t1 = np.sqrt(2 / 9.81)
+    early = (r.t > 0) & (r.t < t1 - 1e-9)
+    assert early.sum() >= 8
+    assert_allclose(r.x[early, 0], 1.0 - 0.5 * 9.81 * r.t[early] ** 2, rtol=0, atol=1e-6)
+
+
 def test_zeno_window_criterion():
     r = bouncing_ball(e=0.5).simulate('fly', [1.0, 0.0], 10.0, min_dwell=0.0,
                                       zeno_jumps=20, zeno_window=1e-2)

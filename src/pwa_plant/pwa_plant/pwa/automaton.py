@@ -164,11 +164,13 @@ class HybridAutomaton:
             if sol.status == -1:
                 outcome, message = 'solver_failed', sol.message
                 break
+            # with t_eval and no sample before the next event, scipy leaves y a list
+            y = sol.y if isinstance(sol.y, np.ndarray) else np.empty((len(x), 0))
             T.extend(sol.t[1:] if t_eval is None else sol.t)
-            Xs.extend(sol.y.T[1:] if t_eval is None else sol.y.T)
+            Xs.extend(y.T[1:] if t_eval is None else y.T)
             M.extend([q] * (len(sol.t) - 1 if t_eval is None else len(sol.t)))
             if sol.status != 1:
-                t, x = float(t_end), sol.y[:, -1].copy() if len(sol.t) else x
+                t, x = float(t_end), y[:, -1].copy() if y.shape[1] else x
                 break
             hits = [(te[0], ye[0], e) for te, ye, e in zip(sol.t_events, sol.y_events, out)
                     if len(te)]
