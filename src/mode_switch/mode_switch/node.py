@@ -41,7 +41,7 @@ from pwa_runtime.topics import (
     status_of,
 )
 
-from .topics import SETPOINT
+from .topics import REF_F_RANGE, REF_X_RANGE, SETPOINT
 
 __all__ = ['PARAMS', 'SupervisorNode', 'main', 'relay_spec_from_params']
 
@@ -158,6 +158,10 @@ class SupervisorNode:
                 mode, ref = self.sup.update(t, data[3:].tolist())
                 out[3:] = (float(mode), ref, self.sup.ref_position, self.sup.ref_force)
                 SETPOINT.check_values(out)
+                lo, hi = REF_X_RANGE if mode == -1 else REF_F_RANGE
+                if not lo <= ref <= hi:
+                    raise ValueError(f'reference {ref!r} of mode {mode} is outside '
+                                     f'[{lo:g}, {hi:g}]')
                 self._last = tuple(out[3:])
             except (ValueError, TopicError) as exc:
                 self.faults('invalid', f'setpoint of step {k} not published: {exc} (the '

@@ -60,7 +60,15 @@ from pwa_runtime.topics import (
     status_of,
 )
 
-from .topics import COMMAND, SETPOINT, STATUS_FAULT, STATUS_OK, STATUS_WATCHDOG
+from .topics import (
+    COMMAND,
+    REF_F_RANGE,
+    REF_X_RANGE,
+    SETPOINT,
+    STATUS_FAULT,
+    STATUS_OK,
+    STATUS_WATCHDOG,
+)
 
 __all__ = ['PARAMS', 'ControllerNode', 'build_hybrid', 'check_hybrid_u_max', 'main']
 
@@ -364,11 +372,17 @@ class ControllerNode:
                 sp = joined.setpoint
                 mode = sp[self._i_mode]
                 if mode != 1.0 and mode != -1.0:
-                    self._fault(joined.k, f'setpoint mode {mode!r} of step {joined.k} is not '
-                                          '-1 or +1: u = 0')
+                    self._fault(joined.k, f'setpoint mode {float(mode)!r} of step {joined.k} '
+                                          'is not -1 or +1: u = 0')
                     return
-                u = self.ctl.step(joined.measurement[3:].tolist(), int(mode),
-                                  float(sp[self._i_ref]), self.dt)
+                ref = float(sp[self._i_ref])
+                lo, hi = REF_X_RANGE if mode == -1.0 else REF_F_RANGE
+                if not lo <= ref <= hi:
+                    what = 'position' if mode == -1.0 else 'force'
+                    self._fault(joined.k, f'setpoint of step {joined.k}: {what} reference '
+                                          f'{ref!r} is outside [{lo:g}, {hi:g}]: u = 0')
+                    return
+                u = self.ctl.step(joined.measurement[3:].tolist(), int(mode), ref, self.dt)
             else:
                 u = self.ctl.step(joined.measurement, joined.setpoint, self.dt)
         except (ControlFault, ValueError) as exc:

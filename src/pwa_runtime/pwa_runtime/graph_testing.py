@@ -12,6 +12,10 @@ Only tests import this module.
 from __future__ import annotations
 
 import contextlib
+import os
+import signal
+import subprocess
+import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterable, Iterator
@@ -21,7 +25,7 @@ import numpy as np
 
 from .topics import cdr_layout, lockstep_qos
 
-__all__ = ['Peer', 'ros_context', 'run']
+__all__ = ['NodeProcess', 'Peer', 'ros_context', 'run', 'spin_until']
 
 
 @contextlib.contextmanager
@@ -127,3 +131,72 @@ def run(context: Any, parts: list, timeout: float = 30.0) -> None:
     left = [type(p).__name__ for p in parts if not p.finished]
     if left:
         raise TimeoutError(f'graph test did not finish within {timeout:g} s: unfinished {left}')
+
+
+class NodeProcess:
+    """A node executable started by hand (``subprocess``), its output kept in a file.
+
+    Parameters
+    ----------
+    path : str
+        The executable (``install/<pkg>/lib/<pkg>/<exe>``).
+    args : iterable of str
+        Its arguments (``--ros-args ...``).
+    """
+
+    def __init__(self, path: str, *args: str) -> None:
+        self.path = path
+        self._out = tempfile.TemporaryFile(mode='w+')
+        self.proc = subprocess.Popen([path, *args], stdout=self._out, stderr=subprocess.STDOUT,
+                                     env=os.environ.copy(), text=True)
+
+    def wait(self, timeout: float) -> int:
+        """Exit code; kills the process and raises ``TimeoutError`` after ``timeout`` s."""
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            raise TimeoutError(f'{os.path.basename(self.path)} did not exit within '
+                               f'{timeout:g} s; output:\n{self.output()[-3000:]}') from None
+
+    def signal(self, signum: int = signal.SIGTERM) -> None:
+        """Send ``signum`` if the process still runs."""
+        if self.proc.poll() is None:
+            self.proc.send_signal(signum)
+
+    def kill(self) -> None:
+        """SIGKILL (if it still runs) and reap."""
+        if self.proc.poll() is None:
+            self.proc.kill()
+        self.proc.wait(timeout=10)
+
+    def output(self) -> str:
+        """Everything it printed so far."""
+        self._out.flush()
+        self._out.seek(0)
+        return self._out.read()
+
+    def __enter__(self) -> NodeProcess:
+        return self
+
+    def __exit__(self, *exc: Any) -> None:
+        self.kill()
+        self._out.close()
+
+
+def spin_until(context: Any, parts: list, done: Callable[[], bool],
+               timeout: float = 30.0) -> None:
+    """Spin ``parts`` until ``done()``; ``TimeoutError`` after ``timeout`` s."""
+    from .node import spin
+
+    class _Stop:
+        def __init__(self) -> None:
+            self.t_end = time.monotonic() + timeout
+
+        @property
+        def set(self) -> bool:
+            return done() or time.monotonic() > self.t_end
+
+    spin(parts, stop=_Stop(), context=context)
+    if not done():
+        raise TimeoutError(f'condition not reached within {timeout:g} s')

@@ -86,15 +86,30 @@ class FaultLog:
 
 def create_node(name: str, context: Any = None, *, sim_time: bool = True,
                 parameter_services: bool = True, cli_args: Sequence[str] | None = None) -> Any:
-    """An rclpy node with ``use_sim_time`` set (overridable from the parameter file)."""
+    """An rclpy node with ``use_sim_time`` set (overridable from the parameter file).
+
+    The node's ``--params-file`` files (its ``cli_args``, else the process's arguments) are
+    checked for it (:func:`pwa_runtime.params.check_params_files`: broken YAML, a
+    misspelled section); ``node.pwa_spare_params`` holds the names only wildcard sections
+    give, for :meth:`~pwa_runtime.params.ParamTable.declare`.
+    """
     from rclpy.node import Node
     from rclpy.parameter import Parameter
 
+    from .params import check_params_files
+
     overrides = [Parameter('use_sim_time', value=bool(sim_time))] if sim_time else []
-    return Node(name, context=context, parameter_overrides=overrides,
+    node = Node(name, context=context, parameter_overrides=overrides,
                 start_parameter_services=parameter_services,
                 automatically_declare_parameters_from_overrides=False,
                 cli_args=list(cli_args) if cli_args is not None else None)
+    args = list(cli_args) if cli_args is not None else sys.argv
+    try:
+        node.pwa_spare_params = check_params_files(args, node.get_name())
+    except ValueError:
+        node.destroy_node()
+        raise
+    return node
 
 
 def run_info_text(name: str, parameters: dict[str, Any], run_id: int = 0,
@@ -271,19 +286,34 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
     SIGINT/SIGTERM with a participant unfinished, 2 for a bad parameter (message printed).
     """
     import rclpy
+    from rclpy.exceptions import ParameterException
     from rclpy.signals import SignalHandlerOptions
 
+    from .params import load_params_file, params_files
+
     argv = list(sys.argv if args is None else args)
+    try:
+        for path in params_files(argv):
+            load_params_file(path)   # rcl would fail on it with a traceback
+    except ValueError as exc:
+        print(f'error: {exc}', file=sys.stderr)
+        return 2
     ctx = rclpy.Context()
-    rclpy.init(args=argv, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    try:
+        rclpy.init(args=argv, context=ctx, signal_handler_options=SignalHandlerOptions.NO)
+    except Exception as exc:  # noqa: BLE001 - rcl's argument errors: one line, exit 2
+        print(f'error: bad command-line arguments: {str(exc).splitlines()[0]}',
+              file=sys.stderr)
+        return 2
     stop = StopFlag().install()
     parts: Sequence[Any] = ()
     code = 0
     try:
         try:
             parts = build(ctx, stop)
-        except ValueError as exc:
-            print(f'error: {exc}', file=sys.stderr)
+        except (ValueError, ParameterException) as exc:
+            print(f'error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}',
+                  file=sys.stderr)
             return 2
         mode = spin_mode(parts) if spin_mode is not None else 'fast'
         st = spin(parts, mode=mode, stop=stop, context=ctx)

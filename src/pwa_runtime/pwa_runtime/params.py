@@ -16,12 +16,106 @@ graph) so that every package's node can use it; ``pwa_bringup.params`` collects 
 
 from __future__ import annotations
 
+import difflib
 import math
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-__all__ = ['KINDS', 'Param', 'ParamTable']
+__all__ = ['KINDS', 'Param', 'ParamTable', 'check_params_files', 'load_params_file',
+           'nearest', 'params_files']
+
+#: parameters rclpy declares itself on every node
+ROS_OWN_PARAMS = ('use_sim_time', 'start_type_description_service')
+
+
+def nearest(name: str, names: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``names`` (difflib), or ''."""
+    close = difflib.get_close_matches(name, list(names), n=1, cutoff=0.6)
+    return f' (did you mean {close[0]!r}?)' if close else ''
+
+
+def params_files(args: Sequence[str] | None) -> list[str]:
+    """The ``--params-file`` paths of a command line (after ``--ros-args``)."""
+    out, args = [], list(args or ())
+    for i, a in enumerate(args):
+        if a == '--params-file' and i + 1 < len(args):
+            out.append(args[i + 1])
+        elif a.startswith('--params-file='):
+            out.append(a.split('=', 1)[1])
+    return out
+
+
+def load_params_file(path: str) -> dict[str, Any]:
+    """A ROS parameter file as a dict; ``ValueError`` with one line if it is missing, is
+    not YAML or not a mapping of node sections."""
+    import yaml
+
+    try:
+        with open(path, encoding='utf-8') as f:
+            doc = yaml.safe_load(f)
+    except OSError as exc:
+        raise ValueError(f'parameter file {path}: {exc.strerror}') from None
+    except yaml.YAMLError as exc:
+        where = getattr(exc, 'problem_mark', None)
+        at = f' (line {where.line + 1}, column {where.column + 1})' if where else ''
+        what = getattr(exc, 'problem', None) or type(exc).__name__
+        raise ValueError(f'parameter file {path}: not valid YAML{at}: {what}') from None
+    if doc is None:
+        return {}
+    if not isinstance(doc, dict):
+        raise ValueError(f'parameter file {path}: expected node sections '
+                         f'(node_name: {{ros__parameters: ...}}), got a {type(doc).__name__}')
+    return doc
+
+
+def _section_node(key: Any) -> str | None:
+    """The node name a section key addresses ('' = every node), None if no name."""
+    if not isinstance(key, str):
+        return None
+    name = key.strip('/')
+    if name in ('**', '*'):
+        return ''
+    return name.rsplit('/', 1)[-1]
+
+
+def check_params_files(args: Sequence[str] | None, node_name: str) -> set[str]:
+    """Check the ``--params-file`` files of ``args`` for node ``node_name``.
+
+    Sections are recognised as rcl reads them: ``name:``, ``/name:``, ``/**/name:``,
+    ``/ns/name:``, and ``/**:`` (every node). Raises ``ValueError`` (one line) for a file
+    that is missing or no YAML, a section of this node without ``ros__parameters``, or a
+    section whose name is close to this node's but matches no node (a misspelling).
+    Returns the parameter names given only in wildcard (``/**``) sections: they may be
+    meant for other nodes, so the unknown-parameter check spares them.
+    """
+    wildcard: set[str] = set()
+    own: set[str] = set()
+    for path in params_files(args):
+        for key, section in load_params_file(path).items():
+            name = _section_node(key)
+            if name is None:
+                raise ValueError(f'parameter file {path}: section {key!r} is not a node name')
+            if name not in ('', node_name) and key not in ('**', '*'):
+                if difflib.get_close_matches(name, [node_name], n=1, cutoff=0.75):
+                    raise ValueError(f'parameter file {path}: section {key!r} matches no '
+                                     f'node (did you mean {node_name!r}?)')
+                continue
+            if not isinstance(section, dict) or not isinstance(
+                    section.get('ros__parameters'), dict):
+                raise ValueError(f'parameter file {path}: section {key!r} needs a mapping '
+                                 "'ros__parameters'")
+            names = set(_flat(section['ros__parameters']))
+            (wildcard if name == '' else own).update(names)
+    return wildcard - own
+
+
+def _flat(d: Mapping[str, Any], prefix: str = '') -> Iterable[str]:
+    for k, v in d.items():
+        if isinstance(v, dict):
+            yield from _flat(v, f'{prefix}{k}.')
+        else:
+            yield f'{prefix}{k}'
 
 KINDS = ('bool', 'int', 'float', 'str', 'float[]', 'str[]')
 
@@ -202,8 +296,8 @@ class ParamTable:
 
     def declare(self, node: Any,
                 on_change: Callable[[str, Any], str | None] | None = None,
-                on_check: Callable[[dict[str, Any]], str | None] | None = None
-                ) -> dict[str, Any]:
+                on_check: Callable[[dict[str, Any]], str | None] | None = None,
+                spare: Iterable[str] = ()) -> dict[str, Any]:
         """Declare every parameter on an rclpy node and guard later changes.
 
         Parameters
@@ -218,6 +312,9 @@ class ParamTable:
         on_check : callable, optional
             ``on_check({name: value}) -> None or reason``: the node's own checks of a whole
             set (after the table's), before anything is applied; a reason rejects the set.
+        spare : iterable of str
+            Given parameters that may be unknown to this node (from ``/**`` sections, see
+            :func:`check_params_files`).
 
         Returns
         -------
@@ -227,7 +324,8 @@ class ParamTable:
         Raises
         ------
         ValueError
-            A value from the parameter file or command line fails the table's checks.
+            A value from the parameter file or command line fails the table's checks, or
+            names a parameter this node does not have (the nearest known name is given).
         """
         from rcl_interfaces.msg import (
             FloatingPointRange,
@@ -243,6 +341,12 @@ class ParamTable:
                  'str[]': Parameter.Type.STRING_ARRAY}
         values: dict[str, Any] = {}
         overrides = getattr(node, '_parameter_overrides', {})
+        known = set(self.names) | set(ROS_OWN_PARAMS)
+        spare = set(spare) | set(getattr(node, 'pwa_spare_params', ()))
+        for name in sorted(overrides):
+            if name not in known and name not in spare and not name.startswith('qos_overrides.'):
+                raise ValueError(f'node {self.node!r}: unknown parameter {name!r}'
+                                 f'{nearest(name, self.names)}')
         for p in self.params:
             text = p.description + (f' [{p.unit}]' if p.unit else '')
             if p.choices:
