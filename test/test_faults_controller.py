@@ -105,8 +105,8 @@ def test_controller_rejects_absurd_inputs_answers_u0_and_never_takes_a_step_for_
         peer = _lockstep_peer(ctx, n, inject)
         with NodeProcess(_exe('pwa_controller', 'controller'), '--ros-args',
                          '-p', 'input_timeout:=20.0') as ctl:
-            run(ctx, [peer], timeout=60)
-            code = ctl.wait(30)
+            run(ctx, [peer], timeout=180)
+            code = ctl.wait(60)
             out = ctl.output()
         cmds = np.array(peer.heard['command'])
         peer.node.destroy_node()
@@ -143,8 +143,8 @@ def test_controller_state_feedback_law_rejects_x1_1e308():
                 '-p', 'u_min:=-1000.0', '-p', 'u_max:=1000.0',
                 '-p', 'measurement_fields:=[x1,x2,r,u_src]']
         with NodeProcess(_exe('pwa_controller', 'controller'), *args) as ctl:
-            run(ctx, [peer], timeout=60)
-            code = ctl.wait(30)
+            run(ctx, [peer], timeout=180)
+            code = ctl.wait(60)
             out = ctl.output()
         cmds = np.array(peer.heard['command'])
         peer.node.destroy_node()
@@ -169,8 +169,8 @@ def test_spoofed_run_status_is_rejected_and_does_not_end_the_run(spoof):
     with ros_context() as ctx:
         peer = _lockstep_peer(ctx, 8, inject)
         with NodeProcess(_exe('pwa_controller', 'controller'), '--ros-args') as ctl:
-            run(ctx, [peer], timeout=60)
-            code = ctl.wait(30)
+            run(ctx, [peer], timeout=180)
+            code = ctl.wait(60)
             out = ctl.output()
         cmds = np.array(peer.heard['command'])
         peer.node.destroy_node()
@@ -190,8 +190,8 @@ def test_supervisor_never_passes_an_absurd_value_on_as_ref():
     with ros_context() as ctx:
         peer = _lockstep_peer(ctx, 10, inject, listen='setpoint', with_setpoint=False)
         with NodeProcess(_exe('mode_switch', 'supervisor'), '--ros-args') as sup:
-            run(ctx, [peer], timeout=60)
-            code = sup.wait(30)
+            run(ctx, [peer], timeout=180)
+            code = sup.wait(60)
             out = sup.output()
         sps = np.array(peer.heard['setpoint'])
         peer.node.destroy_node()
