@@ -66,7 +66,25 @@ def load_params_file(path: str) -> dict[str, Any]:
     if not isinstance(doc, dict):
         raise ValueError(f'parameter file {path}: expected node sections '
                          f'(node_name: {{ros__parameters: ...}}), got a {type(doc).__name__}')
+    for key, section in doc.items():
+        _check_section(path, str(key), section)
     return doc
+
+
+def _check_section(path: str, key: str, section: Any) -> None:
+    """A node section is ``{ros__parameters: {...}}`` or a namespace of sections."""
+    bad = ValueError(f"parameter file {path}: section {key!r} needs a mapping "
+                     "'ros__parameters'")
+    if not isinstance(section, dict) or not section:
+        raise bad
+    if 'ros__parameters' in section:
+        if len(section) != 1 or not isinstance(section['ros__parameters'], dict):
+            raise bad
+        return
+    if not all(isinstance(v, dict) for v in section.values()):
+        raise bad
+    for sub, v in section.items():
+        _check_section(path, f'{key}/{sub}', v)
 
 
 def _section_node(key: Any) -> str | None:
