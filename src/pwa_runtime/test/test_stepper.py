@@ -1,0 +1,64 @@
+"""The generic StepperNode in a private ROS domain: a plant model that fails mid-run ends
+the run ABORTED with the reason (it never crashes the node), and the run id is on every
+message (issue 12)."""
+
+from __future__ import annotations
+
+from pwa_runtime.graph_testing import Peer, ros_context, run
+from pwa_runtime.params import Param, ParamTable
+from pwa_runtime.stepper import STEPPER_PARAMS, StepperNode
+from pwa_runtime.topics import RunState, command_topic, encode_cdr, lockstep_topic
+
+DT = 1e-3
+MEAS = lockstep_topic('measurement', ('x',), ('m',), 'x of an integrator', ranges=((-1, 1),))
+CMD = command_topic((-1.0, 1.0))
+
+
+class Integrator:
+    """x_dot = u; its model 'fails' (FloatingPointError) at step ``fail_at``."""
+
+    def __init__(self, fail_at):
+        self.x, self.k, self.fail_at = 0.0, 0, fail_at
+
+    def step(self, u, dt):
+        if self.k == self.fail_at:
+            raise FloatingPointError(f'state x overflowed at step {self.k}')
+        self.x += u * dt
+        self.k += 1
+
+    def measure(self):
+        return [self.x]
+
+
+class IntegratorNode(StepperNode):
+    PARAMS_TABLE = ParamTable('integrator', (
+        Param('t_end', 0.02, 's', 'run length', range=(1e-3, 10.0)),
+        Param('dt', DT, 's', 'period', range=(1e-5, 0.1)),
+        Param('min_subscribers', 1, '1', 'subscribers', range=(0, 8)),
+        *STEPPER_PARAMS))
+    MEASUREMENT_SPEC = MEAS
+    COMMAND_SPEC = CMD
+
+    def build_plant(self, p):
+        return Integrator(fail_at=7)
+
+
+def test_a_failing_model_ends_the_run_aborted_with_the_reason():
+    def react(p, topic, labels, data):
+        if topic == 'measurement':
+            p.send('command', encode_cdr(CMD, [data[0], data[1], data[2], 0.5, 0.5, 0]))
+
+    with ros_context() as ctx:
+        node = IntegratorNode(ctx, ['--ros-args', '-p', 'linger:=0.2', '-p', 'run_id:=31'])
+        peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
+                    react=react)
+        run(ctx, [node, peer], timeout=60)
+        status = peer.heard['run_status'][-1]
+        meas = peer.heard['measurement']
+        code = node.exit_code
+        node.node.destroy_node()
+        peer.node.destroy_node()
+    assert code == 1
+    assert status[2] == 31 and status[3] == RunState.ABORTED and status[4] == 7
+    assert [m[2] for m in meas] == [31.0] * 8          # the given run id, on every message
+    assert [m[0] for m in meas] == list(range(8))
