@@ -132,6 +132,8 @@ class DiodeRigNode(StepperNode):
                 self._finish(RunState.DONE, '')
                 return
             self._publish_step()
+            if self.state != 'running':   # the measurement left its range: ABORTED
+                return
 
     def tick(self, now: float) -> None:
         """Start (no command publisher needed open loop), open-loop stepping, the rest as

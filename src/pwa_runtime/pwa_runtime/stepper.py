@@ -157,7 +157,14 @@ class StepperNode:
         # its own t, so the order changes no result.
         s = self.stepper
         k = s.k
-        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, s.measurement()))
+        y = s.measurement()
+        try:   # never publish a value the receivers would reject (NaN, outside its range)
+            self.MEASUREMENT_SPEC.check_values(y)
+        except TopicError as exc:
+            self._finish(RunState.ABORTED, f'the plant model left its plausible range at '
+                                           f'step {k} (t = {s.t:g} s): {exc}')
+            return
+        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, y))
         if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
             sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
             self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))

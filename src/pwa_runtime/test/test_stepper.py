@@ -62,3 +62,34 @@ def test_a_failing_model_ends_the_run_aborted_with_the_reason():
     assert status[2] == 31 and status[3] == RunState.ABORTED and status[4] == 7
     assert [m[2] for m in meas] == [31.0] * 8          # the given run id, on every message
     assert [m[0] for m in meas] == list(range(8))
+
+
+class Runaway(Integrator):
+    """A model whose state leaves the measurement's range (|x| <= 1) at step 4."""
+
+    def measure(self):
+        return [1e308 if self.k >= 4 else self.x]
+
+
+class RunawayNode(IntegratorNode):
+    def build_plant(self, p):
+        return Runaway(fail_at=10 ** 9)
+
+
+def test_a_measurement_outside_its_range_is_never_published():
+    def react(p, topic, labels, data):
+        if topic == 'measurement':
+            p.send('command', encode_cdr(CMD, [data[0], data[1], data[2], 0.5, 0.5, 0]))
+
+    with ros_context() as ctx:
+        node = RunawayNode(ctx, ['--ros-args', '-p', 'linger:=0.2'])
+        peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
+                    react=react)
+        run(ctx, [node, peer], timeout=60)
+        status = peer.heard['run_status'][-1]
+        meas = peer.heard['measurement']
+        code = node.exit_code
+        node.node.destroy_node()
+        peer.node.destroy_node()
+    assert code == 1 and status[3] == RunState.ABORTED and status[4] == 4
+    assert len(meas) == 4 and all(abs(m[3]) <= 1 for m in meas)
