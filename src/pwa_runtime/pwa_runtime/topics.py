@@ -10,8 +10,9 @@ SI units and description; it lives in one ``topics.py`` module per package
 (``pwa_plant.topics``, ``pwa_controller.topics``, ``mode_switch.topics``,
 ``diode_circuit.topics``) and the publisher, the subscriber, the recorder, the bag analysis
 and the README table all import it. :func:`to_msg` builds a message, :func:`from_msg`
-checks one on receipt (labels, length, NaN/Inf) and raises :class:`TopicError` (a
-``ValueError``) naming the topic and the offending field; it works on rclpy messages and on
+checks one on receipt (labels, length, NaN/Inf, each field's plausible range ``ranges``)
+and raises :class:`TopicError` (a ``ValueError``) naming the topic, the offending field,
+its value and range; it works on rclpy messages and on
 messages deserialised by ``rosbags`` alike, so a bag explains itself without the package.
 
 Lockstep protocol (2 kHz simulated time, bit-for-bit repeatable)
@@ -22,39 +23,51 @@ Topic names are relative (``--ros-args -r`` remapping and namespaces work), exce
 ``/clock``.
 
 ==============  ===============  =====================================================
-topic           publisher        fields (first two always ``k``, ``t``)
+topic           publisher        fields (first three always ``k``, ``t``, ``run``)
 ==============  ===============  =====================================================
 ``/clock``      stepper          rosgraph_msgs/Clock, sim time ``t_k`` (every node runs
                                  with ``use_sim_time: true``)
-``measurement`` stepper          ``k, t, <plant outputs>`` (pwa_plant.topics /
+``measurement`` stepper          ``k, t, run, <plant outputs>`` (pwa_plant.topics /
                                  diode_circuit.topics)
-``setpoint``    supervisor       ``k, t, mode, <references>`` (mode_switch.topics)
-``command``     controller       ``k, t, u, ...`` (pwa_controller.topics)
-``run_status``  stepper          :data:`RUN_STATUS`: ``k, t, state, steps, faults,
+``setpoint``    supervisor       ``k, t, run, mode, <references>`` (pwa_controller.topics)
+``command``     controller       :func:`command_topic`: ``k, t, run, u, u_c, status``
+``run_status``  stepper          :data:`RUN_STATUS`: ``k, t, run, state, steps, faults,
                                  wall_s``
-``run_info``    every node       std_msgs/String, JSON ``{"node": ..., "parameters":
-                                 {...}}``, once at start (transient-local), so a bag
-                                 carries the settings (e.g. the relay thresholds)
+``run_info``    every node       std_msgs/String, JSON ``{"node", "parameters", "run_id",
+                                 "topics": {name: {"fields", "units", "ranges"}}}``, once
+                                 at start (transient-local), so a bag carries the
+                                 settings and the layouts of the lockstep topics
 ==============  ===============  =====================================================
 
-1. **Step index.** Every lockstep message starts with ``k`` (step index, an integer stored
-   as float64, exact below 2**53) and ``t`` (simulated time of step ``k``, ``t = k * dt``,
-   s). An answer to step ``k`` carries the same ``k`` and ``t``.
-   :func:`lockstep_topic` builds such a spec, :func:`step_index` reads ``k`` back.
-2. **QoS.** All lockstep topics use :func:`lockstep_qos` (reliable, transient-local,
+1. **Header.** Every lockstep message starts with ``k`` (step index, an integer stored
+   as float64, exact below 2**53), ``t`` (simulated time of step ``k``, ``t = k * dt``,
+   s) and ``run`` (the run id, an integer in [1, 2**53 - 1]). An answer to step ``k``
+   carries the same ``k``, ``t`` and ``run``. :func:`lockstep_topic` builds such a spec,
+   :func:`step_index` reads ``k`` back, :func:`lockstep_header` the ``(k, run)`` of a
+   message whose payload failed its checks.
+2. **Run id.** Every lockstep node has the parameter ``run_id`` (0 by default). The stepper
+   with 0 draws a random id at start; a listener with 0 binds to the run of the first valid
+   message (:class:`pwa_runtime.lockstep.RunBinding`) and rejects and counts every other
+   run's message. A stepper refuses to start when another stepper publishes
+   ``measurement`` on the domain, and stops a run with two ``command`` publishers; a
+   controller refuses to start when another node publishes ``command``.
+   **Ranges.** A value outside its field's range, NaN or Inf is rejected like a NaN
+   (:meth:`TopicSpec.check_values`); ``allow_nonfinite=True`` reads what was recorded.
+3. **QoS.** All lockstep topics use :func:`lockstep_qos` (reliable, transient-local,
    keep-last :data:`QOS_DEPTH`), publishers and subscriptions alike, so a message published
    before a late reader matched (startup race between supervisor and controller, recorder)
    still reaches it, and a slow recorder does not lose samples. ``/clock`` uses
    :func:`clock_qos` (reliable, volatile, the same depth) for the same reason.
-3. **Start.** The stepper waits until ``measurement`` has at least ``min_subscribers``
+4. **Start.** The stepper waits until ``measurement`` has at least ``min_subscribers``
    matched subscriptions and ``command`` at least one matched publisher (parameter
    ``start_timeout`` s wall-clock; on expiry it publishes ``run_status`` ABORTED and exits
    non-zero with a message naming what is missing). Then it publishes step 0. Gates make
    those two counts mean "the whole graph is connected": the controller creates its
    ``command`` publisher only once its ``setpoint`` subscription has a publisher (or at once
-   without a supervisor); the recorder subscribes to ``measurement`` only once each of its
-   other expected topics (parameter ``expect``) has a publisher.
-4. **Step k.** The stepper publishes ``measurement`` k (noise from its own seeded
+   without a supervisor) and it knows the measurement layout; the recorder subscribes to
+   ``measurement`` only once each of its other expected topics (parameter ``expect``) has
+   a publisher.
+5. **Step k.** The stepper publishes ``measurement`` k (noise from its own seeded
    generator), then ``/clock = t_k`` (after it, so that /clock's delivery to every node's
    time source is off the chain's critical path; no node's lockstep logic reads its ROS
    clock, and the bag stamps every message with its own ``t``). The supervisor answers
@@ -68,26 +81,34 @@ topic           publisher        fields (first two always ``k``, ``t``)
    A controller without a supervisor (``law: state_feedback``, e.g. the diode loop) answers
    measurement k at once, reading its reference from a parameter or from a measurement
    field (``reference_field``).
-5. **Order.** Each receiver knows the ``k`` it expects next. ``k`` below it (a duplicate
+6. **Order.** Each receiver knows the ``k`` it expects next. ``k`` below it (a duplicate
    or stale sample) is dropped and counted; ``k`` above it is a protocol fault: logged,
    counted, rejected.
-6. **Faults.** A message failing :func:`from_msg` (wrong labels or length, NaN/Inf) is
-   rejected with a logged reason and counted. The controller then answers the step it
-   expects with ``u = 0`` (the rig's emergency circuit shuts the valve) so the loop goes
-   on. The stepper ignores a rejected command and keeps waiting; after ``command_timeout``
-   s wall-clock without a valid command k it publishes ``run_status`` ABORTED and exits 1
-   with a message naming the step it waited for. The controller's watchdog: if it holds a
-   measurement it cannot answer (setpoint missing) for ``watchdog_timeout`` s it answers it
-   with ``u = 0``; if measurements stop altogether it publishes ``u = 0`` with ``k = -1``
-   (:data:`WATCHDOG_STEP`), which steppers count as a fault and never integrate.
-7. **End of run.** After integrating the command of the last step ``N - 1`` the stepper
+7. **Faults.** A message failing :func:`from_msg` (labels, length, NaN/Inf, a value
+   outside its range) is rejected with a logged reason and counted. If its header is
+   readable (:func:`lockstep_header`, same run) the controller answers that step with
+   ``u = 0``, status 1 (the rig's emergency circuit shuts the valve; the law's integrator
+   and filter are reset) so the loop goes on; a message whose header cannot be read is
+   dropped and never answered (no step is guessed). The stepper ignores a rejected command
+   (``u`` outside the range its plant can apply, another run's) and keeps waiting; after
+   ``command_timeout`` s wall-clock without a valid command k it publishes ``run_status``
+   ABORTED and exits 1 with a message naming the step it waited for. The controller's
+   watchdog: if it holds a measurement it cannot answer (setpoint missing) for
+   ``watchdog_timeout`` s it answers it with ``u = 0``; if measurements stop altogether it
+   publishes ``u = 0`` with ``k = -1``
+   (:data:`WATCHDOG_STEP`), which steppers count as a fault and never integrate. After
+   ``watchdog_limit`` watchdog answers in a row the stepper stops the run ABORTED. A
+   listener leaves (exit 1) after ``input_timeout`` s without a valid input; SIGINT/SIGTERM
+   make the stepper publish ABORTED before it exits (130).
+8. **End of run.** After integrating the command of the last step ``N - 1`` the stepper
    publishes ``run_status`` with ``state = DONE``, ``k = steps = N``, ``t = N * dt``,
    ``faults`` = number of rejected messages, ``wall_s`` = wall-clock seconds from step 0
    to the end (the run's real-time factor is ``t / wall_s``), and exits 0 after a short
    linger (until the other nodes have left, at most ``linger`` s). Measurements
    are therefore ``k = 0 .. N-1``, each answered once: a complete bag holds N messages on
    ``measurement``, ``setpoint`` (if a supervisor ran), ``command`` and ``/clock``. Every
-   other node exits 0 when it reads a ``run_status`` with ``state != RUNNING`` (the
+   other node exits 0 when it reads a ``run_status`` of its own run with ``state !=
+   RUNNING`` (``state`` exactly 0, 1 or 2: :func:`run_state`; a spoofed one is counted; the
    recorder first writes it and closes the bag). ABORTED (``state = 2``) ends a run the
    same way with ``steps`` = steps integrated, and the stepper exits 1.
 
@@ -796,14 +817,20 @@ def markdown_table(specs: Iterable[TopicSpec], direction: Mapping[str, str] | No
     Returns
     -------
     str
-        One row per topic: name, type, fields with units, description.
+        One row per topic: name, type, fields with units, the plausible range of each
+        bounded payload field (the lockstep header's are :data:`LOCKSTEP_RANGES`),
+        description.
     """
-    rows = ['| topic | type | fields [unit] | description |', '|---|---|---|---|']
+    rows = ['| topic | type | fields [unit] | plausible ranges | description |',
+            '|---|---|---|---|---|']
     for s in specs:
         name = f'`{s.name}`'
         if direction and s.name in direction:
             name += f' ({direction[s.name]})'
         fields = ', '.join(f'{f} [{u}]' for f, u in zip(s.fields, s.units)).replace('|', '\\|')
+        start = HEADER_SIZE if s.is_lockstep else 0
+        ranges = ', '.join(f'{f} [{lo:g}, {hi:g}]' for f, (lo, hi)
+                           in zip(s.fields[start:], s.ranges[start:]) if (lo, hi) != UNBOUNDED)
         desc = s.description.replace('|', '\\|')
-        rows.append(f'| {name} | {s.msg_type} | {fields} | {desc} |')
+        rows.append(f'| {name} | {s.msg_type} | {fields} | {ranges or "finite"} | {desc} |')
     return '\n'.join(rows) + '\n'

@@ -188,7 +188,7 @@ def test_run_status_and_qos():
 def test_markdown_table_lists_fields_with_units():
     table = markdown_table([SPEC, RUN_STATUS], direction={'measurement': 'output'})
     assert '| `measurement` (output) | std_msgs/msg/Float64MultiArray | k [1], t [s], run [1], ' \
-        'x [m], f_l [N] | test topic |' in table
+        'x [m], f_l [N] | x [-0.05, 0.25], f_l [-40000, 40000] | test topic |' in table
     assert table.count('\n') == 4
 
 
