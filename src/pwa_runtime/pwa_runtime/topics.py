@@ -281,6 +281,7 @@ class TopicSpec:
         # comparison per bound rejects NaN and +-inf as well (see decode_cdr)
         object.__setattr__(self, '_lo', tuple(max(lo, -_BIG) for lo, _ in ranges))
         object.__setattr__(self, '_hi', tuple(min(hi, _BIG) for _, hi in ranges))
+        object.__setattr__(self, '_lockstep', self.fields[:HEADER_SIZE] == LOCKSTEP_FIELDS)
         if not self.name or any(c.isspace() for c in self.name):
             raise ValueError(f'TopicSpec: invalid topic name {self.name!r}')
         if not self.fields:
@@ -308,7 +309,7 @@ class TopicSpec:
     @property
     def is_lockstep(self) -> bool:
         """True if the first fields are ``k, t, run`` (see the module docstring)."""
-        return self.fields[:HEADER_SIZE] == LOCKSTEP_FIELDS
+        return self._lockstep
 
     def range(self, field: str) -> tuple[float, float]:
         """Plausible range ``(lo, hi)`` of ``field``."""
@@ -322,7 +323,7 @@ class TopicSpec:
         """
         lo, hi = self._lo, self._hi
         if all(map(_le, lo, vals)) and all(map(_le, vals, hi)):
-            if self.is_lockstep and not (float(vals[0]).is_integer()
+            if self._lockstep and not (float(vals[0]).is_integer()
                                          and float(vals[2]).is_integer()):
                 f = STEP_FIELD if not float(vals[0]).is_integer() else RUN_FIELD
                 v = vals[0] if f == STEP_FIELD else vals[2]
