@@ -26,7 +26,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from pwa_runtime.params import Param, ParamTable
-from pwa_runtime.stepper import MODEL_ERRORS, STEPPER_PARAMS, StepperNode
+from pwa_runtime.stepper import MODEL_ERRORS, STEPPER_PARAMS, StepperNode, missing_text
 from pwa_runtime.topics import RunState
 
 from .diode import DIODE_MODELS
@@ -144,8 +144,8 @@ class DiodeRigNode(StepperNode):
         if self.state == 'running':
             self._open_loop_burst(now)
         elif self.state == 'waiting':
-            n_sub = self.pub_meas.get_subscription_count()
-            if n_sub >= self.p['min_subscribers']:
+            n_sub, missing = self.subscribers()
+            if not missing:
                 reason = self._graph_fault()
                 if reason is not None:
                     self._finish(RunState.ABORTED, reason)
@@ -157,7 +157,8 @@ class DiodeRigNode(StepperNode):
             elif now - self._t_created > self.p['start_timeout']:
                 self._finish(RunState.ABORTED,
                              f'gave up after {self.p["start_timeout"]:g} s: measurement has '
-                             f'{n_sub} of {self.p["min_subscribers"]} subscribers')
+                             f'{n_sub} of {self.p["min_subscribers"]} subscribers'
+                             f'{missing_text(missing)}')
         else:
             super().tick(now)
 

@@ -28,7 +28,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_runtime.node import LISTENER_PARAMS
+from pwa_runtime.node import LISTENER_PARAMS, lockstep_publisher, lockstep_subscription
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     RUN_STATUS,
@@ -37,7 +37,6 @@ from pwa_runtime.topics import (
     decode_cdr,
     encode_cdr,
     lockstep_header,
-    lockstep_qos,
     status_of,
 )
 
@@ -104,12 +103,11 @@ class SupervisorNode:
         self.gate = StepGate()
         self.binding = RunBinding(p['run_id'])
         self.silence = Silence(p['first_input_timeout'], p['input_timeout'], time.monotonic())
-        qos = lockstep_qos()
-        self.pub_sp = self.node.create_publisher(Float64MultiArray, SETPOINT.name, qos)
-        self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
-                                                      self.on_measurement, qos, raw=True)
-        self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
-                                                        self.on_status, qos, raw=True)
+        self.pub_sp = lockstep_publisher(self.node, Float64MultiArray, SETPOINT.name)
+        self.sub_meas = lockstep_subscription(self.node, Float64MultiArray, 'measurement',
+                                              self.on_measurement)
+        self.sub_status = lockstep_subscription(self.node, Float64MultiArray, RUN_STATUS.name,
+                                                self.on_status)
         self.fast = [(self.sub_meas, self.on_measurement), (self.sub_status, self.on_status)]
         self._info = publish_run_info(self.node, dict(p, relay_spec=dataclasses.asdict(relay)),
                                       p['run_id'], (SETPOINT,))

@@ -44,7 +44,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_runtime.node import LISTENER_PARAMS
+from pwa_runtime.node import LISTENER_PARAMS, lockstep_publisher, lockstep_subscription
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     RUN_STATUS,
@@ -249,26 +249,24 @@ class ControllerNode:
         self.join = StepJoin(with_setpoint=p['with_setpoint'], lag=p['supervisor_lag'])
         self._i_mode = SETPOINT.index('mode')
         self._i_ref = SETPOINT.index('ref')
-        qos = lockstep_qos()
         # the command publisher appears only once the setpoint link is matched and the
         # measurement layout known: the plant starts when it sees a command publisher, so
         # it never starts before the graph is connected (see tick)
         self.pub_cmd = None
-        self._qos = qos
-        self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
-                                                      self.on_measurement, qos, raw=True)
+        self.sub_meas = lockstep_subscription(self.node, Float64MultiArray, 'measurement',
+                                              self.on_measurement)
         self.fast = [(self.sub_meas, self.on_measurement)]
         if p['with_setpoint']:
-            self.sub_sp = self.node.create_subscription(Float64MultiArray, 'setpoint',
-                                                        self.on_setpoint, qos, raw=True)
+            self.sub_sp = lockstep_subscription(self.node, Float64MultiArray, 'setpoint',
+                                                self.on_setpoint)
             self.fast.append((self.sub_sp, self.on_setpoint))
-        self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
-                                                        self.on_status, qos, raw=True)
+        self.sub_status = lockstep_subscription(self.node, Float64MultiArray, RUN_STATUS.name,
+                                                self.on_status)
         self.fast.append((self.sub_status, self.on_status))
         if self.meas_spec is None:
-            self.sub_info = self.node.create_subscription(String, RUN_INFO_TOPIC,
-                                                          self.on_run_info,
-                                                          lockstep_qos(depth=20))
+            self.sub_info = lockstep_subscription(self.node, String, RUN_INFO_TOPIC,
+                                                  self.on_run_info, raw=False,
+                                                  qos=lockstep_qos(depth=20))
         self._info = publish_run_info(self.node, p, p['run_id'], (COMMAND,))
         self.finished = False
         self.exit_code = 0
@@ -333,7 +331,7 @@ class ControllerNode:
     def _make_publisher(self) -> None:
         from std_msgs.msg import Float64MultiArray
 
-        self.pub_cmd = self.node.create_publisher(Float64MultiArray, COMMAND.name, self._qos)
+        self.pub_cmd = lockstep_publisher(self.node, Float64MultiArray, COMMAND.name)
 
     def _answer(self, k: int, u: float, u_c: float, status: int) -> None:
         if self.pub_cmd is None:

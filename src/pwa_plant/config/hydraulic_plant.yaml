@@ -10,6 +10,7 @@ hydraulic_plant:
     model: full_order
     noise: [0.0, 0.0, 0.0, 0.0, 0.0, 500.0, 0.0]
     params_set: paper_e
+    participants: []
     real_time_factor: 0.0
     run_id: 0
     seed: 0

@@ -29,7 +29,8 @@ from .params import Param
 from .topics import MAX_RUN_ID, RUN_INFO_TOPIC, RUN_STATUS, RunState, lockstep_qos, to_msg
 
 __all__ = ['FaultLog', 'LISTENER_PARAMS', 'RUN_ID_PARAM', 'SpinStats', 'StopFlag',
-           'create_node', 'publish_run_info', 'publish_status', 'main_wrapper', 'spin']
+           'create_node', 'lockstep_publisher', 'lockstep_subscription', 'main_wrapper',
+           'publish_run_info', 'publish_status', 'qos_options', 'run_info_text', 'spin']
 
 #: the run id of every lockstep node (stepper, controller, supervisor, recorder)
 RUN_ID_PARAM = Param(
@@ -84,9 +85,38 @@ class FaultLog:
             self.logger.warning(f'rejected ({kind} #{n}): {text}')
 
 
+def qos_options() -> Any:
+    """``QoSOverridingOptions`` of every lockstep publisher and subscription: history,
+    depth, reliability and durability may be overridden with ``--ros-args -p
+    qos_overrides./<topic>.<publisher|subscription>.<policy>:=...`` or a parameter file
+    (e.g. to match a volatile ``ros2 topic pub``)."""
+    from rclpy.qos import QoSPolicyKind
+    from rclpy.qos_overriding_options import QoSOverridingOptions
+
+    return QoSOverridingOptions([QoSPolicyKind.HISTORY, QoSPolicyKind.DEPTH,
+                                 QoSPolicyKind.RELIABILITY, QoSPolicyKind.DURABILITY])
+
+
+def lockstep_publisher(node: Any, msg_type: Any, topic: str, qos: Any = None) -> Any:
+    """A publisher with its own :func:`~pwa_runtime.topics.lockstep_qos` profile (rclpy
+    applies QoS overrides to the profile object in place: never share one) and
+    :func:`qos_options`."""
+    return node.create_publisher(msg_type, topic, qos if qos is not None else lockstep_qos(),
+                                 qos_overriding_options=qos_options())
+
+
+def lockstep_subscription(node: Any, msg_type: Any, topic: str, callback: Any,
+                          raw: bool = True, qos: Any = None) -> Any:
+    """A (raw) subscription with its own lockstep QoS profile and :func:`qos_options`."""
+    return node.create_subscription(msg_type, topic, callback,
+                                    qos if qos is not None else lockstep_qos(), raw=raw,
+                                    qos_overriding_options=qos_options())
+
+
 def create_node(name: str, context: Any = None, *, sim_time: bool = True,
                 parameter_services: bool = True, cli_args: Sequence[str] | None = None) -> Any:
-    """An rclpy node with ``use_sim_time`` set (overridable from the parameter file).
+    """An rclpy node; ``use_sim_time`` is an ordinary parameter whose default here is
+    ``sim_time`` (``-p use_sim_time:=false`` or a parameter file's value wins).
 
     The node's ``--params-file`` files (its ``cli_args``, else the process's arguments) are
     checked for it (:func:`pwa_runtime.params.check_params_files`: broken YAML, a
@@ -98,14 +128,14 @@ def create_node(name: str, context: Any = None, *, sim_time: bool = True,
 
     from .params import check_params_files
 
-    overrides = [Parameter('use_sim_time', value=bool(sim_time))] if sim_time else []
-    node = Node(name, context=context, parameter_overrides=overrides,
-                start_parameter_services=parameter_services,
+    node = Node(name, context=context, start_parameter_services=parameter_services,
                 automatically_declare_parameters_from_overrides=False,
                 cli_args=list(cli_args) if cli_args is not None else None)
     args = list(cli_args) if cli_args is not None else sys.argv
     try:
         node.pwa_spare_params = check_params_files(args, node.get_name())
+        if sim_time and 'use_sim_time' not in node._parameter_overrides:
+            node.set_parameters([Parameter('use_sim_time', value=True)])
     except ValueError:
         node.destroy_node()
         raise
@@ -129,7 +159,7 @@ def publish_run_info(node: Any, parameters: dict[str, Any], run_id: int = 0,
     publisher (keep it alive for late joiners); see :func:`run_info_text`."""
     from std_msgs.msg import String
 
-    pub = node.create_publisher(String, RUN_INFO_TOPIC, lockstep_qos(depth=20))
+    pub = lockstep_publisher(node, String, RUN_INFO_TOPIC, lockstep_qos(depth=20))
     pub.publish(String(data=run_info_text(node.get_name(), parameters, run_id, topics)))
     return pub
 

@@ -403,8 +403,9 @@ class ParamTable:
         def _on_set(params: list) -> Any:
             batch: dict[str, Any] = {}
             for prm in params:
-                if prm.name == 'use_sim_time' and prm.name not in self.names:
-                    continue   # rclpy's own parameter
+                if prm.name not in self.names and (prm.name in ROS_OWN_PARAMS
+                                                   or prm.name.startswith('qos_overrides.')):
+                    continue   # rclpy's own parameters (its checks apply)
                 try:
                     spec = self[prm.name]
                 except KeyError as exc:

@@ -19,7 +19,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from .node import RUN_ID_PARAM
+from .node import RUN_ID_PARAM, lockstep_publisher, lockstep_subscription
 from .params import Param, ParamTable
 from .topics import (
     CLOCK_TOPIC,
@@ -32,10 +32,16 @@ from .topics import (
     clock_qos,
     decode_cdr,
     encode_cdr,
-    lockstep_qos,
 )
 
-__all__ = ['STEPPER_PARAMS', 'StepperNode']
+__all__ = ['MODEL_ERRORS', 'STEPPER_PARAMS', 'StepperNode', 'missing_text']
+
+
+def missing_text(missing: list[str]) -> str:
+    """`` (missing participants: a, b)`` for the start gate's messages, or ''."""
+    named = [m for m in missing if not m.endswith('more subscribers')]
+    return f' (missing participants: {", ".join(named)})' if named else ''
+
 
 _CDR_HEADER = b'\x00\x01\x00\x00'
 _CLOCK = struct.Struct('<iI')
@@ -54,6 +60,9 @@ STEPPER_PARAMS = (
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     RUN_ID_PARAM,
+    Param('participants', [], '', 'node names that must subscribe to measurement before step '
+          '0 (the run\'s named participants, from the graph); empty: any min_subscribers '
+          'subscribers (a ros2 topic echo counts)', kind='str[]'),
     Param('watchdog_limit', 5, '1', "abort the run after this many of the controller's "
           'watchdog answers in a row (its inputs are missing: a node of the graph is gone)',
           range=(1, 1000000)),
@@ -114,13 +123,12 @@ class StepperNode:
                                run=self.run_id)
         self.log = self.node.get_logger()
         self.faults = FaultLog(self.log)
-        qos = lockstep_qos()
-        self.pub_meas = self.node.create_publisher(Float64MultiArray,
-                                                   self.MEASUREMENT_SPEC.name, qos)
-        self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
-        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
-        self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
-                                                     self.on_command, qos, raw=True)
+        node = self.node
+        self.pub_meas = lockstep_publisher(node, Float64MultiArray, self.MEASUREMENT_SPEC.name)
+        self.pub_status = lockstep_publisher(node, Float64MultiArray, RUN_STATUS.name)
+        self.pub_clock = lockstep_publisher(node, Clock, CLOCK_TOPIC, clock_qos())
+        self.sub_cmd = lockstep_subscription(node, Float64MultiArray, 'command',
+                                             self.on_command)
         self._iu = self.COMMAND_SPEC.index('u')
         self._istatus = self.COMMAND_SPEC.index('status')
         self._info = publish_run_info(self.node, dict(p, steps=steps), self.run_id,
@@ -242,6 +250,18 @@ class StepperNode:
             self._due = None
         self._publish_step()
 
+    def subscribers(self) -> tuple[int, list[str]]:
+        """(matched subscribers of measurement, what the start gate still misses): the named
+        ``participants`` not subscribed yet, or ``['N more subscribers']``."""
+        n_sub = self.pub_meas.get_subscription_count()
+        names = self.p['participants']
+        if names:
+            have = {i.node_name for i in
+                    self.node.get_subscriptions_info_by_topic(self.pub_meas.topic_name)}
+            return n_sub, [n for n in names if n not in have]
+        short = self.p['min_subscribers'] - n_sub
+        return n_sub, [f'{short} more subscribers'] if short > 0 else []
+
     def _graph_fault(self) -> str | None:
         """A reason to refuse the run: a second stepper or a second command publisher."""
         n_meas = self.node.count_publishers(self.pub_meas.topic_name)
@@ -297,9 +317,9 @@ class StepperNode:
                              f'{self.p["command_timeout"]:g} s: stopping the run after '
                              f'{self.stepper.k} steps (is the controller running?)')
         elif self.state == 'waiting':
-            n_sub = self.pub_meas.get_subscription_count()
+            n_sub, missing = self.subscribers()
             n_pub = self.sub_cmd.get_publisher_count()
-            ready = n_sub >= self.p['min_subscribers'] and n_pub >= 1
+            ready = not missing and n_pub >= 1
             if ready and self._t_ready is None:
                 self._t_ready = now
             elif not ready:
@@ -316,8 +336,8 @@ class StepperNode:
             elif now - self._t_created > self.p['start_timeout']:
                 self._finish(RunState.ABORTED,
                              f'gave up after {self.p["start_timeout"]:g} s: measurement has '
-                             f'{n_sub} of {self.p["min_subscribers"]} subscribers, command '
-                             f'has {n_pub} of 1 publishers')
+                             f'{n_sub} of {self.p["min_subscribers"]} subscribers'
+                             f'{missing_text(missing)}, command has {n_pub} of 1 publishers')
         elif self.state == 'linger':
             if now >= self._t_end_linger or self.pub_status.get_subscription_count() == 0:
                 self.finished = True

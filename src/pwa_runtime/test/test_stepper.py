@@ -93,3 +93,42 @@ def test_a_measurement_outside_its_range_is_never_published():
         peer.node.destroy_node()
     assert code == 1 and status[3] == RunState.ABORTED and status[4] == 4
     assert len(meas) == 4 and all(abs(m[3]) <= 1 for m in meas)
+
+
+def test_start_gate_counts_named_participants_not_any_subscriber():
+    """participants: [controller]: a subscriber named otherwise (a `ros2 topic echo`) does
+    not start the run; the start timeout names the missing participant."""
+    with ros_context() as ctx:
+        node = IntegratorNode(ctx, ['--ros-args', '-p', 'participants:=[controller]',
+                                    '-p', 'start_timeout:=1.5', '-p', 'linger:=0.2'])
+        echo = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
+                    name='echo')
+        run(ctx, [node, echo], timeout=60)
+        status = echo.heard['run_status'][-1]
+        n_meas = len(echo.heard['measurement'])
+        node.node.destroy_node()
+        echo.node.destroy_node()
+    assert node.exit_code == 1 and status[3] == RunState.ABORTED and n_meas == 0
+
+
+def test_use_sim_time_is_an_ordinary_parameter():
+    with ros_context() as ctx:
+        a = IntegratorNode(ctx, ['--ros-args'])
+        b = IntegratorNode(ctx, ['--ros-args', '-p', 'use_sim_time:=false'], name='b')
+        assert a.node.get_parameter('use_sim_time').value is True
+        assert b.node.get_parameter('use_sim_time').value is False
+        a.node.destroy_node()
+        b.node.destroy_node()
+
+
+def test_qos_of_every_lockstep_endpoint_can_be_overridden():
+    from rclpy.qos import DurabilityPolicy
+
+    with ros_context() as ctx:
+        n = IntegratorNode(ctx, ['--ros-args', '-p',
+                                 'qos_overrides./measurement.publisher.durability:=volatile',
+                                 '-p', 'qos_overrides./command.subscription.depth:=10'])
+        assert n.pub_meas.qos_profile.durability == DurabilityPolicy.VOLATILE
+        assert n.sub_cmd.qos_profile.depth == 10
+        assert n.pub_status.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+        n.node.destroy_node()
