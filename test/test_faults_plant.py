@@ -151,9 +151,13 @@ def test_a_second_stepper_on_the_domain_is_refused():
     with ros_context() as ctx:
         peer = _controller_peer(ctx, until=lambda p: any(s[3] == RunState.DONE
                                                          for s in p.heard['run_status']))
-        with _plant('-p', 'real_time_factor:=1.0', t_end=3.0) as a:
+        with _plant('-p', 'real_time_factor:=1.0', '-p', 'command_timeout:=120.0',
+                    t_end=3.0) as a:
             spin_until(ctx, [peer], lambda: len(peer.heard['measurement']) > 10, timeout=180)
             with _plant() as b:
+                # keep answering A while B starts (and refuses)
+                spin_until(ctx, [peer], lambda: b.proc.poll() is not None or peer.finished,
+                           timeout=180)
                 code_b = b.wait(60)
                 out_b = b.output()
             run(ctx, [peer], timeout=120)

@@ -57,7 +57,8 @@ def test_runtime_package_imports_no_rig_package():
     # itself, never a rig, controller or thesis package
     import ast
 
-    allowed = {'numpy', 'rclpy', 'std_msgs', 'rosgraph_msgs', 'rcl_interfaces', 'pwa_runtime'}
+    allowed = {'numpy', 'yaml', 'rclpy', 'std_msgs', 'rosgraph_msgs', 'rcl_interfaces',
+               'pwa_runtime'}
     src = ROOT / 'src' / 'pwa_runtime' / 'pwa_runtime'
     bad = []
     for f in sorted(src.glob('*.py')):

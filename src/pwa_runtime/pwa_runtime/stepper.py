@@ -32,6 +32,7 @@ from .topics import (
     clock_qos,
     decode_cdr,
     encode_cdr,
+    lockstep_header,
 )
 
 __all__ = ['MODEL_ERRORS', 'STEPPER_PARAMS', 'StepperNode', 'missing_text']
@@ -147,6 +148,7 @@ class StepperNode:
         self._t_ready: float | None = None
         self._t_graph = 0.0
         self._warned_stepper = False
+        self._foreign_run: int | None = None
         self.log.info(f'run id {self.run_id}' + (' (drawn at start)' if not p['run_id']
                                                   else ''))
         self.log.info(self.describe(steps))
@@ -208,6 +210,13 @@ class StepperNode:
         counted; a plant model failure ends the run ABORTED with the reason.
         """
         if self.state != 'running':
+            if self.state == 'waiting' and self._foreign_run is None:
+                try:   # another run's commands on this domain: another stepper runs
+                    run = lockstep_header(self.COMMAND_SPEC, msg)[1]
+                except TopicError:
+                    return
+                if run != self.run_id:
+                    self._foreign_run = run
             return
         try:
             data = decode_cdr(self.COMMAND_SPEC, msg)
@@ -267,6 +276,10 @@ class StepperNode:
         n_meas = self.node.count_publishers(self.pub_meas.topic_name)
         n_cmd = self.node.count_publishers(self.sub_cmd.topic_name)
         dom = os.environ.get('ROS_DOMAIN_ID', '0')
+        if self.state == 'waiting' and self._foreign_run is not None:
+            return (f'commands of run {self._foreign_run} on ROS domain {dom}: another '
+                    'stepper (a second run) is on this domain; refusing to start a second '
+                    'run on it (give each run its own ROS_DOMAIN_ID)')
         if n_cmd > 1:
             return (f'{n_cmd} nodes publish {self.sub_cmd.topic_name} on ROS domain {dom}: a '
                     'second controller (or another run) is on this domain; refusing to '
