@@ -166,11 +166,20 @@ def test_sigkill_of_controller_or_supervisor_stops_the_plant_and_closes_the_bag(
     assert status['state'][-1] == 2                  # ABORTED
     steps = int(status['steps'][-1])
     assert steps > 100 and len(arrays['/measurement']) == steps + 1   # k = 0 .. steps
-    # every integrated step had its command, in order; what comes after is the controller's
-    # zero command of the step the plant gave up on (its own watchdog, same 1 s), never more
+    # every integrated step had its command, in order. After them only: the command of the
+    # step the plant gave up on, which it never integrated (a controller killed right after
+    # publishing it can reach the recorder and not the plant: DDS cannot finish the delivery
+    # of a dead writer), and the controller's watchdog zeros (k = -1) sent before the
+    # plant's ABORTED reached it
     cmd = arrays['/command']
     k_cmd = np.asarray(cmd['k'])
+    u, st = np.asarray(cmd['u']), np.asarray(cmd['status'])
     np.testing.assert_array_equal(k_cmd[:steps], np.arange(steps))
-    late = slice(steps, None)
-    assert len(k_cmd[late]) <= 1 and np.all(np.asarray(cmd['u'])[late] == 0.0)
-    assert np.all(np.asarray(cmd['status'])[late] != 0)
+    late = k_cmd[steps:]
+    assert len(late) <= 3 and set(late) <= {steps, -1}, late
+    assert np.sum(late == steps) <= 1
+    wd = np.flatnonzero(k_cmd == -1)
+    assert np.all(u[wd] == 0.0) and np.all(st[wd] == 2)
+    if victim == 'supervisor':   # no setpoint for that step: the controller zeroed it
+        last = steps + np.flatnonzero(late == steps)
+        assert np.all(u[last] == 0.0) and np.all(st[last] != 0)
