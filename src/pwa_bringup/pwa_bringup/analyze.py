@@ -314,6 +314,9 @@ def analyze_bag(bag: str | Path, loaded: dict[str, Any] | None = None) -> dict[s
                            'completion': comp.as_dict(), 'run_id': comp.run_id,
                            'steps': comp.expected_steps,
                            'samples_joined': int(s['k'].size) if s else 0}
+    stepper = _stepper(infos, comp.run_id)
+    # the stepper's end-of-run account (start-up wait, run, pacing lateness), if it sent one
+    out['timing'] = stepper.get('timing') if stepper else None
     faults: dict[str, Any] = {}
     ts = find_topic(arrays, 'run_status')
     if ts and len(arrays[ts]) and 'faults' in arrays[ts]:
@@ -521,6 +524,15 @@ def _print(res: dict) -> None:
                 print(f'  step of {y} at t = {m["t_step"]:.4g} s: rise {m["rise_time"]:.4g} s, '
                       f'settling {m["settling_time"]:.4g} s, overshoot '
                       f'{m["overshoot_pct"]:.3g} %')
+    tm = res.get('timing') or {}
+    if tm.get('start_s') is not None:
+        print(f'  timing: {tm["start_s"]:.2f} s from the stepper\'s start to step 0, run '
+              f'{tm["run_s"]:.2f} s (real-time factor {tm["real_time_factor"] or 0:.3f})')
+    pace = tm.get('pacing') or {}
+    if pace.get('steps'):
+        print(f'  pacing: lateness median {pace["median_us"]:.0f} us, p99 {pace["p99_us"]:.0f} '
+              f'us, worst {pace["worst_us"]:.0f} us, {pace["misses"]} deadline misses in '
+              f'{pace["steps"]} steps (period {pace["period_us"]:.0f} us)')
     if res['faults']:
         print(f'  faults: {res["faults"]}')
 

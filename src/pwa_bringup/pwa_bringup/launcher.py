@@ -514,7 +514,9 @@ def _stepper_info(bag: Path, topics: list[str], stepper: str, run_id: int) -> di
             if not isinstance(p, dict):
                 continue
             if info.get('run_id', p.get('run_id')) in (None, 0, run_id) or not found:
-                found = p
+                found = dict(p)
+                if isinstance(info.get('timing'), dict):   # the stepper's end-of-run one
+                    found['_timing'] = info['timing']
     except Exception:   # an unreadable bag: completion says why
         return {}
     return found
@@ -563,6 +565,8 @@ def run_facts(bag: Path, plan: RunPlan, wall: float) -> dict[str, Any]:
     facts['real_time_factor'] = facts['sim_time_s'] / run_wall if run_wall > 0 else float('nan')
     info = _stepper_info(bag, list(counts), plan.graph.stepper, rid)
     expected = info.get('steps')
+    # the stepper's own account: wait for the graph before step 0, the run, the pacing
+    facts['timing'] = info.get('_timing')
     facts['expected_steps'] = expected
     expect = list(plan.graph.expect) or ['measurement']
     steps_of: dict[str, Any] = {}

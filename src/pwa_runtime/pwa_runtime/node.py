@@ -143,13 +143,14 @@ def create_node(name: str, context: Any = None, *, sim_time: bool = True,
 
 
 def run_info_text(name: str, parameters: dict[str, Any], run_id: int = 0,
-                  topics: Iterable[Any] = ()) -> str:
+                  topics: Iterable[Any] = (), **extra: Any) -> str:
     """The JSON of a node's ``run_info`` message: ``{"node", "parameters", "run_id",
     "topics"}``; ``topics`` maps each lockstep topic the node publishes to its layout
     ``{"fields": [...], "units": [...], "ranges": [[lo, hi], ...]}`` (an unbounded range
-    is written ``-Infinity``/``Infinity``, which Python's ``json`` reads back)."""
+    is written ``-Infinity``/``Infinity``, which Python's ``json`` reads back). ``extra``
+    keys are added as they are (the stepper's end-of-run ``timing``)."""
     return json.dumps({'node': name, 'parameters': parameters, 'run_id': int(run_id),
-                       'topics': {s.name: s.describe() for s in topics}},
+                       'topics': {s.name: s.describe() for s in topics}, **extra},
                       sort_keys=True, default=str)
 
 
@@ -199,6 +200,19 @@ class SpinStats:
         for k in ('wait', 'take', 'callbacks', 'executor', 'ticks'):
             d[f'{k}_us_per_message'] = 1e6 * getattr(self, k) / n
         return d
+
+
+def _wait_ns(parts: Sequence[Any]) -> int:
+    """How long the loop may block: :data:`_WAIT_NS`, or less if a participant has a
+    deadline sooner (``next_wakeup() -> monotonic time or None``: a paced stepper's next
+    step is due then, and a wait that outlasts it makes the step late)."""
+    wait = _WAIT_NS
+    for p in parts:
+        nw = getattr(p, 'next_wakeup', None)
+        due = nw() if nw is not None else None
+        if due is not None:
+            wait = min(wait, max(0, int((due - time.monotonic()) * 1e9)))
+    return wait
 
 
 def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None = None,
@@ -260,7 +274,7 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             if sum(len(p.fast) for p in parts) != n_fast:   # a participant subscribed late
                 ws, handles, n_fast = _handles()
             if mode == 'executor' or ws is None:
-                executor.spin_once(timeout_sec=_WAIT_NS * 1e-9)
+                executor.spin_once(timeout_sec=_wait_ns(parts) * 1e-9)
                 st.executor += clock() - t1
                 continue
             if now - last_service >= service_period:
@@ -272,7 +286,7 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             ws.clear_entities()
             for h, _t, _r, _cb in handles:
                 ws.add_subscription(h)
-            ws.wait(_WAIT_NS)
+            ws.wait(_wait_ns(parts))
             ready = ws.get_ready_entities('subscription')
             t2 = clock()
             st.wait += t2 - t1

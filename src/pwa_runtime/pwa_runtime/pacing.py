@@ -38,6 +38,8 @@ class Pacer:
             raise ValueError(f'Pacer: real_time_factor must be > 0, got {real_time_factor!r}')
         if int(steps) != steps or steps < 1:
             raise ValueError(f'Pacer: steps must be an integer >= 1, got {steps!r}')
+        self.dt = float(dt)
+        self.factor = float(real_time_factor)
         self.period = dt / real_time_factor      # wall seconds per step
         self.wall0: float | None = None
         self._late = np.full(int(steps), np.nan)
@@ -47,6 +49,14 @@ class Pacer:
     def start(self, wall0: float) -> None:
         """Step 0 goes out at ``wall0`` (its due time)."""
         self.wall0 = float(wall0)
+
+    def rebase(self, real_time_factor: float, k: int, now: float) -> None:
+        """A new factor from step ``k`` on, which is due at ``now`` (a change at run time)."""
+        if not (math.isfinite(real_time_factor) and real_time_factor > 0):
+            raise ValueError(f'Pacer: real_time_factor must be > 0, got {real_time_factor!r}')
+        self.factor = float(real_time_factor)
+        self.period = self.dt / self.factor
+        self.wall0 = float(now) - k * self.period
 
     def due(self, k: int) -> float:
         """Wall-clock due time of step ``k``."""

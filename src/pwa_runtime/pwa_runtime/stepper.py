@@ -20,6 +20,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from .node import RUN_ID_PARAM, lockstep_publisher, lockstep_subscription
+from .pacing import Pacer
 from .params import Param, ParamTable
 from .topics import (
     CLOCK_TOPIC,
@@ -143,6 +144,8 @@ class StepperNode:
         self._t_end_linger = 0.0
         self._wall0 = 0.0
         self._due: float | None = None
+        self.pacer: Pacer | None = None           # real_time_factor > 0: due times, lateness
+        self._steps = steps
         self.wall_run = float('nan')
         self.watchdog_in_a_row = 0
         self._t_ready: float | None = None
@@ -184,6 +187,7 @@ class StepperNode:
 
         s = self.stepper
         self.wall_run = time.monotonic() - self._wall0 if self._wall0 else float('nan')
+        self._publish_timing()
         publish_status(self.pub_status, s.k, self.dt, state, s.k, self.faults.count,
                        self.wall_run, run=self.run_id)
         if state == RunState.DONE:
@@ -196,6 +200,37 @@ class StepperNode:
             self.log.error(reason)
         self.state = 'linger'
         self._t_end_linger = time.monotonic() + self.p['linger']
+
+    def timing(self) -> dict[str, Any]:
+        """Where the run's wall-clock time went: the wait for the graph before step 0, the
+        run itself, and (paced runs) the lateness of the steps (:meth:`Pacer.summary`)."""
+        started = bool(self._wall0)
+        out: dict[str, Any] = {
+            'start_s': (self._wall0 - self._t_created) if started else None,
+            'run_s': self.wall_run if started else None,
+            'real_time_factor': (self.stepper.k * self.dt / self.wall_run
+                                 if started and self.wall_run > 0 else None)}
+        if self.pacer is not None:
+            out['pacing'] = self.pacer.summary()
+        return out
+
+    def _publish_timing(self) -> None:
+        """A second run_info, with ``timing``, just before the end-of-run status."""
+        from std_msgs.msg import String
+
+        from .node import run_info_text
+
+        t = self.timing()
+        self._info.publish(String(data=run_info_text(
+            self.node.get_name(), dict(self.p, steps=self._steps), self.run_id,
+            (self.MEASUREMENT_SPEC, RUN_STATUS), timing=t)))
+        pace = t.get('pacing')
+        if pace and pace['steps']:
+            self.log.info(f"pacing at real-time factor {self.p['real_time_factor']:g}: "
+                          f"lateness median {pace['median_us']:.0f} us, p99 "
+                          f"{pace['p99_us']:.0f} us, worst {pace['worst_us']:.0f} us; "
+                          f"{pace['misses']} deadline misses in {pace['steps']} steps "
+                          f"(period {pace['period_us']:.0f} us)")
 
     def _model_failed(self, exc: Exception) -> None:
         self._finish(RunState.ABORTED, f'the plant model failed at step {self.stepper.k} '
@@ -251,13 +286,32 @@ class StepperNode:
         if self.stepper.done:
             self._finish(RunState.DONE, '')
             return
-        rtf = self.p['real_time_factor']
-        if rtf > 0:
-            self._due = self._wall0 + self.stepper.t / rtf
-            if self._due > self._t_progress:
-                return
-            self._due = None
+        pacer = self._pacing(self._t_progress)
+        if pacer is None:
+            self._publish_step()
+            return
+        k = self.stepper.k
+        if not pacer.ready(k, self._t_progress):
+            self._due = pacer.due(k)   # early: tick publishes it at its due time
+            return
         self._publish_step()
+        pacer.published(k, time.monotonic())
+
+    def _pacing(self, now: float) -> Pacer | None:
+        """The pacer of ``real_time_factor`` (None at 0), rebased when the factor changed."""
+        rtf = self.p['real_time_factor']
+        if rtf <= 0:   # unpaced (from now on): the record of the paced part is kept
+            return None
+        if self.pacer is None:
+            self.pacer = Pacer(self.dt, rtf, self._steps)
+            self.pacer.rebase(rtf, self.stepper.k, now)
+        elif self.pacer.factor != rtf:
+            self.pacer.rebase(rtf, self.stepper.k, now)
+        return self.pacer
+
+    def next_wakeup(self) -> float | None:
+        """When the next paced step is due (the spin loop wakes then), or None."""
+        return self._due if self.state == 'running' else None
 
     def subscribers(self) -> tuple[int, list[str]]:
         """(matched subscribers of measurement, what the start gate still misses): the named
@@ -323,6 +377,8 @@ class StepperNode:
                     self._due = None
                     self._t_progress = now
                     self._publish_step()
+                    if self.pacer is not None:
+                        self.pacer.published(self.stepper.k, time.monotonic())
                 return
             if now - self._t_progress > self.p['command_timeout']:
                 self._finish(RunState.ABORTED,
@@ -344,8 +400,12 @@ class StepperNode:
                     return
                 self.state = 'running'
                 self._wall0 = self._t_progress = now
-                self.log.info(f'{n_sub} subscribers, {n_pub} command publisher: step 0')
+                self.log.info(f'{n_sub} subscribers, {n_pub} command publisher: step 0 '
+                              f'({now - self._t_created:.2f} s after start)')
+                pacer = self._pacing(now)
                 self._publish_step()
+                if pacer is not None:
+                    pacer.published(0, time.monotonic())
             elif now - self._t_created > self.p['start_timeout']:
                 self._finish(RunState.ABORTED,
                              f'gave up after {self.p["start_timeout"]:g} s: measurement has '

@@ -132,3 +132,49 @@ def test_qos_of_every_lockstep_endpoint_can_be_overridden():
         assert n.sub_cmd.qos_profile.depth == 10
         assert n.pub_status.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
         n.node.destroy_node()
+
+
+def test_a_paced_run_keeps_to_the_factor_and_reports_its_lateness():
+    """real_time_factor 0.5 at dt = 1 ms: step k never goes out before 2k ms after step 0
+    (pacing waits for the due time, and the spin loop wakes at it), and the stepper's
+    end-of-run run_info carries the lateness record of every step."""
+    import time
+
+    sent = {}
+
+    def react(p, topic, labels, data):
+        if topic == 'measurement':
+            sent[int(data[0])] = time.monotonic()
+            p.send('command', encode_cdr(CMD, [data[0], data[1], data[2], 0.0, 0.0, 0]))
+
+    class Steady(IntegratorNode):
+        def build_plant(self, p):
+            return Integrator(fail_at=-1)
+
+    from std_msgs.msg import String
+
+    with ros_context() as ctx:
+        node = Steady(ctx, ['--ros-args', '-p', 't_end:=0.05', '-p', 'real_time_factor:=0.5',
+                            '-p', 'linger:=0.2', '-p', 'run_id:=32'])
+        peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
+                    react=react)
+        infos = []
+        sub = peer.node.create_subscription(String, 'run_info', lambda m: infos.append(m.data),
+                                            10)
+        run(ctx, [node, peer], timeout=60)
+        timing = node.timing()
+        wall0, code = node._wall0, node.exit_code
+        node.node.destroy_node()
+        peer.node.destroy_node()
+        del sub
+    assert code == 0 and sorted(sent) == list(range(50))
+    # never early: step k is heard (after it went out) no sooner than its due time, 2 k ms
+    # after step 0 (one monotonic clock: the peer runs in this process)
+    late = [sent[k] - (wall0 + 2e-3 * k) for k in range(50)]
+    assert min(late) >= 0.0, min(late)
+    pace = timing['pacing']
+    assert pace['steps'] == 50 and pace['period_us'] == 2000.0
+    assert 0 <= pace['misses'] <= 50 and pace['median_us'] >= 0.0
+    assert pace['worst_us'] >= pace['p99_us'] >= pace['median_us']
+    # step 49 is due 98 ms after step 0; the run ends when its command is in
+    assert timing['start_s'] >= 0 and timing['run_s'] >= 49 * 2e-3
