@@ -13,6 +13,7 @@ setup(
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/layouts', glob('layouts/*.xml') + glob('layouts/*.json')),
+        ('share/' + package_name + '/rosbag2', glob('rosbag2/*.yaml')),
         ('share/' + package_name + '/graphs', glob('graphs/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ],

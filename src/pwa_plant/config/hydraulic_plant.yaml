@@ -2,6 +2,7 @@
 /**/hydraulic_plant:
   ros__parameters:
     clock_every: 1
+    clock_first: false
     command_timeout: 5.0
     dt: 0.0005
     environment: hard_stop

@@ -57,6 +57,9 @@ STEPPER_PARAMS = (
     Param('real_time_factor', 0.0, '1', 'pace simulated time to the wall clock at this '
           'factor; 0 = as fast as possible', range=(0.0, 100.0), dynamic=True),
     Param('clock_every', 1, '1', 'publish /clock every n-th step', range=(1, 100000)),
+    Param('clock_first', False, '', 'publish /clock k before measurement k (for `ros2 bag '
+          'record --use-sim-time`, which stamps a message with the last /clock it heard); '
+          'default after, off the lockstep chain (benchmarks/README.md)'),
     Param('linger', 2.0, 's', 'at the end, wait at most this long for the other nodes to '
           'leave', range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
@@ -177,10 +180,16 @@ class StepperNode:
             self._finish(RunState.ABORTED, f'the plant model left its plausible range at '
                                            f'step {k} (t = {s.t:g} s): {exc}')
             return
-        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, y))
+        clock = None
         if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
             sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
-            self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))
+            clock = _CDR_HEADER + _CLOCK.pack(sec, nsec)
+        if clock is not None and self.p['clock_first']:
+            self.pub_clock.publish(clock)
+            clock = None
+        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, y))
+        if clock is not None:
+            self.pub_clock.publish(clock)
 
     def _finish(self, state: RunState, reason: str) -> None:
         from .node import publish_status

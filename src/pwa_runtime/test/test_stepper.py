@@ -178,3 +178,25 @@ def test_a_paced_run_keeps_to_the_factor_and_reports_its_lateness():
     assert pace['worst_us'] >= pace['p99_us'] >= pace['median_us']
     # step 49 is due 98 ms after step 0; the run ends when its command is in
     assert timing['start_s'] >= 0 and timing['run_s'] >= 49 * 2e-3
+
+
+def test_clock_first_publishes_clock_k_before_measurement_k():
+    """``clock_first`` (for ``ros2 bag record --use-sim-time``): /clock k goes out before
+    measurement k; by default after it, off the lockstep chain."""
+    order = []
+
+    class Spy:
+        def __init__(self, name):
+            self.name = name
+
+        def publish(self, raw):
+            order.append(self.name)
+
+    with ros_context() as ctx:
+        for first, want in ((False, ['measurement', 'clock']), (True, ['clock', 'measurement'])):
+            n = IntegratorNode(ctx, ['--ros-args', '-p', f'clock_first:={str(first).lower()}'])
+            n.pub_meas, n.pub_clock = Spy('measurement'), Spy('clock')
+            order.clear()
+            n._publish_step()
+            assert order == want
+            n.node.destroy_node()
