@@ -29,6 +29,7 @@ setup(
             # EXECUTABLES (pwa_plant) -- keep one per line, sorted
             'hydraulic_plant = pwa_plant.node:main',
             'pwa = pwa_plant.pwa.cli:main',
+            'pwa_model_plant = pwa_plant.model_node:main',
         ],
     },
 )
