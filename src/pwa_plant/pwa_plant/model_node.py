@@ -2,19 +2,25 @@
 
 Topics (relative names; protocol in :mod:`pwa_runtime.topics`):
 
-* ``measurement`` (output) [std_msgs/msg/Float64MultiArray] — ``k``, ``t``, then the model's
-  outputs (its states if it declares none), named and with the units of the model file
+* ``measurement`` (output) [std_msgs/msg/Float64MultiArray] — ``k``, ``t``, ``run``, then the
+  model's outputs (its states if it declares none), named and with the units of the model
+  file; the ranges are the states' domain when the outputs are the states without noise
+  (else finite only). The layout goes out in ``run_info`` (``topics``), where the generic
+  controller reads it
 * ``/clock`` (output) [rosgraph_msgs/msg/Clock] — simulated time of each step
 * ``run_status`` (output) — end-of-run signal (DONE / ABORTED)
 * ``run_info`` (output) [std_msgs/msg/String] — this node's parameters, once
-* ``command`` (input) — ``k``, ``t``, ``u``: ``u`` is held on the model input ``input`` for
-  one step (a model with several inputs holds the others at ``held``)
+* ``command`` (input) — :func:`pwa_runtime.topics.command_topic` (``k, t, run, u, u_c,
+  status``) with ``u`` ranging over the domain of the driven input: ``u`` is held on the
+  model input ``input`` for one step (a model with several inputs holds the others at
+  ``held``); a ``u`` outside the input's domain is rejected and counted
 
 Parameters: :data:`PARAMS`. The plant is :class:`pwa_plant.model_plant.ModelPlant` (exact
 per-cell steps of :class:`pwa_plant.pwa.PWAStepper`); the protocol
 :class:`pwa_runtime.stepper.StepperNode`. A step that leaves the model's domain (or slides,
 or chatters) aborts the run with the stepper's outcome and message; the plant never runs on
-outside its model. With the generic controller: ``law: state_feedback``,
+outside its model (:class:`~pwa_plant.model_plant.PlantStopped`, a model error the stepper
+turns into ABORTED). With the generic controller: ``law: state_feedback``,
 ``with_setpoint: false``, ``state_fields``/``output_field`` the model's output names.
 """
 
@@ -24,14 +30,14 @@ import sys
 from collections.abc import Sequence
 from typing import Any
 
+import numpy as np
+
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.stepper import STEPPER_PARAMS, StepperNode
-from pwa_runtime.topics import RunState, lockstep_topic
+from pwa_runtime.topics import UNBOUNDED, command_topic, lockstep_topic
 
-__all__ = ['PARAMS', 'ModelPlantNode', 'build_plant', 'main', 'measurement_spec']
-
-#: Fields of the command topic the plant uses (pwa_plant does not import pwa_controller).
-COMMAND_FIELDS_READ = ('k', 't', 'u')
+__all__ = ['PARAMS', 'ModelPlantNode', 'build_plant', 'command_spec', 'main',
+           'measurement_spec']
 
 PARAMS = ParamTable('pwa_model_plant', (
     Param('model_file', '', '', 'PWA model file (YAML, pwa_plant.pwa.modelfile; `pwa cut` '
@@ -53,12 +59,38 @@ PARAMS = ParamTable('pwa_model_plant', (
 ))
 
 
+def _outputs_are_states(plant) -> bool:
+    sys_ = plant.model.system
+    eye = np.eye(sys_.n_x)
+    return all(c.C.shape == eye.shape and np.array_equal(c.C, eye) and not c.g.any()
+               for c in sys_.cells)
+
+
 def measurement_spec(plant) -> Any:
-    """The measurement :class:`~pwa_runtime.topics.TopicSpec` of a :class:`ModelPlant`."""
+    """The measurement :class:`~pwa_runtime.topics.TopicSpec` of a :class:`ModelPlant`:
+    the model's output names and units; ranges from the states' domain when the outputs are
+    the states and there is no noise (the stepper stops at the domain's edge), else finite
+    only."""
     m = plant.model
+    dom = m.system.domain
+    if dom is not None and not plant.noise.any() and _outputs_are_states(plant):
+        ranges = [(float(lo), float(hi)) for lo, hi in dom[:m.system.n_x]]
+    else:
+        ranges = [UNBOUNDED] * len(plant.output_names)
     return lockstep_topic('measurement', plant.output_names, plant.output_units,
                           f'Outputs of the PWA model {m.name!r} of step k '
-                          f'({m.description or "model file"}).')
+                          f'({m.description or "model file"}).', ranges=ranges)
+
+
+def command_spec(plant) -> Any:
+    """The command layout the node reads: ``u`` over the domain of the driven input."""
+    m = plant.model
+    var = m.inputs[plant.j]
+    dom = m.system.domain
+    u_range = UNBOUNDED if dom is None else tuple(float(v) for v in dom[m.system.n_x + plant.j])
+    return command_topic(u_range, var.unit or '1',
+                         f'Command of step k: u drives input {var.name!r} of the PWA model '
+                         f'{m.name!r}.')
 
 
 def build_plant(p: dict) -> Any:
@@ -79,7 +111,6 @@ class ModelPlantNode(StepperNode):
     """A PWA model file as the stepper participant (see :func:`pwa_runtime.node.spin`)."""
 
     PARAMS_TABLE = PARAMS
-    COMMAND_FIELDS = COMMAND_FIELDS_READ
 
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'pwa_model_plant') -> None:
@@ -87,8 +118,9 @@ class ModelPlantNode(StepperNode):
 
     def build_plant(self, p: dict) -> Any:
         plant = build_plant(p)
-        # the measurement's fields are the model's names: known only once it is loaded
+        # the layouts hold the model's names and domain: known only once it is loaded
         self.MEASUREMENT_SPEC = measurement_spec(plant)
+        self.COMMAND_SPEC = command_spec(plant)
         return plant
 
     def describe(self, steps: int) -> str:
@@ -97,17 +129,6 @@ class ModelPlantNode(StepperNode):
                 f'{self.p["model_file"]}: measurement {list(self.plant.output_names)}, '
                 f'command u -> {self.plant.input}, {steps} steps of {self.dt * 1e3:g} ms; '
                 f'waiting for {self.p["min_subscribers"]} subscribers on measurement')
-
-    def on_command(self, msg: bytes) -> None:
-        """Command of step k; a step that ends the model's run aborts the lockstep run."""
-        from .model_plant import PlantStopped
-
-        try:
-            super().on_command(msg)
-        except (PlantStopped, ValueError) as exc:
-            s = self.stepper
-            self._finish(RunState.ABORTED, f'the PWA model stopped in step {s.k} (t = '
-                                           f'{s.t:g} s): {exc}')
 
 
 def main(args: Sequence[str] | None = None) -> int:

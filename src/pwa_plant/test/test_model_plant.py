@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pwa_plant.model_node import PARAMS, build_plant, measurement_spec
+from pwa_plant.model_node import PARAMS, build_plant, command_spec, measurement_spec
 from pwa_plant.model_plant import ModelPlant, PlantStopped
 from pwa_plant.pwa import load_model, simulate_pwa
 
@@ -96,8 +96,13 @@ def test_several_inputs_outputs_and_noise(tmp_path):
     noisy = ModelPlant(m, input='F', noise=[0.0, 0.5], seed=3)
     ys = np.array([noisy.measure() for _ in range(4000)])
     assert np.all(ys[:, 0] == 0.0) and abs(ys[:, 1].std() - 0.5) < 0.03
-    assert measurement_spec(plant).fields == ('k', 't', 'pos', 'vv')
-    assert measurement_spec(plant).units == ('1', 's', 'm', 'm/s')
+    spec = measurement_spec(plant)
+    assert spec.fields == ('k', 't', 'run', 'pos', 'vv')
+    assert spec.units == ('1', 's', '1', 'm', 'm/s')
+    assert spec.ranges[3:] == ((-np.inf, np.inf),) * 2          # outputs are not the states
+    cmd = command_spec(plant)
+    assert cmd.fields == ('k', 't', 'run', 'u', 'u_c', 'status') and cmd.units[3] == 'N'
+    assert cmd.ranges[3] == (-5.0, 5.0)                          # the domain of input d
 
 
 def test_bad_settings_name_what_is_wrong(cart_file, tmp_path):
@@ -129,15 +134,16 @@ def test_node_runs_the_model_file_and_aborts_when_it_leaves_the_domain(cart_file
     every step equal to the in-process stepping; a push out of the domain aborts the run."""
     from pwa_plant.model_node import ModelPlantNode
     from pwa_runtime.graph_testing import Peer, ros_context, run
-    from pwa_runtime.topics import RunState, encode_cdr, lockstep_topic
+    from pwa_runtime.topics import RunState, command_topic, encode_cdr
 
-    command = lockstep_topic('command', ('u',), ('N',), 'test command')
+    command = command_topic((-3.0, 3.0), 'N')
 
     def answer(force):
         def react(peer, topic, labels, data):
             if topic == 'measurement':
                 k = int(data[0])
-                peer.send('command', encode_cdr(command, [k, data[1], force(k)]))
+                peer.send('command', encode_cdr(command, [k, data[1], data[2], force(k),
+                                                          force(k), 0.0]))
         return react
 
     def drive(force, t_end):
@@ -157,18 +163,18 @@ def test_node_runs_the_model_file_and_aborts_when_it_leaves_the_domain(cart_file
     force = lambda k: 2.0 * np.sin(0.1 * k)     # noqa: E731
     labels, heard, code = drive(force, 1.0)
     assert code == 0
-    assert labels['measurement'] == ('k', 't', 'x', 'v')
+    assert labels['measurement'] == ('k', 't', 'run', 'x', 'v')
     meas = np.array(heard['measurement'])
-    assert meas.shape == (100, 4)
+    assert meas.shape == (100, 5)
     plant = ModelPlant(load_model(cart_file), x0=[0.5, 0.0])
     for k in range(100):
-        np.testing.assert_allclose(meas[k, 2:], plant.measure(), rtol=0, atol=1e-12)
+        np.testing.assert_allclose(meas[k, 3:], plant.measure(), rtol=0, atol=1e-12)
         plant.step(force(k), 0.01)
-    assert heard['run_status'][-1][2] == RunState.DONE
+    assert heard['run_status'][-1][3] == RunState.DONE
 
     labels, heard, code = drive(lambda k: 3.0, 5.0)    # pushed into the wall at x = 1 m
     assert code == 1
     status = heard['run_status'][-1]
-    assert status[2] == RunState.ABORTED
+    assert status[3] == RunState.ABORTED
     n = len(heard['measurement'])
-    assert 10 < n < 500 and status[3] == n - 1          # the step that left is not taken
+    assert 10 < n < 500 and status[4] == n - 1          # the step that left is not taken
