@@ -43,6 +43,7 @@ TABLES = {
     'supervisor': ('mode_switch', 'mode_switch.node'),
     'recorder': ('pwa_bringup', 'pwa_bringup.recorder'),
     'diode_rig': ('diode_circuit', 'diode_circuit.node'),
+    'pwa_model_plant': ('pwa_plant', 'pwa_plant.model_node'),
 }
 
 #: Nodes whose default parameter file this module writes (the diode rig ships its own files).

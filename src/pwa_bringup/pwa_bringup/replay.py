@@ -122,6 +122,10 @@ def replay_bag(bag: str | Path, process: bool = False, timeout: float = 10.0,
     meas, cmd = arrays[tm], arrays[tc]
     setp = arrays[ts] if (ts is not None and info.get('with_setpoint', True)) else None
     params = dict(info)
+    if info.get('law') == 'state_feedback' and not info.get('measurement_fields'):
+        # the controller learns the layout from the stepper's run_info, which a replay does
+        # not send: give it the recorded one (its fields after the header k, t, run)
+        params['measurement_fields'] = [f for f in meas.fields if f not in ('k', 't', 'run')]
     with tempfile.TemporaryDirectory() as tmp:
         pfile = Path(tmp) / 'controller.yaml'
         pfile.write_text(yaml.safe_dump({'controller': {'ros__parameters': params}}))

@@ -1,0 +1,28 @@
+# The tutorial's system as a graph file (format of pwa_bringup.graph; docs/tutorial.md):
+# the pendulum model file run by the generic plant node, the generic state-feedback
+# controller (no supervisor) and the recorder. Run from the repository root:
+#   scenario --graph examples/pendulum/graph.yaml --params-file out/tutorial/gains.yaml \
+#            --bag out/tutorial/bag
+# model_file is taken from the working directory of `scenario` (the nodes inherit it);
+# the gains, the reference and dt come from the --params-file design.py writes.
+format: 1
+name: pendulum
+description: pendulum with friction and a saturated torque, held at an angle by PI state feedback
+source: examples/pendulum (pendulum.py, the model; design.py, the gains)
+stepper: plant
+recorder: recorder
+expect: [measurement, command]
+nodes:
+  - name: recorder
+    package: pwa_bringup
+    executable: recorder
+    parameters: {topics: [measurement, command, run_status, run_info, /clock]}
+  - name: controller
+    package: pwa_controller
+    executable: controller
+    parameters: {law: state_feedback, with_setpoint: false, state_fields: [theta, omega],
+                 output_field: theta, u_min: -4.0, u_max: 4.0}
+  - name: plant
+    package: pwa_plant
+    executable: pwa_model_plant
+    parameters: {model_file: out/tutorial/pendulum.yaml, x0: [0.0, 0.0]}
