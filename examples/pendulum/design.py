@@ -1,97 +1,64 @@
-"""Pole placement with integral action for the tutorial pendulum, from its model file.
+"""Design a saturated PI-state-feedback loop for the pendulum and write it as a model file.
 
-    python examples/pendulum/design.py MODEL.yaml -o GAINS.yaml [--reference 0.3]
-        [--poles -4 -5 -6] [--dt 0.005] [--t-end 5]
+    python examples/pendulum/design.py MODEL.yaml -o LOOP.yaml [--poles P P P] [--r R]
 
-1. Takes the affine dynamics ``(A, B)`` of the model's cell at the design point: the
-   reference angle, moving at ``omega = 1 rad/s`` (outside the steep Coulomb cells at
-   ``omega = 0``, whose large secant slope is friction, not damping the loop may count on)
-   and the torque in the linear part of the saturation. The Coulomb torque and the rest of
-   the gravity curve are left to the integrator.
-2. Places the closed-loop poles of ``[x; e]``, ``e_dot = theta - r``, with
-   :func:`pwa_controller.design.placement.place_integral` (the project's generic design:
-   ``u = -K x - Ki e``, the law of the ``controller`` node's ``state_feedback``).
-3. Predicts the sampled loop exactly on the PWA model (:func:`pwa_plant.pwa.simulate_pwa`
-   with the controller's law as feedback, ``dt`` zero-order hold) and prints the final error,
-   the overshoot and the largest torque.
-4. Writes a ROS parameter file for ``scenario --graph examples/pendulum/graph.yaml
-   --params-file GAINS.yaml``: the gains, the reference and ``dt`` of the ``controller`` and
-   ``dt``/``t_end`` of the ``plant``.
-
-No ROS here: numpy, python-control (through place_integral) and the PWA core.
+Reads the cut pendulum (``pwa cut``), keeps the cells that meet the operating box
+``|theta| <= 1 rad``, ``|omega| <= 4 rad/s``, linearises hanging down where the Coulomb
+friction is flat (the model's cell at theta = 0+, omega = 1 rad/s), places the poles of
+the loop with integral action (``pwa_controller.design.placement.place_integral``:
+``e_dot = theta - r``, ``tau = -K x - Ki e``), closes it through the torque saturation of the motor
+(``close_saturated_loop``: each plant cell split into low / linear / high) and writes the
+closed loop, states ``theta, omega, e``, as a model file for ``pwa check`` and ``pwa verify``.
 """
-
-from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
-import yaml
 
-from pwa_controller.controller import IntegralStateFeedback
-from pwa_controller.design.placement import place_integral
-from pwa_plant.pwa import load_model, simulate_pwa
+from pwa_controller.design.placement import close_saturated_loop, place_integral
+from pwa_plant.pwa import PWASystem
+from pwa_plant.pwa.modelfile import PWAModel, Variable, load_model, save_model
 
-U_LIMITS = (-4.0, 4.0)   # N m: the controller clips to the model's input domain of tau; the
-#                          motor's own saturation at +-2 N m is in the model
-
-
-def design(model_file, reference: float, poles, dt: float, t_end: float):
-    """``(K, Ki, result of simulate_pwa, cell name)`` of the design at ``reference``."""
-    model = load_model(model_file)
-    sys_ = model.system
-    x_op, u_op = [reference, 1.0], [1.0]
-    q = sys_.containing(x_op, u_op)
-    if not q:
-        raise SystemExit(f'design: no cell of {model_file} holds theta = {reference}, '
-                         'omega = 1 (outside the domain?)')
-    cell = sys_.cells[q[0]]
-    d = place_integral(cell.A, cell.B, [[1.0, 0.0]], poles,
-                       state_names=[v.name for v in model.states], output_names=['theta'])
-    K, ki = d.K.ravel(), float(d.Ki[0, 0])
-    law = IntegralStateFeedback(K, ki)
-
-    def feedback(_t, x):
-        return np.clip(law.step(x, x[0], reference, dt), *U_LIMITS).reshape(1)
-
-    res = simulate_pwa(sys_, [0.0, 0.0], feedback, dt=dt, t_end=t_end)
-    return K, ki, res, cell.name, d.poles
+BOX = {'theta': (-1.0, 1.0), 'omega': (-4.0, 4.0)}   # rad, rad/s: the operating box
+E_RANGE = (-2.0, 2.0)                                # rad s: range of the integral state
+T_MAX = 2.0                                          # N m: the motor's saturation (pendulum.py)
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog='design.py', description=__doc__.split('\n\n')[0])
-    ap.add_argument('model', type=Path, help='the model file (pwa cut writes it)')
-    ap.add_argument('-o', '--output', type=Path, required=True,
-                    help='ROS parameter file to write (for scenario --params-file)')
-    ap.add_argument('--reference', type=float, default=0.3, help='angle to hold [rad]')
-    ap.add_argument('--poles', type=float, nargs='+', default=[-4.0, -5.0, -6.0],
-                    help='closed-loop poles of [theta, omega, e] [1/s]')
-    ap.add_argument('--dt', type=float, default=0.005, help='sampling period [s]')
-    ap.add_argument('--t-end', type=float, default=5.0, help='run length [s]')
-    a = ap.parse_args(argv)
-    K, ki, res, cell, poles = design(a.model, a.reference, a.poles, a.dt, a.t_end)
-    th = res.x[:, 0]
-    print(f'design cell {cell!r}: K = [{K[0]:.6g}, {K[1]:.6g}], Ki = {ki:.6g}, poles '
-          + ', '.join(f'{p.real:.4g}' for p in poles))
-    print(f'predicted on the PWA model ({res.outcome}): final error theta - r = '
-          f'{th[-1] - a.reference:.3g} rad, overshoot '
-          f'{100 * (th.max() - a.reference) / a.reference:.3g} %, '
-          f'largest torque {np.abs(res.u).max():.3g} N m')
-    if res.outcome != 'ok':
-        print(f'the predicted run does not stay in the model: {res.message}', file=sys.stderr)
-        return 1
-    doc = {
-        '/**/controller': {'ros__parameters': {
-            'gains': [float(v) for v in K], 'ki': ki, 'reference': float(a.reference),
-            'dt': float(a.dt)}},
-        '/**/plant': {'ros__parameters': {'dt': float(a.dt), 't_end': float(a.t_end)}},
-    }
-    a.output.parent.mkdir(parents=True, exist_ok=True)
-    a.output.write_text(f'# written by examples/pendulum/design.py from {a.model}\n'
-                        + yaml.safe_dump(doc, default_flow_style=None, sort_keys=False))
-    print(f'wrote {a.output}')
+    ap = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    ap.add_argument('model')
+    ap.add_argument('-o', '--output', required=True)
+    ap.add_argument('--poles', type=float, nargs=3, default=[-4.0, -5.0, -6.0],
+                    help='closed-loop poles [rad/s] (default -4 -5 -6)')
+    ap.add_argument('--r', type=float, default=0.0, help='reference angle [rad] (0)')
+    args = ap.parse_args(argv)
+    m = load_model(args.model)
+    s = m.system
+    lo, hi = s.boxes()
+    box = np.array([BOX[v.name] for v in m.states])
+    keep = [c for c, a, b in zip(s.cells, lo, hi)
+            if np.all(np.minimum(b[:2], box[:, 1]) - np.maximum(a[:2], box[:, 0]) > 1e-12)]
+    plant = PWASystem(keep, s.n_x, s.n_u, domain=np.vstack([box, s.domain[2:]]))
+    # linearise where the Coulomb friction is flat (omega = 1 rad/s, theta = 0+): the steep
+    # cell at omega = 0 (the tanh's core, 0.004 rad/s wide) would promise damping that the
+    # pendulum does not have once it moves
+    cell = s.cells[s.find_cell([1e-6, 1.0], [0.0])]
+    d = place_integral(cell.A, cell.B, [[1.0, 0.0]], args.poles,
+                       state_names=['theta', 'omega'], output_names=['theta'])
+    loop = close_saturated_loop(plant, d.gain()[0], T_MAX, r=[args.r], C=[[1.0, 0.0]],
+                                e_domain=[E_RANGE])
+    gains = ', '.join(f'{g:.6g}' for g in d.gain()[0])
+    out = PWAModel(f'{m.name} loop', m.states + (Variable('e', 'rad s'),), (),
+                   m.outputs, loop,
+                   description=f'{m.name} under tau = sat(-[K, Ki] [theta, omega, e]), '
+                               f'[K, Ki] = [{gains}], r = {args.r} rad',
+                   sources={'gains': f'place_integral at cell {cell.name!r}, poles '
+                                     f'{args.poles} rad/s', **m.sources})
+    save_model(out, args.output)
+    print(f'linearised in cell {cell.name!r}; [K, Ki] = [{gains}]; achieved poles '
+          + ', '.join(f'{complex(p):.4g}' for p in d.poles))
+    print(f'closed loop: {len(loop.cells)} cells; wrote {args.output}')
     return 0
 
 
