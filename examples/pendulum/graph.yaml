@@ -2,9 +2,10 @@
 # the pendulum model file run by the generic plant node, the generic state-feedback
 # controller (no supervisor) and the recorder. Run from the repository root:
 #   scenario --graph examples/pendulum/graph.yaml --params-file out/tutorial/gains.yaml \
-#            --bag out/tutorial/bag
+#            --bag out/tutorial/bag   (docs/tutorial.md, section 7)
 # model_file is taken from the working directory of `scenario` (the nodes inherit it);
-# the gains, the reference and dt come from the --params-file design.py writes.
+# the gains, the reference, the torque limits and dt come from the --params-file that
+# examples/pendulum/design.py --params writes (the graph does not run without it).
 format: 1
 name: pendulum
 description: pendulum with friction and a saturated torque, held at an angle by PI state feedback
@@ -21,7 +22,7 @@ nodes:
     package: pwa_controller
     executable: controller
     parameters: {law: state_feedback, with_setpoint: false, state_fields: [theta, omega],
-                 output_field: theta, u_min: -4.0, u_max: 4.0}
+                 output_field: theta}
   - name: plant
     package: pwa_plant
     executable: pwa_model_plant
