@@ -3,7 +3,7 @@
   ros__parameters:
     bag: bag
     batch_period: 0.01
-    done_grace: 2.0
+    done_grace: 5.0
     expect: [measurement, setpoint, command]
     first_input_timeout: 120.0
     flush_period: 0.25

@@ -39,10 +39,13 @@ from collections.abc import Sequence
 from typing import Any
 
 from pwa_runtime.completion import Completion, StepTally, completion, valid_run_id
+from pwa_runtime.lockstep import Silence
+from pwa_runtime.node import LISTENER_PARAMS
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     CLOCK_TOPIC,
     FLOAT64_MULTI_ARRAY,
+    MAX_RUN_ID,
     QOS_DEPTH,
     RUN_INFO_TOPIC,
     RUN_STATUS,
@@ -61,8 +64,6 @@ LOCKSTEP_TOPICS = ('measurement', 'setpoint', 'command')
 DEFAULT_TOPICS = (*LOCKSTEP_TOPICS, RUN_STATUS.name, RUN_INFO_TOPIC, CLOCK_TOPIC)
 CLOCK = 'rosgraph_msgs/msg/Clock'
 INT64_MAX = 2**63 - 1
-#: rule 2 of pwa_runtime.topics: run ids are integers in [1, 2**53 - 1]
-MAX_RUN_ID = 2**53 - 1
 
 PARAMS = ParamTable('recorder', (
     Param('bag', 'bag', '', 'bag directory to create (must not exist)'),
@@ -71,17 +72,13 @@ PARAMS = ParamTable('recorder', (
           '/clock: rosgraph_msgs/Clock and run_info: std_msgs/String)'),
     Param('expect', list(LOCKSTEP_TOPICS), '', 'lockstep topics that must hold every step '
           '0 .. N-1 of the run once (N: the stepper run_info steps)'),
-    Param('run_id', 0, '1', 'run to record; 0: bind to the run of the first measurement or '
-          'run_status (pwa_runtime.topics rule 2)', range=(0, MAX_RUN_ID)),
-    Param('input_timeout', 10.0, 's', 'wall-clock time without any input, once the run has '
-          'started, after which the recorder closes the bag (complete: false) and exits 1',
-          range=(0.01, 3600.0)),
-    Param('first_input_timeout', 120.0, 's', 'wall-clock wait for the first input (longer '
-          "than the stepper's start_timeout)", range=(0.1, 3600.0)),
+    *LISTENER_PARAMS,       # run_id, input_timeout, first_input_timeout
     Param('flush_period', 0.25, 's', 'make written messages durable this often (wall clock)',
           range=(0.0, 60.0)),
-    Param('done_grace', 2.0, 's', 'after the end-of-run signal, wait this long at most for '
-          'the last messages', range=(0.0, 60.0)),
+    Param('done_grace', 5.0, 's', 'after the end-of-run signal, wait this long at most for '
+          'the last messages (the recorder leaves as soon as every expected step is in; a '
+          'full reader queue, QOS_DEPTH = 5000 samples, is 2.5 s of a 2 kHz run)',
+          range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     Param('batch_period', 0.01, 's', 'wake at most this often and take every queued message '
@@ -205,14 +202,13 @@ class RecordBook:
             if self.run and run != self.run:
                 self.foreign += 1
                 return None
-        row = dict(zip(labels, vals))
-        if base == RUN_STATUS.name:
-            if not self._status_ok(row):
-                self.invalid_status += 1
-                return None
+        row = dict(zip(labels, vals)) if base == RUN_STATUS.name else None
+        if row is not None and not self._status_ok(row):
+            self.invalid_status += 1
+            return None
         if not self.run and run is not None and base in self._BINDING:
             self._bind(int(run))
-        if base == RUN_STATUS.name:
+        if row is not None:
             self.statuses.append(row)
             if row['state'] != 0 and self.final is None:
                 self.final = row
@@ -336,8 +332,8 @@ class RecorderNode:
         self._expect = [self.node.resolve_topic_name(t) for t in p['expect']]
         self.book = RecordBook(self._expect, p['run_id'])
         self._t_done = 0.0
-        self._t_start = time.monotonic()
-        self._t_input: float | None = None
+        # the stepper's silence (its measurement, run_status, /clock; pwa_runtime.lockstep)
+        self.silence = Silence(p['first_input_timeout'], p['input_timeout'], time.monotonic())
         self.errors = 0
         self.stop_reason = ''
         self.finished = False
@@ -404,7 +400,7 @@ class RecorderNode:
             if self.writer.closed:
                 return
             if from_stepper:
-                self._t_input = time.monotonic()
+                self.silence.heard(time.monotonic())
             try:
                 handle(raw)
             except Exception as exc:  # noqa: BLE001 - a callback must never kill the bag
@@ -430,13 +426,9 @@ class RecorderNode:
                              or now - self._t_done > self.p['done_grace']):
             self._finish('end of run', 0)
             return
-        if self._t_input is None:
-            if now - self._t_start > self.p['first_input_timeout']:
-                self._finish(f'no input within {self.p["first_input_timeout"]:g} s of start '
-                             '(first_input_timeout): is the stepper running?', 1)
-        elif not self._t_done and now - self._t_input > self.p['input_timeout']:
-            self._finish(f'no input for {self.p["input_timeout"]:g} s (input_timeout): the '
-                         'stepper is gone', 1)
+        why = None if self._t_done else self.silence.expired(now)
+        if why is not None:
+            self._finish(why, 1)
 
     def _finish(self, why: str, code: int) -> None:
         self.stop_reason = why

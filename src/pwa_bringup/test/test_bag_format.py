@@ -20,10 +20,10 @@ from pwa_bringup.bagio import (
     run_dir,
     typestore,
 )
-from pwa_runtime.topics import RUN_INFO_TOPIC, encode_cdr, lockstep_topic
+from pwa_runtime.topics import RUN_INFO_TOPIC, TopicSpec, encode_cdr
 
-MEAS = lockstep_topic('measurement', ('x', 'f_l'), ('m', 'N'), 'test')
-CMD = lockstep_topic('command', ('u',), ('1',), 'test')
+MEAS = TopicSpec('measurement', ('k', 't', 'run', 'x', 'f_l'), ('1', 's', '1', 'm', 'N'), '')
+CMD = TopicSpec('command', ('k', 't', 'run', 'u'), ('1', 's', '1', '1'), '')
 F64 = 'std_msgs/msg/Float64MultiArray'
 STRING = 'std_msgs/msg/String'
 N = 300
@@ -40,8 +40,8 @@ def _bag(path, storage='mcap', flush_first=True):
         typestore().types[STRING](data='{"node": "x", "parameters": {}}'), STRING))
     for k in range(N):
         ns = k * 500_000
-        w.write('/measurement', ns, encode_cdr(MEAS, [k, k * 5e-4, 1e-3 * k, 2.0 * k]))
-        w.write('/command', ns, encode_cdr(CMD, [k, k * 5e-4, -0.5]))
+        w.write('/measurement', ns, encode_cdr(MEAS, [k, k * 5e-4, 1, 1e-3 * k, 2.0 * k]))
+        w.write('/command', ns, encode_cdr(CMD, [k, k * 5e-4, 1, -0.5]))
         if k % 100 == 99:
             w.flush()
     w.set_custom_data('pwa.complete', 'false')
@@ -129,7 +129,7 @@ def test_independent_readers_agree_on_the_summary(mcap_bag):
             assert channel.message_encoding == 'cdr'
             assert msg.layout.dim[0].label == MEAS.label
             ks.append(msg.data[0])
-            xs.append(msg.data[3])
+            xs.append(msg.data[4])
             assert message.log_time == int(msg.data[0]) * 500_000
     np.testing.assert_array_equal(ks, np.arange(N))
     np.testing.assert_array_equal(xs, read_arrays(mcap_bag)['/measurement']['f_l'])
@@ -155,8 +155,8 @@ def test_timestamps_outside_int64_are_refused(tmp_path, ns):
     w = BagWriter(tmp_path / 'bag')
     w.add_topic('/measurement', F64)
     with pytest.raises(ValueError, match='outside int64'):
-        w.write('/measurement', ns, encode_cdr(MEAS, [0, 0, 0, 0]))
-    w.write('/measurement', INT64_MAX, encode_cdr(MEAS, [0, 0, 0, 0]))
+        w.write('/measurement', ns, encode_cdr(MEAS, [0, 0, 1, 0, 0]))
+    w.write('/measurement', INT64_MAX, encode_cdr(MEAS, [0, 0, 1, 0, 0]))
     w.close()
     assert read_arrays(tmp_path / 'bag')['/measurement'].stamps_ns[0] == INT64_MAX
 
