@@ -28,7 +28,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_runtime.node import LISTENER_PARAMS
+from pwa_runtime.node import LISTENER_PARAMS, lockstep_publisher, lockstep_subscription
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     RUN_STATUS,
@@ -37,11 +37,10 @@ from pwa_runtime.topics import (
     decode_cdr,
     encode_cdr,
     lockstep_header,
-    lockstep_qos,
     status_of,
 )
 
-from .topics import SETPOINT
+from .topics import REF_F_RANGE, REF_X_RANGE, SETPOINT
 
 __all__ = ['PARAMS', 'SupervisorNode', 'main', 'relay_spec_from_params']
 
@@ -104,12 +103,11 @@ class SupervisorNode:
         self.gate = StepGate()
         self.binding = RunBinding(p['run_id'])
         self.silence = Silence(p['first_input_timeout'], p['input_timeout'], time.monotonic())
-        qos = lockstep_qos()
-        self.pub_sp = self.node.create_publisher(Float64MultiArray, SETPOINT.name, qos)
-        self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
-                                                      self.on_measurement, qos, raw=True)
-        self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
-                                                        self.on_status, qos, raw=True)
+        self.pub_sp = lockstep_publisher(self.node, Float64MultiArray, SETPOINT.name)
+        self.sub_meas = lockstep_subscription(self.node, Float64MultiArray, 'measurement',
+                                              self.on_measurement)
+        self.sub_status = lockstep_subscription(self.node, Float64MultiArray, RUN_STATUS.name,
+                                                self.on_status)
         self.fast = [(self.sub_meas, self.on_measurement), (self.sub_status, self.on_status)]
         self._info = publish_run_info(self.node, dict(p, relay_spec=dataclasses.asdict(relay)),
                                       p['run_id'], (SETPOINT,))
@@ -158,6 +156,10 @@ class SupervisorNode:
                 mode, ref = self.sup.update(t, data[3:].tolist())
                 out[3:] = (float(mode), ref, self.sup.ref_position, self.sup.ref_force)
                 SETPOINT.check_values(out)
+                lo, hi = REF_X_RANGE if mode == -1 else REF_F_RANGE
+                if not lo <= ref <= hi:
+                    raise ValueError(f'reference {ref!r} of mode {mode} is outside '
+                                     f'[{lo:g}, {hi:g}]')
                 self._last = tuple(out[3:])
             except (ValueError, TopicError) as exc:
                 self.faults('invalid', f'setpoint of step {k} not published: {exc} (the '

@@ -44,7 +44,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from pwa_runtime.node import LISTENER_PARAMS
+from pwa_runtime.node import LISTENER_PARAMS, lockstep_publisher, lockstep_subscription
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
     RUN_STATUS,
@@ -60,7 +60,15 @@ from pwa_runtime.topics import (
     status_of,
 )
 
-from .topics import COMMAND, SETPOINT, STATUS_FAULT, STATUS_OK, STATUS_WATCHDOG
+from .topics import (
+    COMMAND,
+    REF_F_RANGE,
+    REF_X_RANGE,
+    SETPOINT,
+    STATUS_FAULT,
+    STATUS_OK,
+    STATUS_WATCHDOG,
+)
 
 __all__ = ['PARAMS', 'ControllerNode', 'build_hybrid', 'check_hybrid_u_max', 'main']
 
@@ -241,26 +249,24 @@ class ControllerNode:
         self.join = StepJoin(with_setpoint=p['with_setpoint'], lag=p['supervisor_lag'])
         self._i_mode = SETPOINT.index('mode')
         self._i_ref = SETPOINT.index('ref')
-        qos = lockstep_qos()
         # the command publisher appears only once the setpoint link is matched and the
         # measurement layout known: the plant starts when it sees a command publisher, so
         # it never starts before the graph is connected (see tick)
         self.pub_cmd = None
-        self._qos = qos
-        self.sub_meas = self.node.create_subscription(Float64MultiArray, 'measurement',
-                                                      self.on_measurement, qos, raw=True)
+        self.sub_meas = lockstep_subscription(self.node, Float64MultiArray, 'measurement',
+                                              self.on_measurement)
         self.fast = [(self.sub_meas, self.on_measurement)]
         if p['with_setpoint']:
-            self.sub_sp = self.node.create_subscription(Float64MultiArray, 'setpoint',
-                                                        self.on_setpoint, qos, raw=True)
+            self.sub_sp = lockstep_subscription(self.node, Float64MultiArray, 'setpoint',
+                                                self.on_setpoint)
             self.fast.append((self.sub_sp, self.on_setpoint))
-        self.sub_status = self.node.create_subscription(Float64MultiArray, RUN_STATUS.name,
-                                                        self.on_status, qos, raw=True)
+        self.sub_status = lockstep_subscription(self.node, Float64MultiArray, RUN_STATUS.name,
+                                                self.on_status)
         self.fast.append((self.sub_status, self.on_status))
         if self.meas_spec is None:
-            self.sub_info = self.node.create_subscription(String, RUN_INFO_TOPIC,
-                                                          self.on_run_info,
-                                                          lockstep_qos(depth=20))
+            self.sub_info = lockstep_subscription(self.node, String, RUN_INFO_TOPIC,
+                                                  self.on_run_info, raw=False,
+                                                  qos=lockstep_qos(depth=20))
         self._info = publish_run_info(self.node, p, p['run_id'], (COMMAND,))
         self.finished = False
         self.exit_code = 0
@@ -325,7 +331,7 @@ class ControllerNode:
     def _make_publisher(self) -> None:
         from std_msgs.msg import Float64MultiArray
 
-        self.pub_cmd = self.node.create_publisher(Float64MultiArray, COMMAND.name, self._qos)
+        self.pub_cmd = lockstep_publisher(self.node, Float64MultiArray, COMMAND.name)
 
     def _answer(self, k: int, u: float, u_c: float, status: int) -> None:
         if self.pub_cmd is None:
@@ -364,11 +370,17 @@ class ControllerNode:
                 sp = joined.setpoint
                 mode = sp[self._i_mode]
                 if mode != 1.0 and mode != -1.0:
-                    self._fault(joined.k, f'setpoint mode {mode!r} of step {joined.k} is not '
-                                          '-1 or +1: u = 0')
+                    self._fault(joined.k, f'setpoint mode {float(mode)!r} of step {joined.k} '
+                                          'is not -1 or +1: u = 0')
                     return
-                u = self.ctl.step(joined.measurement[3:].tolist(), int(mode),
-                                  float(sp[self._i_ref]), self.dt)
+                ref = float(sp[self._i_ref])
+                lo, hi = REF_X_RANGE if mode == -1.0 else REF_F_RANGE
+                if not lo <= ref <= hi:
+                    what = 'position' if mode == -1.0 else 'force'
+                    self._fault(joined.k, f'setpoint of step {joined.k}: {what} reference '
+                                          f'{ref!r} is outside [{lo:g}, {hi:g}]: u = 0')
+                    return
+                u = self.ctl.step(joined.measurement[3:].tolist(), int(mode), ref, self.dt)
             else:
                 u = self.ctl.step(joined.measurement, joined.setpoint, self.dt)
         except (ControlFault, ValueError) as exc:

@@ -19,7 +19,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
-from .node import RUN_ID_PARAM
+from .node import RUN_ID_PARAM, lockstep_publisher, lockstep_subscription
 from .params import Param, ParamTable
 from .topics import (
     CLOCK_TOPIC,
@@ -32,10 +32,17 @@ from .topics import (
     clock_qos,
     decode_cdr,
     encode_cdr,
-    lockstep_qos,
+    lockstep_header,
 )
 
-__all__ = ['STEPPER_PARAMS', 'StepperNode']
+__all__ = ['MODEL_ERRORS', 'STEPPER_PARAMS', 'StepperNode', 'missing_text']
+
+
+def missing_text(missing: list[str]) -> str:
+    """`` (missing participants: a, b)`` for the start gate's messages, or ''."""
+    named = [m for m in missing if not m.endswith('more subscribers')]
+    return f' (missing participants: {", ".join(named)})' if named else ''
+
 
 _CDR_HEADER = b'\x00\x01\x00\x00'
 _CLOCK = struct.Struct('<iI')
@@ -54,6 +61,9 @@ STEPPER_PARAMS = (
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     RUN_ID_PARAM,
+    Param('participants', [], '', 'node names that must subscribe to measurement before step '
+          '0 (the run\'s named participants, from the graph); empty: any min_subscribers '
+          'subscribers (a ros2 topic echo counts)', kind='str[]'),
     Param('watchdog_limit', 5, '1', "abort the run after this many of the controller's "
           'watchdog answers in a row (its inputs are missing: a node of the graph is gone)',
           range=(1, 1000000)),
@@ -114,13 +124,12 @@ class StepperNode:
                                run=self.run_id)
         self.log = self.node.get_logger()
         self.faults = FaultLog(self.log)
-        qos = lockstep_qos()
-        self.pub_meas = self.node.create_publisher(Float64MultiArray,
-                                                   self.MEASUREMENT_SPEC.name, qos)
-        self.pub_status = self.node.create_publisher(Float64MultiArray, RUN_STATUS.name, qos)
-        self.pub_clock = self.node.create_publisher(Clock, CLOCK_TOPIC, clock_qos())
-        self.sub_cmd = self.node.create_subscription(Float64MultiArray, 'command',
-                                                     self.on_command, qos, raw=True)
+        node = self.node
+        self.pub_meas = lockstep_publisher(node, Float64MultiArray, self.MEASUREMENT_SPEC.name)
+        self.pub_status = lockstep_publisher(node, Float64MultiArray, RUN_STATUS.name)
+        self.pub_clock = lockstep_publisher(node, Clock, CLOCK_TOPIC, clock_qos())
+        self.sub_cmd = lockstep_subscription(node, Float64MultiArray, 'command',
+                                             self.on_command)
         self._iu = self.COMMAND_SPEC.index('u')
         self._istatus = self.COMMAND_SPEC.index('status')
         self._info = publish_run_info(self.node, dict(p, steps=steps), self.run_id,
@@ -139,6 +148,7 @@ class StepperNode:
         self._t_ready: float | None = None
         self._t_graph = 0.0
         self._warned_stepper = False
+        self._foreign_run: int | None = None
         self.log.info(f'run id {self.run_id}' + (' (drawn at start)' if not p['run_id']
                                                   else ''))
         self.log.info(self.describe(steps))
@@ -157,7 +167,14 @@ class StepperNode:
         # its own t, so the order changes no result.
         s = self.stepper
         k = s.k
-        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, s.measurement()))
+        y = s.measurement()
+        try:   # never publish a value the receivers would reject (NaN, outside its range)
+            self.MEASUREMENT_SPEC.check_values(y)
+        except TopicError as exc:
+            self._finish(RunState.ABORTED, f'the plant model left its plausible range at '
+                                           f'step {k} (t = {s.t:g} s): {exc}')
+            return
+        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, y))
         if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
             sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
             self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))
@@ -193,6 +210,13 @@ class StepperNode:
         counted; a plant model failure ends the run ABORTED with the reason.
         """
         if self.state != 'running':
+            if self.state == 'waiting' and self._foreign_run is None:
+                try:   # another run's commands on this domain: another stepper runs
+                    run = lockstep_header(self.COMMAND_SPEC, msg)[1]
+                except TopicError:
+                    return
+                if run != self.run_id:
+                    self._foreign_run = run
             return
         try:
             data = decode_cdr(self.COMMAND_SPEC, msg)
@@ -235,11 +259,27 @@ class StepperNode:
             self._due = None
         self._publish_step()
 
+    def subscribers(self) -> tuple[int, list[str]]:
+        """(matched subscribers of measurement, what the start gate still misses): the named
+        ``participants`` not subscribed yet, or ``['N more subscribers']``."""
+        n_sub = self.pub_meas.get_subscription_count()
+        names = self.p['participants']
+        if names:
+            have = {i.node_name for i in
+                    self.node.get_subscriptions_info_by_topic(self.pub_meas.topic_name)}
+            return n_sub, [n for n in names if n not in have]
+        short = self.p['min_subscribers'] - n_sub
+        return n_sub, [f'{short} more subscribers'] if short > 0 else []
+
     def _graph_fault(self) -> str | None:
         """A reason to refuse the run: a second stepper or a second command publisher."""
         n_meas = self.node.count_publishers(self.pub_meas.topic_name)
         n_cmd = self.node.count_publishers(self.sub_cmd.topic_name)
         dom = os.environ.get('ROS_DOMAIN_ID', '0')
+        if self.state == 'waiting' and self._foreign_run is not None:
+            return (f'commands of run {self._foreign_run} on ROS domain {dom}: another '
+                    'stepper (a second run) is on this domain; refusing to start a second '
+                    'run on it (give each run its own ROS_DOMAIN_ID)')
         if n_cmd > 1:
             return (f'{n_cmd} nodes publish {self.sub_cmd.topic_name} on ROS domain {dom}: a '
                     'second controller (or another run) is on this domain; refusing to '
@@ -290,9 +330,9 @@ class StepperNode:
                              f'{self.p["command_timeout"]:g} s: stopping the run after '
                              f'{self.stepper.k} steps (is the controller running?)')
         elif self.state == 'waiting':
-            n_sub = self.pub_meas.get_subscription_count()
+            n_sub, missing = self.subscribers()
             n_pub = self.sub_cmd.get_publisher_count()
-            ready = n_sub >= self.p['min_subscribers'] and n_pub >= 1
+            ready = not missing and n_pub >= 1
             if ready and self._t_ready is None:
                 self._t_ready = now
             elif not ready:
@@ -309,8 +349,8 @@ class StepperNode:
             elif now - self._t_created > self.p['start_timeout']:
                 self._finish(RunState.ABORTED,
                              f'gave up after {self.p["start_timeout"]:g} s: measurement has '
-                             f'{n_sub} of {self.p["min_subscribers"]} subscribers, command '
-                             f'has {n_pub} of 1 publishers')
+                             f'{n_sub} of {self.p["min_subscribers"]} subscribers'
+                             f'{missing_text(missing)}, command has {n_pub} of 1 publishers')
         elif self.state == 'linger':
             if now >= self._t_end_linger or self.pub_status.get_subscription_count() == 0:
                 self.finished = True
