@@ -9,31 +9,31 @@
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/measurement/data[2]" color="#1f77b4"/>
-       <curve name="/measurement/data[4]" color="#d62728"/>
+       <curve name="/measurement/data[3]" color="#1f77b4"/>
+       <curve name="/measurement/data[5]" color="#d62728"/>
       </plot>
      </DockArea>
      <DockArea name="inductor current: x2 [A]">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/measurement/data[3]" color="#1f77b4"/>
+       <curve name="/measurement/data[4]" color="#1f77b4"/>
       </plot>
      </DockArea>
      <DockArea name="inputs: u [1], u_src [V]">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/command/data[2]" color="#1f77b4"/>
-       <curve name="/measurement/data[5]" color="#d62728"/>
+       <curve name="/command/data[3]" color="#1f77b4"/>
+       <curve name="/measurement/data[6]" color="#d62728"/>
       </plot>
      </DockArea>
      <DockArea name="run: state [1], faults [1]">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/run_status/data[2]" color="#1f77b4"/>
-       <curve name="/run_status/data[4]" color="#d62728"/>
+       <curve name="/run_status/data[3]" color="#1f77b4"/>
+       <curve name="/run_status/data[5]" color="#d62728"/>
       </plot>
      </DockArea>
     </DockSplitter>

@@ -9,43 +9,43 @@
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/measurement/data[2]" color="#1f77b4"/>
-       <curve name="/setpoint/data[4]" color="#d62728"/>
+       <curve name="/measurement/data[3]" color="#1f77b4"/>
+       <curve name="/setpoint/data[5]" color="#d62728"/>
       </plot>
      </DockArea>
      <DockArea name="load force: f_l [N], ref_f [N]">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/measurement/data[7]" color="#1f77b4"/>
-       <curve name="/setpoint/data[5]" color="#d62728"/>
+       <curve name="/measurement/data[8]" color="#1f77b4"/>
+       <curve name="/setpoint/data[6]" color="#d62728"/>
       </plot>
      </DockArea>
      <DockArea name="pressures: p_a [Pa], p_b [Pa], p_l [Pa]">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/measurement/data[4]" color="#1f77b4"/>
-       <curve name="/measurement/data[5]" color="#d62728"/>
-       <curve name="/measurement/data[6]" color="#2ca02c"/>
+       <curve name="/measurement/data[5]" color="#1f77b4"/>
+       <curve name="/measurement/data[6]" color="#d62728"/>
+       <curve name="/measurement/data[7]" color="#2ca02c"/>
       </plot>
      </DockArea>
      <DockArea name="valve: u [1], u_c [1], spool [1]">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/command/data[2]" color="#1f77b4"/>
-       <curve name="/command/data[3]" color="#d62728"/>
-       <curve name="/measurement/data[8]" color="#2ca02c"/>
+       <curve name="/command/data[3]" color="#1f77b4"/>
+       <curve name="/command/data[4]" color="#d62728"/>
+       <curve name="/measurement/data[9]" color="#2ca02c"/>
       </plot>
      </DockArea>
      <DockArea name="mode and status: mode [1], status [1], state [1]">
       <plot mode="TimeSeries" style="Lines" flip_x="false" flip_y="false">
        <range left="0" right="1" top="1" bottom="0"/>
        <limitY/>
-       <curve name="/setpoint/data[2]" color="#1f77b4"/>
-       <curve name="/command/data[4]" color="#d62728"/>
-       <curve name="/run_status/data[2]" color="#2ca02c"/>
+       <curve name="/setpoint/data[3]" color="#1f77b4"/>
+       <curve name="/command/data[5]" color="#d62728"/>
+       <curve name="/run_status/data[3]" color="#2ca02c"/>
       </plot>
      </DockArea>
     </DockSplitter>
