@@ -97,6 +97,11 @@ def test_verify_certifies_and_bad_input_is_one_line(tmp_path, capsys, monkeypatc
     assert main(['simulate', str(q), '--x0', 'y=1', '--t-end', '1']) == 2
     assert capsys.readouterr().err.strip() == \
         "pwa simulate: 'y' is not one of the states ['x', 'v']"
+    # an output directory that does not exist: one line, no traceback
+    assert main(['simulate', str(q), '--x0', 'x=0.5', 'v=0', '--t-end', '0.1',
+                 '--npz', str(tmp_path / 'nowhere' / 'r.npz')]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith('pwa simulate: No such file or directory') and '\n' not in err
     monkeypatch.setitem(sys.modules, 'pwa_controller.design.lmi', None)
     assert main(['verify', str(q)]) == 2
     assert 'pwa verify needs pwa_controller.design.lmi' in capsys.readouterr().err

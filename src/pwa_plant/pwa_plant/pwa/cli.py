@@ -343,6 +343,9 @@ def main(argv: list[str] | None = None) -> int:
     except _Fail as exc:
         print(f'pwa {args.verb}: {exc}', file=sys.stderr)
         return 2
+    except OSError as exc:   # an output directory that does not exist, a file not writable
+        print(f'pwa {args.verb}: {exc.strerror}: {exc.filename}', file=sys.stderr)
+        return 2
 
 
 if __name__ == '__main__':
