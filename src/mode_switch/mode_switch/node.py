@@ -28,6 +28,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from pwa_runtime.batching import RECORD_BATCH_PARAM, RecordBatcher, bag_stamp, wait_acked
 from pwa_runtime.node import LISTENER_PARAMS, lockstep_publisher, lockstep_subscription
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
@@ -60,6 +61,7 @@ PARAMS = ParamTable('supervisor', (
     Param('delay_samples', 40, '1', 'delayed relay: delay in samples', range=(0, 100000),
           source='Fig. 3.4 (value chosen)'),
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='Appendix F: 2 kHz'),
+    RECORD_BATCH_PARAM,
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     *LISTENER_PARAMS,
@@ -104,6 +106,9 @@ class SupervisorNode:
         self.binding = RunBinding(p['run_id'])
         self.silence = Silence(p['first_input_timeout'], p['input_timeout'], time.monotonic())
         self.pub_sp = lockstep_publisher(self.node, Float64MultiArray, SETPOINT.name)
+        # batched recording (pwa_runtime.batching): the setpoints to the recorder
+        self.batcher = (RecordBatcher(self.node, (SETPOINT.name,), p['record_batch'])
+                        if p['record_batch'] else None)
         self.sub_meas = lockstep_subscription(self.node, Float64MultiArray, 'measurement',
                                               self.on_measurement)
         self.sub_status = lockstep_subscription(self.node, Float64MultiArray, RUN_STATUS.name,
@@ -165,7 +170,11 @@ class SupervisorNode:
                 self.faults('invalid', f'setpoint of step {k} not published: {exc} (the '
                                        'last valid one is)')
         out[3:] = self._last
-        self.pub_sp.publish(encode_cdr(SETPOINT, out))
+        raw = encode_cdr(SETPOINT, out)
+        self.pub_sp.publish(raw)
+        if self.batcher is not None:
+            self.batcher.add(0, bag_stamp(t), raw)
+            self.batcher.end_step()
 
     def on_status(self, msg: Any) -> None:
         """End of run (its own stepper's run_status only): leave."""
@@ -188,11 +197,20 @@ class SupervisorNode:
         """Input silence: leave when the stepper is gone."""
         if self.finished:
             return
+        if self.batcher is not None:
+            self.batcher.tick(now)
         reason = self.silence.expired(now)
         if reason:
             self.log.error(reason)
             self.finished = True
             self.exit_code = 1
+
+    def close(self) -> None:
+        """At exit (end of run, silence, a signal): the open record batch goes out, and
+        what the recorder has not acknowledged yet is delivered before the node leaves."""
+        if self.batcher is not None:
+            self.batcher.close()
+        wait_acked(self.pub_sp)
 
 
 def main(args: Sequence[str] | None = None) -> int:

@@ -8,6 +8,7 @@
     first_input_timeout: 120.0
     flush_period: 0.25
     input_timeout: 10.0
+    record_batch: 0
     run_id: 0
     spin: fast
     storage: mcap

@@ -91,7 +91,7 @@ PARTICIPANTS = {
 #: launcher option -> parameter, set on the stepper
 STEPPER_OPTIONS = ('model', 'seed', 't_end', 'real_time_factor', 'clock_every')
 #: launcher option -> parameter, set on every node whose table declares it
-NODE_OPTIONS = ('supervisor_lag', 'storage', 'spin')
+NODE_OPTIONS = ('supervisor_lag', 'storage', 'spin', 'record_batch')
 
 
 def scenario_parameters(name: str, model: str = 'full_order', seed: int | None = None,
@@ -633,6 +633,11 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--spin', default=None, choices=('fast', 'executor'))
     ap.add_argument('--clock-every', type=int, default=None,
                     help='publish /clock every n-th step (1: every step)')
+    ap.add_argument('--record-batch', type=int, default=None, metavar='N',
+                    help='batched recording: the stepper, supervisor and controller hand the '
+                         'recorder their messages of N steps in one record_batch message '
+                         '(0: per message, the default; pwa_runtime.batching); the bag is '
+                         'the same')
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='set one parameter of one node (YAML value); repeatable')
     ap.add_argument('--params-file', action='append', default=[], type=Path,
@@ -683,7 +688,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise GraphError(f'{what} {d} exists and is not empty')
         options = {'model': a.model, 'seed': a.seed, 't_end': a.t_end,
                    'real_time_factor': a.real_time_factor, 'clock_every': a.clock_every,
-                   'supervisor_lag': a.supervisor_lag, 'storage': a.storage, 'spin': a.spin}
+                   'supervisor_lag': a.supervisor_lag, 'storage': a.storage, 'spin': a.spin,
+                   'record_batch': a.record_batch}
         hosts = dict(_parse_host(h) for h in a.host)
         if a.composed and hosts:
             raise GraphError('--composed runs every node in this process: no --host')

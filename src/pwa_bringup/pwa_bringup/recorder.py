@@ -15,7 +15,16 @@ Trust no message (issue 12). The bookkeeping is :class:`RecordBook` (no rclpy):
   is dropped and counted; a ``run_status`` whose state is not 0, 1 or 2 (NaN, 3, -1) or whose
   steps are not an integer is dropped and counted.
 * **Stamps** stay in int64 nanoseconds: a ``t`` that is not finite or beyond 2**63 - 1 ns
-  (t = 1e10 s) is stamped with the last good time and counted.
+  (t = 1e10 s) is stamped with the last good time and counted. ``run_info`` is stamped 0
+  (the start of the run), whenever it arrives.
+* **Order.** Messages are held (:meth:`RecordBook.hold`) until every expected topic has
+  passed their step, then written in the order (stamp, topic rank: measurement, /clock,
+  setpoint, command, run_status, run_info) -- the publication order within a step -- so
+  the bag is the same however the deliveries interleave, per message or batched
+  (``record_batch``: the nodes' :mod:`pwa_runtime.batching`, one ``record_batch``
+  message per node every N steps instead of one delivery per topic per step; the batched
+  topics are then not subscribed). Without any message for 3 s (a node stopped) what is
+  held is written.
 * **End.** A DONE/ABORTED ``run_status`` of the run: the recorder waits up to ``done_grace``
   s until every ``expect`` topic holds every step, then closes the bag and exits 0. Without
   any message from the stepper (measurement, run_status, /clock) for ``input_timeout`` s once
@@ -30,6 +39,7 @@ Trust no message (issue 12). The bookkeeping is :class:`RecordBook` (no rclpy):
 
 from __future__ import annotations
 
+import heapq
 import json
 import math
 import struct
@@ -38,6 +48,8 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from pwa_runtime.batch import decode_batch
+from pwa_runtime.batching import BATCH_DEPTH, BATCH_TOPIC
 from pwa_runtime.completion import Completion, StepTally, completion, valid_run_id
 from pwa_runtime.lockstep import Silence
 from pwa_runtime.node import LISTENER_PARAMS
@@ -81,11 +93,18 @@ PARAMS = ParamTable('recorder', (
           range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
+    Param('record_batch', 0, '1', f'> 0: take the batched topics from the {BATCH_TOPIC} '
+          'batches of their publishers (same value on them: pwa_runtime.batching) instead of '
+          'one subscription per topic; run_status and run_info stay per message',
+          range=(0, 100000)),
     Param('batch_period', 0.01, 's', 'wake at most this often and take every queued message '
           '(0: wake per message); saves ~0.1 ms CPU per step (benchmarks/README.md); the '
           'readers queue QOS_DEPTH = 5000 samples (2.5 s at 2 kHz)', range=(0.0, 1.0)),
 ))
 
+#: wall-clock seconds without any message after which held messages are written (a node
+#: of the graph stopped); above pwa_runtime.batching.MAX_HOLD_S, the longest a batch waits
+_STALL_S = 3.0
 _U32 = struct.Struct('<I')
 _DD = struct.Struct('<dd')
 _II = struct.Struct('<iI')
@@ -156,6 +175,81 @@ class RecordBook:
         self.ready: list[tuple[str, int, bytes]] = []   # (topic, stamp, raw) to write now
         self.unbound_early = 0     # beyond _PENDING_MAX before binding: dropped
         self._heads: dict[str, tuple[bytes, tuple[str, ...], int, int, int]] = {}
+        # messages to write, held in a heap until every expected topic has passed their
+        # stamp: the bag's order is (stamp, topic rank, arrival) whatever the delivery order
+        self._held: list[tuple[int, int, bytes, int, str, bytes]] = []
+        self._seq = 0
+        self._last_ns: dict[str, int] = {}
+        self.batches = 0
+        self.batch_unreadable = 0       # batches that do not decode (dropped whole)
+        self.batch_unknown_topic = 0    # entries of a topic this bag does not record
+
+    # --- the bag's order ---------------------------------------------------------------
+    #: within one stamp (a step), the order the stepper, supervisor and controller publish
+    RANK = {'measurement': 0, 'clock': 1, 'setpoint': 2, 'command': 3, RUN_STATUS.name: 4,
+            RUN_INFO_TOPIC: 5}
+    _HOLD_MAX = 50_000
+
+    def hold(self, topic: str, stamp: int, raw: bytes | memoryview) -> None:
+        """A message to write: held until :meth:`release` hands it out in bag order."""
+        base = topic.rsplit('/', 1)[-1]
+        rank = self.RANK.get(base, len(self.RANK))
+        raw = bytes(raw)
+        self._seq += 1   # the run_info of several nodes: in the order of their text
+        heapq.heappush(self._held, (stamp, rank, raw if base == RUN_INFO_TOPIC else b'',
+                                    self._seq, topic, raw))
+        if topic in self.tallies and stamp > self._last_ns.get(topic, -1):
+            self._last_ns[topic] = stamp
+
+    def release(self) -> list[tuple[str, int, bytes]]:
+        """``(topic, stamp, raw)`` to write now, in bag order: every held message older
+        than the step every expected topic has reached (all of them beyond
+        :data:`_HOLD_MAX` held: a topic stopped)."""
+        held = self._held
+        if len(self._last_ns) < len(self.tallies) and len(held) <= self._HOLD_MAX:
+            return []
+        mark = min(self._last_ns.values()) if self._last_ns else 0
+        out = []
+        while held and (held[0][0] < mark or len(held) > self._HOLD_MAX):
+            stamp, _r, _b, _s, topic, raw = heapq.heappop(held)
+            out.append((topic, stamp, raw))
+        return out
+
+    def release_all(self) -> list[tuple[str, int, bytes]]:
+        """Every held message, in bag order (the end of the run, a stopped topic)."""
+        out = []
+        while self._held:
+            stamp, _r, _b, _s, topic, raw = heapq.heappop(self._held)
+            out.append((topic, stamp, raw))
+        return out
+
+    @property
+    def started(self) -> bool:
+        """Some expected topic has been heard (the lockstep chain runs)."""
+        return bool(self._last_ns)
+
+    @property
+    def held(self) -> int:
+        """Messages held for ordering."""
+        return len(self._held)
+
+    def batch(self, raw: bytes | memoryview,
+              recorded: Sequence[str]) -> list[tuple[str, bytes]] | None:
+        """Entries ``(topic, bytes)`` of a record batch whose topic is ``recorded`` (None
+        if the batch does not decode: counted, never raised)."""
+        try:
+            _topics, entries = decode_batch(raw)
+        except TopicError:
+            self.batch_unreadable += 1
+            return None
+        self.batches += 1
+        out = []
+        for topic, _stamp, msg in entries:
+            if topic in recorded:
+                out.append((topic, msg))
+            else:
+                self.batch_unknown_topic += 1
+        return out
 
     # --- per message -------------------------------------------------------------------
     def _head(self, topic: str, raw: bytes | memoryview) -> tuple[tuple[str, ...], int, int]:
@@ -299,7 +393,9 @@ class RecordBook:
                 'pwa.stop': stop, 'pwa.rejected_other_run': str(self.foreign),
                 'pwa.unreadable': str(self.unreadable),
                 'pwa.invalid_status': str(self.invalid_status),
-                'pwa.bad_stamp': str(self.bad_stamp)}
+                'pwa.bad_stamp': str(self.bad_stamp),
+                'pwa.batch_unreadable': str(self.batch_unreadable),
+                'pwa.batch_unknown_topic': str(self.batch_unknown_topic)}
 
 
 class RecorderNode:
@@ -308,7 +404,7 @@ class RecorderNode:
     def __init__(self, context: Any = None, cli_args: Sequence[str] | None = None,
                  name: str = 'recorder', bag: str | None = None, stop: Any = None) -> None:
         from rosgraph_msgs.msg import Clock
-        from std_msgs.msg import Float64MultiArray, String
+        from std_msgs.msg import Float64MultiArray, String, UInt8MultiArray
 
         from pwa_runtime.node import create_node
 
@@ -338,18 +434,36 @@ class RecorderNode:
         self.stop_reason = ''
         self.finished = False
         self.exit_code = 0
+        self._t_heard = time.monotonic()
+        self._dirty = False      # messages held since the last release
         _LIVE.append(self)
+        # batched recording: every topic but run_status and run_info comes in the batches
+        self.batched: dict[str, str] = {}     # bag topic -> message type
         for topic in p['topics']:
             mt = _msgtype(topic)
             name = self.node.resolve_topic_name(topic)   # bags hold absolute names
             self.writer.add_topic(name, mt, transient_local=mt != CLOCK)
+            if p['record_batch'] and name.rsplit('/', 1)[-1] not in (RUN_STATUS.name,
+                                                                    RUN_INFO_TOPIC):
+                self.batched[name] = mt
+                continue
             if name.rsplit('/', 1)[-1] == 'measurement':
                 self._gate_topic = (topic, name)    # subscribed once the rest is connected
                 continue
             self._subscribe(topic, name, mt)
         self._gate_on = [s for s in self._subs if s.topic_name in self._expect]
+        if self.batched:
+            # the stepper's start gate counts this subscription (pwa_runtime.stepper); the
+            # batch topic is transient-local, so a publisher matched later loses nothing
+            cb = self._batch_callback()
+            sub = self.node.create_subscription(UInt8MultiArray, BATCH_TOPIC, cb,
+                                                lockstep_qos(BATCH_DEPTH), raw=True)
+            self._subs.append(sub)
+            self.fast.append((sub, cb))
         self.log.info(f'recording {len(p["topics"])} topics to {self.bag_path} '
-                      f'({p["storage"]}), run {p["run_id"] or "bound to the first message"}')
+                      f'({p["storage"]}), run {p["run_id"] or "bound to the first message"}'
+                      + (f'; {", ".join(self.batched)} from {BATCH_TOPIC}' if self.batched
+                         else ''))
 
     def _subscribe(self, topic: str, name: str, mt: str) -> None:
         qos = clock_qos() if mt == CLOCK else lockstep_qos(20 if mt == STRING else QOS_DEPTH)
@@ -370,8 +484,17 @@ class RecorderNode:
             self._subscribe(topic, name, FLOAT64_MULTI_ARRAY)
             self.log.info('every expected topic has a publisher: subscribed to measurement')
 
-    def _callback(self, topic: str, mt: str):
-        w = self.writer
+    def _write_released(self) -> None:
+        """Write what the book releases; called once per spin pass (tick), after every
+        queue was drained: a release after each callback would run ahead of the queues the
+        pass drains later (a /clock sample behind its step's command)."""
+        self._dirty = False
+        for item in self.book.release():
+            self.writer.write(*item)
+
+    def _handler(self, topic: str, mt: str):
+        """``handle(raw)``: one message of ``topic`` through the run's checks into the
+        bag's order (the same for a per-message arrival and a batch entry)."""
         book = self.book
 
         if mt == FLOAT64_MULTI_ARRAY:
@@ -379,19 +502,54 @@ class RecorderNode:
                 ns = book.lockstep(topic, raw)
                 if book.ready:                  # held until the run was known
                     for item in book.ready:
-                        w.write(*item)
+                        book.hold(*item)
                     book.ready.clear()
                 if ns is not None:
-                    w.write(topic, ns, raw)
+                    book.hold(topic, ns, raw)
                     if book.final is not None and not self._t_done:
                         self._t_done = time.monotonic()
         elif mt == CLOCK:
             def handle(raw: bytes) -> None:
-                w.write(topic, book.clock(raw), raw)
+                book.hold(topic, book.clock(raw), raw)
         else:
+            # stamped with the start of the run (0), not with the time it happens to arrive
+            # (a late-matched reader gets a node's transient-local run_info after step 0):
+            # the bag is the same however the deliveries interleave
             def handle(raw: bytes) -> None:
                 book.run_info(raw)
-                w.write(topic, book.t_ns, raw)
+                book.hold(topic, 0, raw)
+        return handle
+
+    def _batch_callback(self):
+        """A record batch: every entry as if it had arrived on its own topic."""
+        handlers = {name: self._handler(name, mt) for name, mt in self.batched.items()}
+        stepper = {n for n in handlers if n.rsplit('/', 1)[-1] in ('measurement', 'clock')}
+
+        def cb(raw: bytes) -> None:
+            if self.writer.closed:
+                return
+            try:
+                entries = self.book.batch(raw, handlers)
+                if entries is None:
+                    if self.book.batch_unreadable <= 3:
+                        self.log.error(f'{BATCH_TOPIC}: a batch that does not decode '
+                                       '(dropped, counted)')
+                    return
+                if any(topic in stepper for topic, _ in entries):
+                    self.silence.heard(time.monotonic())
+                for topic, msg in entries:
+                    handlers[topic](msg)
+                self._t_heard = time.monotonic()
+                self._dirty = True
+            except Exception as exc:  # noqa: BLE001 - a callback must never kill the bag
+                self.errors += 1
+                if self.errors <= 3:
+                    self.log.error(f'{BATCH_TOPIC}: batch not recorded ({type(exc).__name__}'
+                                   f': {exc})')
+        return cb
+
+    def _callback(self, topic: str, mt: str):
+        handle = self._handler(topic, mt)
 
         # the stepper's topics say it is alive (a controller's watchdog answers do not)
         from_stepper = topic.rsplit('/', 1)[-1] in ('measurement', RUN_STATUS.name, 'clock')
@@ -403,12 +561,17 @@ class RecorderNode:
                 self.silence.heard(time.monotonic())
             try:
                 handle(raw)
+                self._dirty = True
             except Exception as exc:  # noqa: BLE001 - a callback must never kill the bag
                 self.errors += 1
                 if self.errors <= 3:
                     self.log.error(f'{topic}: message not recorded ({type(exc).__name__}: '
                                    f'{exc})')
         return cb
+
+    def _release_all(self) -> None:
+        for item in self.book.release_all():
+            self.writer.write(*item)
 
     def complete(self) -> bool:
         """True when the run is complete by :func:`pwa_runtime.completion.completion`."""
@@ -420,6 +583,11 @@ class RecorderNode:
             return
         if self._gate_topic is not None:
             self._open_gate()
+        if self._dirty:
+            self._t_heard = now
+            self._write_released()
+        if self.book.held and self.book.started and now - self._t_heard > _STALL_S:
+            self._release_all()     # the graph stopped: what is held goes out in order
         if now - self.writer._last_flush >= self.writer.flush_period:
             self.writer.flush()
         if self._t_done and (self.book.all_steps_in()
@@ -446,6 +614,10 @@ class RecorderNode:
             sig = getattr(self._stop_flag, 'signal', None)
             self.stop_reason = ('end of run' if self.finished else
                                 f'signal {sig}' if sig else 'stopped (SIGINT/SIGTERM)')
+        try:
+            self._release_all()
+        except Exception as exc:  # noqa: BLE001 - the bag is closed whatever happens
+            self.log.error(f'held messages not written ({type(exc).__name__}: {exc})')
         counts = dict(self.writer.counts)
         custom = {}
         try:

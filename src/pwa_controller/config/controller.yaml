@@ -15,6 +15,7 @@
     measurement_fields: []
     output_field: x
     params_set: paper_e
+    record_batch: 0
     reference: 0.0
     reference_field: ''
     run_id: 0

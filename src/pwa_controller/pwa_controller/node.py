@@ -44,6 +44,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from pwa_runtime.batching import RECORD_BATCH_PARAM, RecordBatcher, bag_stamp, wait_acked
 from pwa_runtime.node import LISTENER_PARAMS, lockstep_publisher, lockstep_subscription
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.topics import (
@@ -109,6 +110,7 @@ PARAMS = ParamTable('controller', (
     Param('dt', 5e-4, 's', 'sampling period', range=(1e-5, 1e-1), source='Appendix F: 2 kHz'),
     Param('watchdog_timeout', 1.0, 's', 'wall-clock time without inputs before the valve is '
           'zeroed', range=(0.001, 3600.0), dynamic=True),
+    RECORD_BATCH_PARAM,
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     *LISTENER_PARAMS,
@@ -268,6 +270,9 @@ class ControllerNode:
                                                   self.on_run_info, raw=False,
                                                   qos=lockstep_qos(depth=20))
         self._info = publish_run_info(self.node, p, p['run_id'], (COMMAND,))
+        # batched recording (pwa_runtime.batching): the commands to the recorder
+        self.batcher = (RecordBatcher(self.node, (COMMAND.name,), p['record_batch'])
+                        if p['record_batch'] else None)
         self.finished = False
         self.exit_code = 0
         self.answered = 0
@@ -339,9 +344,12 @@ class ControllerNode:
         if not (math.isfinite(u) and math.isfinite(u_c)):   # never publish a non-finite value
             self.faults('non-finite', f'command of step {k}: u = {u!r}, u_c = {u_c!r}; u = 0')
             u, u_c, status = 0.0, 0.0, STATUS_FAULT
-        self.pub_cmd.publish(encode_cdr(COMMAND, (float(k), k * self.dt,
-                                                  float(self.binding.run), u, u_c,
-                                                  float(status))))
+        raw = encode_cdr(COMMAND, (float(k), k * self.dt, float(self.binding.run), u, u_c,
+                                   float(status)))
+        self.pub_cmd.publish(raw)
+        if self.batcher is not None:
+            self.batcher.add(0, bag_stamp(k * self.dt), raw)
+            self.batcher.end_step()
         self.answered += 1
 
     def _fault(self, k: int, text: str) -> None:
@@ -465,6 +473,8 @@ class ControllerNode:
         """Connection gate, watchdog, input silence."""
         if self.finished:
             return
+        if self.batcher is not None:
+            self.batcher.tick(now)
         if self.pub_cmd is None:
             if self.meas_spec is not None and (
                     not self.p['with_setpoint'] or self.sub_sp.get_publisher_count() >= 1):
@@ -503,6 +513,13 @@ class ControllerNode:
         self.log.error(reason)
         self.finished = True
         self.exit_code = 1
+
+    def close(self) -> None:
+        """At exit (end of run, silence, a signal): the open record batch goes out, and
+        what the recorder has not acknowledged yet is delivered before the node leaves."""
+        if self.batcher is not None:
+            self.batcher.close()
+        wait_acked(self.pub_cmd)
 
 
 def main(args: Sequence[str] | None = None) -> int:

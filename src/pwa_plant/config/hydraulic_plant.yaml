@@ -12,6 +12,7 @@
     params_set: paper_e
     participants: []
     real_time_factor: 0.0
+    record_batch: 0
     run_id: 0
     seed: 0
     sensors: true

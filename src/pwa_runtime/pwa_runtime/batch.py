@@ -95,7 +95,8 @@ def decode_batch(raw: bytes | memoryview) -> tuple[tuple[str, ...], list[tuple[s
     if head[0] != BATCH_VERSION or len(head) < 2:
         raise TopicError(f'batch: label {label[:60]!r} is not {BATCH_VERSION}|topics')
     topics = tuple(head[1:])
-    if pos + count != len(raw):
+    # DDS pads a serialised sample to a multiple of 4 bytes: up to 3 bytes after the data
+    if not 0 <= len(raw) - pos - count <= 3:
         raise TopicError(f'batch: {count} data bytes announced, {len(raw) - pos} present')
     out = []
     end = pos + count

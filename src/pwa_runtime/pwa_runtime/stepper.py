@@ -19,6 +19,7 @@ import time
 from collections.abc import Sequence
 from typing import Any
 
+from .batching import RECORD_BATCH_PARAM, RecordBatcher, bag_stamp
 from .node import RUN_ID_PARAM, lockstep_publisher, lockstep_subscription
 from .params import Param, ParamTable
 from .topics import (
@@ -67,6 +68,7 @@ STEPPER_PARAMS = (
     Param('watchdog_limit', 5, '1', "abort the run after this many of the controller's "
           'watchdog answers in a row (its inputs are missing: a node of the graph is gone)',
           range=(1, 1000000)),
+    RECORD_BATCH_PARAM,
 )
 
 #: the plant models' failures the stepper turns into an ABORTED run with the reason
@@ -135,6 +137,9 @@ class StepperNode:
         self._info = publish_run_info(self.node, dict(p, steps=steps), self.run_id,
                                       (self.MEASUREMENT_SPEC, RUN_STATUS))
         self.fast = [(self.sub_cmd, self.on_command)]
+        # batched recording (pwa_runtime.batching): measurement and /clock to the recorder
+        self.batcher = (RecordBatcher(node, (self.MEASUREMENT_SPEC.name, CLOCK_TOPIC),
+                                      p['record_batch']) if p['record_batch'] else None)
         self.state = 'waiting'
         self.finished = False
         self.exit_code = 0
@@ -174,16 +179,28 @@ class StepperNode:
             self._finish(RunState.ABORTED, f'the plant model left its plausible range at '
                                            f'step {k} (t = {s.t:g} s): {exc}')
             return
-        self.pub_meas.publish(encode_cdr(self.MEASUREMENT_SPEC, y))
+        raw = encode_cdr(self.MEASUREMENT_SPEC, y)
+        self.pub_meas.publish(raw)
+        b = self.batcher
+        if b is not None:
+            b.add(0, bag_stamp(y[1]), raw)
         if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
-            sec, nsec = divmod(int(round(s.t * 1e9)), 1_000_000_000)
-            self.pub_clock.publish(_CDR_HEADER + _CLOCK.pack(sec, nsec))
+            ns = int(round(s.t * 1e9))
+            sec, nsec = divmod(ns, 1_000_000_000)
+            clock = _CDR_HEADER + _CLOCK.pack(sec, nsec)
+            self.pub_clock.publish(clock)
+            if b is not None:
+                b.add(1, ns, clock)
+        if b is not None:
+            b.end_step()
 
     def _finish(self, state: RunState, reason: str) -> None:
         from .node import publish_status
 
         s = self.stepper
         self.wall_run = time.monotonic() - self._wall0 if self._wall0 else float('nan')
+        if self.batcher is not None:   # the last steps reach the recorder before the status
+            self.batcher.flush()
         publish_status(self.pub_status, s.k, self.dt, state, s.k, self.faults.count,
                        self.wall_run, run=self.run_id)
         if state == RunState.DONE:
@@ -261,12 +278,15 @@ class StepperNode:
 
     def subscribers(self) -> tuple[int, list[str]]:
         """(matched subscribers of measurement, what the start gate still misses): the named
-        ``participants`` not subscribed yet, or ``['N more subscribers']``."""
-        n_sub = self.pub_meas.get_subscription_count()
+        ``participants`` not subscribed yet, or ``['N more subscribers']``. With batched
+        recording the recorder subscribes to the batch topic instead of measurement: the
+        subscribers of both count."""
+        pubs = [self.pub_meas] + ([self.batcher.pub] if self.batcher is not None else [])
+        n_sub = sum(pb.get_subscription_count() for pb in pubs)
         names = self.p['participants']
         if names:
-            have = {i.node_name for i in
-                    self.node.get_subscriptions_info_by_topic(self.pub_meas.topic_name)}
+            have = {i.node_name for pb in pubs for i in
+                    self.node.get_subscriptions_info_by_topic(pb.topic_name)}
             return n_sub, [n for n in names if n not in have]
         short = self.p['min_subscribers'] - n_sub
         return n_sub, [f'{short} more subscribers'] if short > 0 else []
@@ -308,6 +328,8 @@ class StepperNode:
                 self.pub_status.wait_for_all_acked(Duration(seconds=2.0))
             except Exception:  # noqa: BLE001 - best effort at exit
                 pass
+        if self.batcher is not None:
+            self.batcher.close()
 
     def tick(self, now: float) -> None:
         """Start, pacing, command timeout, linger, the duplicate-node check."""
@@ -318,6 +340,8 @@ class StepperNode:
                 self._finish(RunState.ABORTED, reason)
                 return
         if self.state == 'running':
+            if self.batcher is not None:
+                self.batcher.tick(now)
             if self._due is not None:
                 if now >= self._due:
                     self._due = None

@@ -80,3 +80,14 @@ def test_wrong_label_and_bad_index_are_a_topic_error():
     raw[-2 - 13] = 3   # the entry's topic index
     with pytest.raises(TopicError, match='topic index 3'):
         decode_batch(bytes(raw))
+
+
+@pytest.mark.parametrize('pad', [1, 2, 3])
+def test_dds_alignment_padding_after_the_data_is_ignored(pad):
+    """A sample delivered by DDS is padded to a multiple of 4 bytes (seen on Fast DDS: a
+    25-byte payload arrives with 3 zero bytes after it)."""
+    topics = ('/measurement', '/clock')
+    raw = encode_batch(topics, [(1, 7, b'x' * 12)])
+    assert decode_batch(raw + b'\x00' * pad) == decode_batch(raw)
+    with pytest.raises(TopicError, match='announced'):
+        decode_batch(raw + b'\x00' * 4)
