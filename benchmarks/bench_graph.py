@@ -18,8 +18,11 @@ processes-lag1-clock20 (both), processes-nice10 (recorder at niceness 10), proce
 (all three),
 processes-udp / processes-shm (Fast DDS builtin transports UDPv4 only / SHM only),
 processes-executor / composed-executor (rclpy's SingleThreadedExecutor instead of the
-wait-set loop). ``--repeat N`` runs the chosen settings N times, interleaved, and prints
-the median RTF of each (the machine's load moves single figures by +-30 %).
+wait-set loop), processes-batch50 / processes-fast-batch50 (batched recording,
+``--record-batch 50``: the recorder's per-step deliveries gone), processes-batch50-nosimtime
+(and ``use_sim_time: false`` on every node: no time source takes /clock). ``--repeat N``
+runs the chosen settings N times, interleaved, and prints the median RTF of each (the
+machine's load moves single figures by +-30 %).
 
 Needs a built workspace. Numbers depend on the machine and its load: the measured figures,
 where the time goes and why RTF >= 1 across processes is out of reach on the project's 2-core
@@ -39,6 +42,12 @@ import tempfile
 import time
 from pathlib import Path
 
+#: --set use_sim_time:=false on every node of the hydraulic graph
+_NO_SIM_TIME = [a for n in ('hydraulic_plant', 'supervisor', 'controller', 'recorder')
+                for a in ('--set', f'{n}.use_sim_time=false')]
+#: a NAME=value argument of a setting is an environment variable (not a --set value)
+_ENV_ARG = re.compile(r'[A-Z_][A-Z0-9_]*=.*')
+
 SETTINGS = {   # id: launcher options
     'processes': [],
     'composed': ['--composed'],
@@ -50,6 +59,13 @@ SETTINGS = {   # id: launcher options
     'processes-udp': ['FASTDDS_BUILTIN_TRANSPORTS=UDPv4'],
     'processes-shm': ['FASTDDS_BUILTIN_TRANSPORTS=SHM'],
     'processes-executor': ['--spin', 'executor'],
+    # batched recording (pwa_runtime.batching): the recorder gets one record_batch message
+    # per node every 50 steps instead of 4 deliveries per step; the bag is the same
+    'processes-batch50': ['--record-batch', '50'],
+    'processes-fast-batch50': ['--supervisor-lag', '1', '--clock-every', '20',
+                               '--recorder-nice', '10', '--record-batch', '50'],
+    # and no node's time source subscribes to /clock (no lockstep logic reads the ROS clock)
+    'processes-batch50-nosimtime': ['--record-batch', '50', *_NO_SIM_TIME],
     'composed-executor': ['--composed', '--spin', 'executor'],
 }
 
@@ -62,8 +78,8 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
     bag = out / 'bag'
     env = os.environ.copy()
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env.update(a.split('=', 1) for a in args if '=' in a)   # NAME=value: environment
-    args = [a for a in args if '=' not in a]
+    env.update(a.split('=', 1) for a in args if _ENV_ARG.fullmatch(a))   # NAME=value
+    args = [a for a in args if not _ENV_ARG.fullmatch(a)]
     wall = time.monotonic()
     p = subprocess.run([scenario, 'e41', '--bag', str(bag), '--t-end', str(t_end), *args],
                        capture_output=True, text=True, env=env)
