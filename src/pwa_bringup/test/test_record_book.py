@@ -157,3 +157,59 @@ def test_answers_heard_before_the_measurement_are_tallied_once_bound():
     b.lockstep('/run_status', encode_cdr(STATUS, [5, 5e-3, RUN, 1, 5, 0, 0]))
     assert b.run == RUN and b.foreign == 1
     assert b.verdict().complete, b.verdict().reason
+
+
+def _arrivals(n, order):
+    """(topic, raw) of n steps of measurement, /clock and command, arriving ``order``ed."""
+    msgs = []
+    for k in range(n):
+        sec, nsec = divmod(k * 1_000_000, 1_000_000_000)
+        msgs += [('/measurement', encode_cdr(MEAS, [k, k * 1e-3, RUN, 0])),
+                 ('/clock', b'\x00\x01\x00\x00' + struct.pack('<iI', sec, nsec)),
+                 ('/command', encode_cdr(CMD, [k, k * 1e-3, RUN, 0]))]
+    if order == 'per topic':      # a recorder draining one queue after the other
+        msgs.sort(key=lambda m: ['/command', '/clock', '/measurement'].index(m[0]))
+    return msgs
+
+
+@pytest.mark.parametrize('order', ['published', 'per topic'])
+def test_the_bag_order_is_stamp_then_topic_rank_whatever_the_arrival_order(order):
+    book = RecordBook(EXPECT, RUN)
+    out = []
+    for i, (topic, raw) in enumerate(_arrivals(20, order)):
+        ns = book.clock(raw) if topic == '/clock' else book.lockstep(topic, raw)
+        book.hold(topic, ns, raw)
+        if i % 7 == 0:
+            out += book.release()
+    out += book.release_all()
+    assert book.held == 0
+    assert [(t, s) for t, s, _ in out] == [
+        (t, k * 1_000_000) for k in range(20) for t in ('/measurement', '/clock', '/command')]
+
+
+def test_release_waits_for_every_expected_topic():
+    book = RecordBook(EXPECT, RUN)
+    for k in range(5):
+        raw = encode_cdr(MEAS, [k, k * 1e-3, RUN, 0])
+        book.hold('/measurement', book.lockstep('/measurement', raw), raw)
+    assert book.release() == []          # no command yet: anything may still come before
+    raw = encode_cdr(CMD, [2, 2e-3, RUN, 0])
+    book.hold('/command', book.lockstep('/command', raw), raw)
+    got = book.release()                 # both topics passed step 1: steps 0 and 1 go out
+    assert [s for _t, s, _r in got] == [0, 1_000_000]
+    assert book.held == 4
+
+
+def test_a_batch_that_does_not_decode_is_counted():
+    from pwa_runtime.batch import encode_batch
+
+    book = RecordBook(EXPECT, RUN)
+    assert book.batch(b'\x00\x01\x00\x00garbage', EXPECT) is None
+    assert book.batch(b'', EXPECT) is None
+    raw = encode_cdr(MEAS, [0, 0.0, RUN, 0])
+    got = book.batch(encode_batch(('/measurement', '/x'), [(0, 0, raw), (1, 0, raw)]),
+                     EXPECT)
+    assert got == [('/measurement', raw)]
+    assert (book.batch_unreadable, book.batch_unknown_topic, book.batches) == (2, 1, 1)
+    c = book.custom_data('end of run')
+    assert c['pwa.batch_unreadable'] == '2' and c['pwa.batch_unknown_topic'] == '1'
