@@ -1,9 +1,10 @@
 """Batched recording (issue 16, pwa_runtime.batching): the nodes hand the recorder their
 messages in batches, the recorder writes back the bag per-message recording writes.
 
-* E.4.1 (0.5 s, same seed and run id) recorded per message and batched: the two bags hold
-  the same messages byte for byte, with the same stamps, in the same order (rosbags' Reader
-  iteration order); the batched recorder took a few dozen messages instead of ~4 per step.
+* E.4.1 (0.5 s, same seed and run id) recorded per message, batched, and batched in one
+  process (--composed): the bags hold the same messages byte for byte, with the same
+  stamps, in the same order (rosbags' Reader iteration order); the batched recorder took a
+  few dozen messages instead of ~4 per step.
 * The controller SIGKILLed mid-run of a batched graph: the bag is closed, says complete:
   false with a reason, and holds gap-free prefixes; the commands lost are at most the
   controller's open batch.
@@ -73,7 +74,8 @@ def _recorder_messages(run_dir: Path) -> int:
 def test_batched_bag_equals_the_per_message_bag(tmp_path):
     scenario = _exe('pwa_bringup', 'scenario')
     bags = {}
-    for mode, extra in (('per-message', []), ('batched', ['--record-batch', str(BATCH)])):
+    for mode, extra in (('per-message', []), ('batched', ['--record-batch', str(BATCH)]),
+                        ('composed', ['--record-batch', str(BATCH), '--composed'])):
         bag = tmp_path / mode
         with isolated_ros_domain():
             p = subprocess.run([scenario, 'e41', '--bag', str(bag), '--t-end', '0.5',
@@ -86,13 +88,15 @@ def test_batched_bag_equals_the_per_message_bag(tmp_path):
         c = bag_metadata(bag)['custom_data']
         assert c['pwa.complete'] == 'true' and c['pwa.batch_unreadable'] == '0', c
         bags[mode] = bag
-    a, b = _messages(bags['per-message']), _messages(bags['batched'])
-    assert [(t, s) for t, s, _ in a] == [(t, s) for t, s, _ in b]   # topics, stamps, order
-    for (topic, _s, ra), (_t, _s2, rb) in zip(a, b):
-        if topic in LOCKSTEP:
-            assert ra == rb, topic
-        elif topic == '/run_status':
-            assert _without_wall(ra) == _without_wall(rb)
+    a = _messages(bags['per-message'])
+    for other in ('batched', 'composed'):   # one process: the last batches before leaving
+        b = _messages(bags[other])
+        assert [(t, s) for t, s, _ in a] == [(t, s) for t, s, _ in b], other   # and order
+        for (topic, _s, ra), (_t, _s2, rb) in zip(a, b):
+            if topic in LOCKSTEP:
+                assert ra == rb, (other, topic)
+            elif topic == '/run_status':
+                assert _without_wall(ra) == _without_wall(rb), other
     for topic in LOCKSTEP:
         assert sum(t == topic for t, _, _ in a) == 1000, topic
     # within a step the order is the publication order: measurement, /clock, setpoint,

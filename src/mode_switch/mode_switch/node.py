@@ -195,10 +195,13 @@ class SupervisorNode:
 
     def tick(self, now: float) -> None:
         """Input silence: leave when the stepper is gone."""
+        if self.batcher is not None:
+            if self.finished:   # at once: in one process the recorder waits for it
+                self.batcher.flush()
+            else:
+                self.batcher.tick(now)
         if self.finished:
             return
-        if self.batcher is not None:
-            self.batcher.tick(now)
         reason = self.silence.expired(now)
         if reason:
             self.log.error(reason)

@@ -471,10 +471,13 @@ class ControllerNode:
 
     def tick(self, now: float) -> None:
         """Connection gate, watchdog, input silence."""
+        if self.batcher is not None:
+            if self.finished:   # at once: in one process the recorder waits for it
+                self.batcher.flush()
+            else:
+                self.batcher.tick(now)
         if self.finished:
             return
-        if self.batcher is not None:
-            self.batcher.tick(now)
         if self.pub_cmd is None:
             if self.meas_spec is not None and (
                     not self.p['with_setpoint'] or self.sub_sp.get_publisher_count() >= 1):
