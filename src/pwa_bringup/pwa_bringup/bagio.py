@@ -389,10 +389,10 @@ def reindex(path: str | Path, dest: str | Path | None = None, *,
         raise BagError(f'bag {p}: storage file {file.name} unreadable ({_one_line(exc)})'
                        ) from None
     if dest is not None:
-        return _rewrite(Path(dest), storage, channels, messages)
+        return _rewrite(Path(dest), storage, channels, messages, p)
     tmp_parent = Path(tempfile.mkdtemp(prefix=f'.{p.name}.reindex', dir=p.parent))
     try:
-        counts = _rewrite(tmp_parent / p.name, storage, channels, messages)
+        counts = _rewrite(tmp_parent / p.name, storage, channels, messages, p)
         keep = run_dir(p)
         keep.mkdir(exist_ok=True)
         file.replace(keep / f'{file.name}.orig')
@@ -408,14 +408,14 @@ def reindex(path: str | Path, dest: str | Path | None = None, *,
     return counts
 
 
-def _rewrite(dest: Path, storage: str, channels, messages) -> dict[str, int]:
+def _rewrite(dest: Path, storage: str, channels, messages, bag: Path) -> dict[str, int]:
     w = BagWriter(dest, storage=storage, flush_period=1e9)
     for cid in sorted(channels):
         try:
             w.add_topic(*channels[cid])
         except Exception as exc:  # noqa: BLE001 - an unknown type in a foreign bag
             w.close()
-            raise BagError(f'bag: topic {channels[cid][0]!r} of type {channels[cid][1]!r} '
+            raise BagError(f'bag {bag}: topic {channels[cid][0]!r} of type {channels[cid][1]!r} '
                            f'cannot be re-indexed ({_one_line(exc)})') from None
     for cid, t_ns, raw in messages:
         if cid in channels:

@@ -23,8 +23,8 @@ Trust no message (issue 12). The bookkeeping is :class:`RecordBook` (no rclpy):
   the bag is the same however the deliveries interleave, per message or batched
   (``record_batch``: the nodes' :mod:`pwa_runtime.batching`, one ``record_batch``
   message per node every N steps instead of one delivery per topic per step; the batched
-  topics are then not subscribed). Without any message for 3 s (a node stopped) what is
-  held is written.
+  topics are then not subscribed). Without any message for ``flush_period`` (at least
+  0.1 s) what is held is written: a SIGKILL loses at most about twice that.
 * **End.** A DONE/ABORTED ``run_status`` of the run: the recorder waits up to ``done_grace``
   s until every ``expect`` topic holds every step, then closes the bag and exits 0. Without
   any message from the stepper (measurement, run_status, /clock) for ``input_timeout`` s once
@@ -102,9 +102,11 @@ PARAMS = ParamTable('recorder', (
           'readers queue QOS_DEPTH = 5000 samples (2.5 s at 2 kHz)', range=(0.0, 1.0)),
 ))
 
-#: wall-clock seconds without any message after which held messages are written (a node
-#: of the graph stopped); above pwa_runtime.batching.MAX_HOLD_S, the longest a batch waits
-_STALL_S = 3.0
+#: wall-clock seconds without any message after which held messages are written (at least;
+#: else flush_period): what arrives later is causally later, and the bag's readers order by
+#: stamp, so only a tie (one step) written out of rank could show, and only if a node
+#: stalled inside a step for that long. A SIGKILL of the recorder loses at most ~2 periods.
+_STALL_S = 0.1
 _U32 = struct.Struct('<I')
 _DD = struct.Struct('<dd')
 _II = struct.Struct('<iI')
@@ -436,6 +438,7 @@ class RecorderNode:
         self.exit_code = 0
         self._t_heard = time.monotonic()
         self._dirty = False      # messages held since the last release
+        self._stall_s = max(_STALL_S, p['flush_period'])
         _LIVE.append(self)
         # batched recording: every topic but run_status and run_info comes in the batches
         self.batched: dict[str, str] = {}     # bag topic -> message type
@@ -586,7 +589,7 @@ class RecorderNode:
         if self._dirty:
             self._t_heard = now
             self._write_released()
-        if self.book.held and self.book.started and now - self._t_heard > _STALL_S:
+        if self.book.held and self.book.started and now - self._t_heard > self._stall_s:
             self._release_all()     # the graph stopped: what is held goes out in order
         if now - self.writer._last_flush >= self.writer.flush_period:
             self.writer.flush()
