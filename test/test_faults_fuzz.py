@@ -5,6 +5,7 @@ line for the parameter files), never another exception (issue 12)."""
 from __future__ import annotations
 
 import math
+import os
 import struct
 
 import numpy as np
@@ -30,7 +31,10 @@ from pwa_runtime.topics import (
 )
 
 SPECS = (MEASUREMENT, SETPOINT, COMMAND, RUN_STATUS)
+# CI (CI=true) draws the same examples every run, so a landing never depends on luck;
+# elsewhere each run explores new ones
 FUZZ = settings(max_examples=300, deadline=None, database=None,
+                derandomize=os.environ.get('CI') == 'true',
                 suppress_health_check=[HealthCheck.too_slow])
 floats = st.floats(allow_nan=True, allow_infinity=True, width=64)
 spec_st = st.sampled_from(SPECS)

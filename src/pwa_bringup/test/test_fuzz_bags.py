@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -27,7 +28,10 @@ from pwa_bringup.recorder import RecordBook
 from pwa_runtime.completion import completion
 from pwa_runtime.topics import TopicSpec, encode_cdr
 
+# CI (CI=true) draws the same examples every run, so a landing never depends on luck;
+# elsewhere each run explores new ones
 FUZZ = settings(max_examples=60, deadline=None,
+                derandomize=os.environ.get('CI') == 'true',
                 suppress_health_check=[HealthCheck.function_scoped_fixture,
                                        HealthCheck.too_slow])
 MEAS = TopicSpec('measurement', ('k', 't', 'run', 'x'), ('1', 's', '1', 'm'), '')
@@ -152,7 +156,8 @@ damage = st.tuples(st.sampled_from(['mcap', 'sqlite3']),
                    st.sampled_from(['keep', 'drop', 'garble']))
 
 
-@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck))
+@settings(max_examples=40, deadline=None, suppress_health_check=list(HealthCheck),
+          derandomize=os.environ.get('CI') == 'true')
 @given(damage)
 @example(('sqlite3', [], 0.9375, 'drop'))     # found: NULL timestamp rows in the salvage
 def test_damaged_bags_give_one_line_or_a_result(good_bags, dmg):
