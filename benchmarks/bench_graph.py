@@ -67,6 +67,8 @@ SETTINGS = {   # id: launcher options
     # and no node's time source subscribes to /clock (no lockstep logic reads the ROS clock)
     'processes-batch50-nosimtime': ['--record-batch', '50', *_NO_SIM_TIME],
     'composed-executor': ['--composed', '--spin', 'executor'],
+    # /clock k before measurement k (for ros2 bag record --use-sim-time): on the chain
+    'processes-clockfirst': ['--set', 'hydraulic_plant.clock_first=true'],
 }
 
 _SPIN = re.compile(r'\[(\w+)\]: spin \((\w+)\): ([\d.]+) s total, wait ([\d.]+) s, take '
