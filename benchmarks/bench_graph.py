@@ -45,6 +45,9 @@ from pathlib import Path
 #: --set use_sim_time:=false on every node of the hydraulic graph
 _NO_SIM_TIME = [a for n in ('hydraulic_plant', 'supervisor', 'controller', 'recorder')
                 for a in ('--set', f'{n}.use_sim_time=false')]
+#: the lockstep chain of E.4.1 on CPU 0, the recorder on CPU 1
+_CHAIN = ('hydraulic_plant', 'supervisor', 'controller')
+_PIN_CHAIN = [*(a for n in _CHAIN for a in ('--cpus', f'{n}=0')), '--cpus', 'recorder=1']
 #: a NAME=value argument of a setting is an environment variable (not a --set value)
 _ENV_ARG = re.compile(r'[A-Z_][A-Z0-9_]*=.*')
 
@@ -66,7 +69,24 @@ SETTINGS = {   # id: launcher options
                                '--recorder-nice', '10', '--record-batch', '50'],
     # and no node's time source subscribes to /clock (no lockstep logic reads the ROS clock)
     'processes-batch50-nosimtime': ['--record-batch', '50', *_NO_SIM_TIME],
+    'processes-batch50-clock20': ['--record-batch', '50', '--clock-every', '20'],
+    'processes-fast-batch50-nosimtime': ['--supervisor-lag', '1', '--record-batch', '50',
+                                         *_NO_SIM_TIME],
+    'composed-batch50-nosimtime': ['--composed', '--record-batch', '50', *_NO_SIM_TIME],
     'composed-executor': ['--composed', '--spin', 'executor'],
+    # CPU placement (--cpus): every node on CPU 0 / the chain on CPU 0, the recorder on 1
+    'processes-onecore': [a for n in _CHAIN + ('recorder',) for a in ('--cpus', f'{n}=0')],
+    'processes-onecore-batch50-nosimtime': [a for n in _CHAIN + ('recorder',)
+                                            for a in ('--cpus', f'{n}=0')]
+    + ['--record-batch', '50', *_NO_SIM_TIME],
+    'processes-onecore-fast-batch50-nosimtime': [a for n in _CHAIN + ('recorder',)
+                                                 for a in ('--cpus', f'{n}=0')]
+    + ['--supervisor-lag', '1', '--record-batch', '50', *_NO_SIM_TIME],
+    'processes-pinned': _PIN_CHAIN,
+    'processes-pinned-batch50': [*_PIN_CHAIN, '--record-batch', '50'],
+    'processes-fast-pinned': ['--supervisor-lag', '1', '--clock-every', '20', *_PIN_CHAIN],
+    'processes-fast-pinned-batch50': ['--supervisor-lag', '1', '--clock-every', '20',
+                                      *_PIN_CHAIN, '--record-batch', '50'],
     # /clock k before measurement k (for ros2 bag record --use-sim-time): on the chain
     'processes-clockfirst': ['--set', 'hydraulic_plant.clock_first=true'],
 }
@@ -148,6 +168,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--only', default='', help=f'comma-separated setting ids of {list(SETTINGS)}')
     ap.add_argument('--repeat', type=int, default=1, help='runs per setting, interleaved')
     ap.add_argument('--json', type=Path, default=None)
+    ap.add_argument('--cpu-latency', default='none', metavar='none|US|both',
+                    help='hold a PM QoS CPU latency request during the runs (scenario '
+                         '--cpu-latency US); both: every setting without and with 0 us, '
+                         'interleaved')
     a = ap.parse_args(argv)
     if a.repeat < 1:
         ap.error(f'--repeat must be >= 1, got {a.repeat}')
@@ -168,7 +192,21 @@ def main(argv: list[str] | None = None) -> int:
     unknown = set(wanted) - set(SETTINGS)
     if unknown:
         ap.error(f'unknown settings {sorted(unknown)}; known: {list(SETTINGS)}')
-    names = [n for n in SETTINGS if not wanted or n in wanted]
+    base = [n for n in SETTINGS if not wanted or n in wanted]
+    lat = a.cpu_latency
+    if lat not in ('none', 'both') and not lat.isdigit():
+        ap.error(f'--cpu-latency: none, both or microseconds, got {lat!r}')
+    args_of = {}
+    for n in base:
+        if lat in ('none', 'both'):
+            args_of[n] = SETTINGS[n]
+        if lat != 'none':
+            us = '0' if lat == 'both' else lat
+            args_of[f'{n}+lat{us}'] = [*SETTINGS[n], '--cpu-latency', us]
+    names = list(args_of)
+    from pwa_runtime.cpu_latency import describe, idle_state
+
+    print(f'host: {describe(idle_state())}; load average {_loadavg()}', flush=True)
     rtfs: dict[str, list[float]] = {n: [] for n in names}
     for rep in range(a.repeat):
         for name in names:
@@ -176,7 +214,7 @@ def main(argv: list[str] | None = None) -> int:
                 print(f'{name} ...' + (f' (run {rep + 1} of {a.repeat})' if a.repeat > 1
                                        else ''), flush=True)
                 load0 = _loadavg()
-                r = _run(scenario, SETTINGS[name], a.t_end, Path(tmp))
+                r = _run(scenario, args_of[name], a.t_end, Path(tmp))
                 r['loadavg'] = [load0, _loadavg()]
             results[name if a.repeat == 1 else f'{name}#{rep + 1}'] = r
             rtfs[name].append(r['real_time_factor'])

@@ -49,6 +49,7 @@ from typing import Any
 
 import yaml
 
+from pwa_runtime.cpu_latency import CpuLatencyError, CpuLatencyRequest, idle_state
 from pwa_runtime.topics import MAX_RUN_ID
 
 from .graph import (
@@ -374,15 +375,57 @@ def _stop(procs: list[_Proc], grace: float, first: int = signal.SIGINT) -> None:
             time.sleep(0.02)
 
 
+def _preexec(nice: int, pin: frozenset[int] | None):
+    if not nice and pin is None:
+        return None
+
+    def setup() -> None:   # in the child, before exec: inherited by every thread it starts
+        if nice:
+            os.nice(nice)
+        if pin is not None:
+            os.sched_setaffinity(0, pin)
+    return setup
+
+
+def parse_cpus(text: str, graph: Graph) -> tuple[str, frozenset[int]]:
+    """``NODE=LIST`` of ``--cpus``: LIST as taskset writes it (``0``, ``0,1``, ``0-3``)."""
+    name, sep, spec = text.partition('=')
+    if not sep or not name or not spec:
+        raise GraphError(f'--cpus {text!r}: expected NODE=CPUS (e.g. recorder=1 or '
+                         'controller=0,1)')
+    names = [n.name for n in graph.nodes]
+    if name not in names:
+        raise GraphError(f'--cpus {text!r}: no node {name!r} in graph {graph.name!r} '
+                         f'(nodes: {", ".join(names)})')
+    cpus: set[int] = set()
+    for part in spec.split(','):
+        lo, dash, hi = part.partition('-')
+        try:
+            a, b = int(lo), int(hi if dash else lo)
+        except ValueError:
+            raise GraphError(f'--cpus {text!r}: {part!r} is not a CPU number or range') from None
+        if a < 0 or b < a:
+            raise GraphError(f'--cpus {text!r}: {part!r} is not a CPU range')
+        cpus.update(range(a, b + 1))
+    usable = os.sched_getaffinity(0)
+    if not cpus <= usable:
+        raise GraphError(f'--cpus {text!r}: CPU {min(cpus - usable)} is not usable here '
+                         f'(usable: {",".join(map(str, sorted(usable)))})')
+    return name, frozenset(cpus)
+
+
 def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeout: float,
                   grace: float = 5.0, echo: bool = False, recorder_nice: int = 0,
                   env: dict[str, str] | None = None,
+                  cpus: dict[str, frozenset[int]] | None = None,
                   interrupt: _Interrupt | None = None) -> dict[str, Any]:
     """Start every node as its own process, wait for the stepper, stop the rest.
 
     ``recorder_nice`` > 0 starts the recorder (all its threads, DDS's too) at that
     niceness, so that on a machine with fewer cores than processes the lockstep chain
-    gets the CPU first; the recorder catches up while the others wait. The nodes run in a
+    gets the CPU first; the recorder catches up while the others wait. ``cpus`` maps node
+    names to the CPUs the node (every thread of it) may run on (``sched_setaffinity``; see
+    ``parse_cpus``). The nodes run in a
     session of their own: a Ctrl-C in the terminal reaches only the launcher, which forwards
     it (once) to every node.
     """
@@ -396,13 +439,14 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
             cmd = node_command(plan, n.name, params_file, bag, env)
             log = out / f'{n.name}.log'
             nice = int(recorder_nice) if n.name == graph.recorder else 0
+            pin = (cpus or {}).get(n.name)
             with log.open('w') as fh:
                 fh.write('# ' + shlex.join(cmd) + '\n')
                 fh.flush()
                 popen = subprocess.Popen(cmd, stdout=fh, stderr=subprocess.STDOUT,
                                          stdin=subprocess.DEVNULL, env=env,
                                          start_new_session=True,
-                                         preexec_fn=(lambda v=nice: os.nice(v)) if nice else None)
+                                         preexec_fn=_preexec(nice, pin))
             procs.append(_Proc(n.name, popen, log))
         t_end = time.monotonic() + timeout
         stepper = procs[-1]
@@ -658,6 +702,15 @@ def _parser() -> argparse.ArgumentParser:
                     metavar='0..19',
                     help='niceness of the recorder process (separate processes only; '
                          'benchmarks/README.md: its speed-up on 2 cores)')
+    ap.add_argument('--cpus', action='append', default=[], metavar='NODE=CPUS',
+                    help='CPU affinity of one node (every thread of its process), e.g. '
+                         'recorder=1 or hydraulic_plant=0; repeatable (separate processes '
+                         'only; benchmarks/README.md: the lockstep chain on one core)')
+    ap.add_argument('--cpu-latency', type=int, default=None, metavar='US',
+                    help='hold a PM QoS CPU wake-up latency request of US microseconds '
+                         '(/dev/cpu_dma_latency; 0: idle cores poll instead of halting) for '
+                         'the run; needs write access to the device (root). '
+                         'benchmarks/README.md: what it does to the lockstep on a VM')
     ap.add_argument('--timeout', type=float, default=3600.0, help='wall-clock limit [s]')
     ap.add_argument('--grace', type=float, default=5.0,
                     help='seconds each node gets to leave before the next signal')
@@ -681,6 +734,7 @@ def main(argv: list[str] | None = None) -> int:
             g = load_graph(shipped_graph(name))
             print(f'{name:16s} {g.description}')
         return 0
+    latency = None
     try:
         graph = _load(a)
         if a.bag is None:
@@ -697,19 +751,29 @@ def main(argv: list[str] | None = None) -> int:
         hosts = dict(_parse_host(h) for h in a.host)
         if a.composed and hosts:
             raise GraphError('--composed runs every node in this process: no --host')
+        cpus = dict(parse_cpus(c, graph) for c in a.cpus)
+        if a.composed and cpus:
+            raise GraphError('--composed runs every node in this process: no --cpus '
+                             '(taskset -c LIST scenario ... pins the whole process)')
+        a.cpu_map = cpus
         plan = plan_run(graph, options, [_parse_set(s) for s in a.set], a.params_file,
                         a.run_id, hosts)
         if not a.composed:
             for n in graph.nodes:
                 find_executable(n.package, n.executable)
+        latency = None if a.cpu_latency is None else CpuLatencyRequest(a.cpu_latency).open()
         domain, lock_fd = hold_domain(a.domain)
-    except (GraphError, DomainBusy, FileNotFoundError) as exc:
+    except (GraphError, DomainBusy, FileNotFoundError, CpuLatencyError) as exc:
+        if latency is not None:
+            latency.close()
         print(f'error: {exc}', file=sys.stderr)
         return 2
     try:
         return _run(a, plan, bag, rdir, domain)
     finally:
         os.close(lock_fd)
+        if latency is not None:
+            latency.close()
 
 
 def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: int) -> int:
@@ -748,7 +812,7 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
         else:
             result = run_processes(plan, params_file, bag, rdir, a.timeout, grace=a.grace,
                                    echo=a.echo_logs, recorder_nice=a.recorder_nice,
-                                   env=env, interrupt=interrupt)
+                                   env=env, interrupt=interrupt, cpus=a.cpu_map)
             if interrupt.name:
                 result['interrupted'] = interrupt.name
     except FileNotFoundError as exc:
@@ -762,6 +826,8 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
         'run_id': plan.run_id, 'ros_domain_id': domain, 'composed': a.composed,
         'hosts': {h: shlex.join(p) for h, p in plan.hosts.items()},
         'recorder_nice': 0 if a.composed else a.recorder_nice,
+        'cpus': {n: sorted(c) for n, c in a.cpu_map.items()},
+        'cpu_latency_us': a.cpu_latency, 'host_idle': idle_state(),
         'model': plan.params[graph.stepper].get('model'),
         'seed': plan.params[graph.stepper].get('seed'),
         'interrupted': result.get('interrupted')}

@@ -269,3 +269,90 @@ def test_a_node_behind_a_host_prefix_runs_in_the_graph(tmp_path):
     assert f'-p run_id:={run["run_id"]}' in first
     other = (run_dir_of(bag) / 'controller.log').read_text().splitlines()[0]
     assert other.startswith('# /') and ' env ' not in other      # no host: no prefix
+
+
+@pytest.mark.parametrize('arg, words', [
+    ('controller', 'expected NODE=CPUS'), ('nobody=0', "no node 'nobody'"),
+    ('controller=a', "'a' is not a CPU"), ('controller=3-1', "'3-1' is not a CPU range"),
+    ('controller=4096', 'CPU 4096 is not usable here')])
+def test_a_bad_cpu_affinity_is_one_line(tmp_path, capsys, arg, words):
+    code = main(['e41', '--bag', str(tmp_path / 'bag'), '--cpus', arg])
+    err = capsys.readouterr().err
+    assert code == 2 and words in err and err.count('\n') == 1, err
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_cpus_and_composed_exclude_each_other(tmp_path, capsys):
+    code = main(['e41', '--composed', '--bag', str(tmp_path / 'bag'), '--cpus', 'recorder=0'])
+    assert code == 2 and 'no --cpus' in capsys.readouterr().err
+
+
+@pytest.mark.parametrize('value, words', [('-1', 'got -1'), ('2000000000', 'got 2000000000')])
+def test_a_bad_cpu_latency_is_refused(tmp_path, capsys, value, words):
+    code = main(['e41', '--bag', str(tmp_path / 'bag'), '--cpu-latency', value])
+    err = capsys.readouterr().err
+    assert code == 2 and words in err, err
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_a_cpu_latency_device_that_cannot_be_opened_is_refused(tmp_path, capsys, monkeypatch):
+    from pwa_runtime import cpu_latency
+
+    monkeypatch.setattr(cpu_latency, 'PM_QOS_DEVICE', tmp_path / 'no' / 'cpu_dma_latency')
+    code = main(['e41', '--bag', str(tmp_path / 'bag'), '--cpu-latency', '0'])
+    err = capsys.readouterr().err
+    assert code == 2 and 'cpu_dma_latency' in err and 'No such file' in err, err
+
+
+def test_the_affinity_reaches_the_node_process(tmp_path):
+    """``_preexec`` in a real child: the affinity set before exec is the child's."""
+    import subprocess
+    import sys
+
+    from pwa_bringup.launcher import _preexec
+
+    one = min(os.sched_getaffinity(0))
+    code = 'import os; print(sorted(os.sched_getaffinity(0)))'
+    out = subprocess.run([sys.executable, '-c', code],
+                         preexec_fn=_preexec(0, frozenset({one})), capture_output=True,
+                         text=True, check=True).stdout
+    assert out.strip() == f'[{one}]'
+
+
+def test_a_run_with_cpus_and_a_cpu_latency_request(tmp_path):
+    """Every node pinned by --cpus (the plant's process checked through a --host wrapper that
+    reports its own affinity before it execs the node) and, where /dev/cpu_dma_latency may be
+    written, a 0 us latency request held during the run (the kernel's value in run.json)."""
+    import sys
+
+    import yaml
+
+    from pwa_bringup.graph import graph_doc, load_graph, shipped_graph
+    from pwa_runtime.cpu_latency import PM_QOS_DEVICE
+
+    one = min(os.sched_getaffinity(0))
+    seen = tmp_path / 'affinity.txt'
+    wrapper = tmp_path / 'report_affinity.py'
+    wrapper.write_text('import os, sys\n'
+                       f'open({str(seen)!r}, "w").write(repr(sorted(os.sched_getaffinity(0))))\n'
+                       'os.execvp(sys.argv[1], sys.argv[1:])\n')
+    doc = graph_doc(load_graph(shipped_graph('e41')))
+    doc['nodes'][3]['host'] = 'plant'
+    (tmp_path / 'g.yaml').write_text(yaml.safe_dump(doc))
+    latency = ['--cpu-latency', '0'] if os.access(PM_QOS_DEVICE, os.W_OK) else []
+    bag = tmp_path / 'bag'
+    args = ['--graph', str(tmp_path / 'g.yaml'), '--bag', str(bag), '--t-end', '0.05',
+            '--host', f'plant={sys.executable} {wrapper}', *latency]
+    for n in ('hydraulic_plant', 'supervisor', 'controller', 'recorder'):
+        args += ['--cpus', f'{n}={one}']
+    code = main(args)
+    run = _run_json(bag)
+    assert code == 0 and run['complete'], run['reason']
+    assert run['cpus'] == {n: [one] for n in ('hydraulic_plant', 'supervisor', 'controller',
+                                              'recorder')}
+    assert seen.read_text() == f'[{one}]'
+    if latency:
+        assert run['cpu_latency_us'] == 0
+        assert run['host_idle']['cpu_latency_request_us'] == 0
+    else:
+        assert run['cpu_latency_us'] is None
