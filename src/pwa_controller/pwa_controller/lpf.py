@@ -3,7 +3,9 @@
 The thesis filters the control value after the dead-zone compensator with a second-order
 low-pass at 100 Hz, sampled at 2 kHz; the filter type is not printed. We use a Butterworth
 (maximally flat, Q = 1/sqrt(2)) biquad from the bilinear transform with the cut-off
-pre-warped (``scipy.signal.butter(2, fc, fs=fs)``), run as a direct-form-II-transposed
+pre-warped: :func:`butter2` is the closed form of ``scipy.signal.butter(2, fc, fs=fs)`` (the
+test checks the two agree to 1e-15; importing scipy.signal costs a node ~1 s of start-up),
+run as a direct-form-II-transposed
 recursion on Python floats (one call per control step; numpy per-sample calls would cost more
 than the arithmetic). The filter state is never touched by a mode switch: only
 :meth:`SecondOrderLowPass.reset` clears it.
@@ -14,9 +16,22 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
-__all__ = ['SecondOrderLowPass']
+__all__ = ['SecondOrderLowPass', 'butter2']
+
+
+def butter2(cutoff_hz: float, sample_rate_hz: float) -> tuple[tuple[float, float, float],
+                                                              tuple[float, float, float]]:
+    """``(b, a)`` of the second-order Butterworth low-pass by the bilinear transform with
+    the cut-off pre-warped, ``K = tan(pi fc / fs)``: ``b = K^2 (1, 2, 1) / n``,
+    ``a = (1, 2 (K^2 - 1) / n, (1 - sqrt2 K + K^2) / n)``, ``n = 1 + sqrt2 K + K^2``
+    (what ``scipy.signal.butter(2, fc, 'low', fs=fs)`` computes through its poles)."""
+    k = math.tan(math.pi * cutoff_hz / sample_rate_hz)
+    kk = k * k
+    r2 = math.sqrt(2.0)
+    inv = 1.0 / (1.0 + r2 * k + kk)
+    b0 = kk * inv
+    return (b0, 2.0 * b0, b0), (1.0, 2.0 * (kk - 1.0) * inv, (1.0 - r2 * k + kk) * inv)
 
 
 class SecondOrderLowPass:
@@ -50,9 +65,7 @@ class SecondOrderLowPass:
                              f'Nyquist frequency {0.5 * fs} Hz of sample_rate_hz = {fs} Hz')
         self.cutoff_hz = fc
         self.sample_rate_hz = fs
-        b, a = signal.butter(2, fc, btype='low', fs=fs)
-        self.b = tuple(float(v) for v in b)
-        self.a = tuple(float(v) for v in a)  # a[0] == 1
+        self.b, self.a = butter2(fc, fs)   # a[0] == 1
         self._z1 = 0.0
         self._z2 = 0.0
 
@@ -102,6 +115,8 @@ class SecondOrderLowPass:
 
     def frequency_response(self, freqs_hz) -> np.ndarray:
         """Complex frequency response at ``freqs_hz``."""
+        from scipy import signal
+
         _, h = signal.freqz(self.b, self.a, worN=np.asarray(freqs_hz, float),
                             fs=self.sample_rate_hz)
         return h

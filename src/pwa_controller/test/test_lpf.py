@@ -58,3 +58,20 @@ def test_sine_at_10hz_passes_and_at_900hz_is_cut():
 def test_bad_settings_refused_at_construction(fc, fs, match):
     with pytest.raises(ValueError, match=match):
         SecondOrderLowPass(fc, fs)
+
+
+@pytest.mark.parametrize('fc, fs', [(100.0, 2000.0), (1.0, 2000.0), (50.0, 1000.0),
+                                    (300.0, 2000.0), (990.0, 2000.0), (0.01, 1.0)])
+def test_butter2_is_scipys_butterworth(fc, fs):
+    """The closed form the filter uses (no scipy.signal import at a node's start) against
+    scipy.signal.butter: the same biquad to rounding."""
+    from scipy import signal
+
+    from pwa_controller.lpf import butter2
+
+    b_ref, a_ref = signal.butter(2, fc, btype='low', fs=fs)
+    b, a = butter2(fc, fs)
+    np.testing.assert_allclose(b, b_ref, rtol=1e-13, atol=1e-15)
+    np.testing.assert_allclose(a, a_ref, rtol=1e-13, atol=1e-15)
+    assert a[0] == 1.0
+    assert sum(b) / sum(a) == pytest.approx(1.0, rel=1e-9)   # unity DC gain (sum(a) ~ K^2)

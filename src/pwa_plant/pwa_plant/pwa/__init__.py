@@ -21,40 +21,60 @@ ROS-free (numpy and scipy only); every other package builds its PWA models on it
 - :mod:`.benchmark` — PWA against nonlinear simulation cost at equal error.
 """
 
-from .automaton import Edge, HybridAutomaton, HybridResult, Mode
-from .linearise import (
-    AffinePiece,
-    CellError,
-    PiecewiseAffine2D,
-    error_report,
-    secant_breakpoints,
-    secant_linearise,
-    secant_linearise_2d,
-    tangent_linearise,
-    tangent_linearise_2d,
-)
-from .modelfile import Characteristic, PWAModel, Variable, load_model, save_model
-from .piecewise import PiecewiseAffine1D
-from .simulate import OUTCOMES, PWAResult, PWAStepper, simulate_pwa, simulate_pwa_ivp
-from .system import (
-    Cell,
-    ContinuityReport,
-    Equilibrium,
-    PartitionReport,
-    PWASystem,
-    equilibria,
-    grid_system,
-    shift_to_equilibrium,
-    slab_cells,
-)
+import importlib
+from typing import Any
 
-__all__ = [
-    'PiecewiseAffine1D',
-    'Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells', 'grid_system',
-    'tangent_linearise', 'secant_linearise', 'secant_breakpoints', 'error_report', 'CellError',
-    'AffinePiece', 'PiecewiseAffine2D', 'tangent_linearise_2d', 'secant_linearise_2d',
-    'PWAStepper', 'PWAResult', 'simulate_pwa', 'simulate_pwa_ivp', 'OUTCOMES',
-    'Mode', 'Edge', 'HybridAutomaton', 'HybridResult',
-    'Equilibrium', 'equilibria', 'shift_to_equilibrium',
-    'PWAModel', 'Variable', 'Characteristic', 'load_model', 'save_model',
-]
+#: public name -> the submodule that defines it; imported on first use (PEP 562), so that
+#: ``from pwa_plant.pwa import PiecewiseAffine1D`` (a node's start-up) costs numpy only,
+#: not scipy.signal / scipy.integrate (about 1-2 s per process on the project's VM)
+_SOURCES = {
+    'Edge': 'automaton',
+    'HybridAutomaton': 'automaton',
+    'HybridResult': 'automaton',
+    'Mode': 'automaton',
+    'AffinePiece': 'linearise',
+    'CellError': 'linearise',
+    'PiecewiseAffine2D': 'linearise',
+    'error_report': 'linearise',
+    'secant_breakpoints': 'linearise',
+    'secant_linearise': 'linearise',
+    'secant_linearise_2d': 'linearise',
+    'tangent_linearise': 'linearise',
+    'tangent_linearise_2d': 'linearise',
+    'Characteristic': 'modelfile',
+    'PWAModel': 'modelfile',
+    'Variable': 'modelfile',
+    'load_model': 'modelfile',
+    'save_model': 'modelfile',
+    'PiecewiseAffine1D': 'piecewise',
+    'OUTCOMES': 'simulate',
+    'PWAResult': 'simulate',
+    'PWAStepper': 'simulate',
+    'simulate_pwa': 'simulate',
+    'simulate_pwa_ivp': 'simulate',
+    'Cell': 'system',
+    'ContinuityReport': 'system',
+    'Equilibrium': 'system',
+    'PartitionReport': 'system',
+    'PWASystem': 'system',
+    'equilibria': 'system',
+    'grid_system': 'system',
+    'shift_to_equilibrium': 'system',
+    'slab_cells': 'system',
+}
+
+__all__ = list(_SOURCES)
+
+
+def __getattr__(name: str) -> Any:
+    module = _SOURCES.get(name)
+    if module is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    value = getattr(importlib.import_module(f'.{module}', __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_SOURCES))
+
