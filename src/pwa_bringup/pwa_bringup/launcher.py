@@ -525,6 +525,8 @@ def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int) -> di
             p.node.destroy_node()
         rclpy.try_shutdown(context=ctx)
     out = {'nodes': statuses, 'stepper': plan.graph.stepper, 'spin': spin_stats}
+    stepper = parts[[n.name for n, _f in factories].index(plan.graph.stepper)]
+    out['linger'] = getattr(stepper, 'linger', None)
     if stop.set:
         out['interrupted'] = signal.Signals(stop.signal).name
     return out
@@ -842,6 +844,8 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
     report['nodes'] = result['nodes']
     if 'spin' in result:
         report['spin'] = result['spin']
+    if result.get('linger') is not None:
+        report['linger'] = result['linger']
     from .analyze import _nan_to_none
 
     (rdir / 'run.json').write_text(json.dumps(_nan_to_none(report), indent=2, sort_keys=True,

@@ -195,6 +195,9 @@ def test_short_composed_run_writes_a_complete_bag_and_run_json(tmp_path):
     assert run['messages']['/measurement'] == 100 and run['messages']['/command'] == 100
     assert all(n['exit_code'] == 0 for n in run['nodes'].values())
     assert run['real_time_factor'] > 0
+    # in one process the subscribers never leave before the loop ends: the stepper leaves
+    # when its local peers have finished, not at the end of its linger bound
+    assert run['linger']['ended_by'] == 'local peers finished', run['linger']
     for topic in ('/measurement', '/setpoint', '/command', '/run_status'):
         a = read_arrays(bag, [topic])[topic]
         assert set(a['run']) == {77.0}, topic

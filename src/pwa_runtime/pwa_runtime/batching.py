@@ -51,10 +51,18 @@ def bag_stamp(t: float) -> int:
     return int(round(ns)) if 0.0 <= ns <= 2**63 - 1 else 0
 
 
-def wait_acked(pub: Any, timeout: float = 2.0) -> None:
+#: how long a leaving node waits for acknowledgements (:func:`wait_acked`); was 2 s, which
+#: every run spent at its end waiting for the recorder's already closed reader
+ACK_TIMEOUT_S = 0.5
+
+
+def wait_acked(pub: Any, timeout: float = ACK_TIMEOUT_S) -> None:
     """Before a node leaves: wait (at most ``timeout`` s) until every matched reader has
     acknowledged what ``pub`` sent. A reliable sample a slow reader (the recorder on a loaded
-    machine) has not taken from the transport yet is lost when its writer is destroyed."""
+    machine) has not taken from the transport yet is lost when its writer is destroyed.
+    A live reader acknowledges within a millisecond of being asked; the wait runs into the
+    timeout only for a reader that has already left but whose removal the writer has not
+    seen yet (about 1-1.5 s here), which needs nothing more: hence :data:`ACK_TIMEOUT_S`."""
     if pub is None:
         return
     try:
@@ -126,7 +134,7 @@ class RecordBatcher:
             self.pub.publish(raw)
             self.batches += 1
 
-    def close(self, timeout: float = 2.0) -> None:
+    def close(self, timeout: float = ACK_TIMEOUT_S) -> None:
         """Flush and wait (at most ``timeout`` s) until the recorder has acknowledged."""
         if self.closed:
             return

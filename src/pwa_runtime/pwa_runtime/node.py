@@ -240,6 +240,11 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
     parts = list(participants)
+    for p in parts:   # who else runs in this loop (a lingering stepper needs not wait for them)
+        try:
+            p.loop_peers = parts
+        except AttributeError:
+            pass
     if mode not in ('fast', 'executor'):
         raise ValueError(f"spin: mode must be 'fast' or 'executor', got {mode!r}")
     ctx = context if context is not None else parts[0].node.context
