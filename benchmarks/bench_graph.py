@@ -48,7 +48,8 @@ _NO_SIM_TIME = [a for n in ('hydraulic_plant', 'supervisor', 'controller', 'reco
 #: the lockstep chain of E.4.1 on CPU 0, the recorder on CPU 1
 _CHAIN = ('hydraulic_plant', 'supervisor', 'controller')
 _PIN_CHAIN = [*(a for n in _CHAIN for a in ('--cpus', f'{n}=0')), '--cpus', 'recorder=1']
-#: a NAME=value argument of a setting is an environment variable (not a --set value)
+#: a NAME=value argument of a setting is an environment variable (not a --set value); an
+#: argument '@CMD ...' is a command prefix of the launcher (e.g. '@chrt -f 10')
 _ENV_ARG = re.compile(r'[A-Z_][A-Z0-9_]*=.*')
 
 SETTINGS = {   # id: launcher options
@@ -73,6 +74,9 @@ SETTINGS = {   # id: launcher options
     'processes-fast-batch50-nosimtime': ['--supervisor-lag', '1', '--record-batch', '50',
                                          *_NO_SIM_TIME],
     'composed-batch50-nosimtime': ['--composed', '--record-batch', '50', *_NO_SIM_TIME],
+    # SCHED_FIFO priority 10 for the launcher and every node it starts (all their threads)
+    'processes-fifo': ['@chrt -f 10'],
+    'processes-batch50-nosimtime-fifo': ['@chrt -f 10', '--record-batch', '50', *_NO_SIM_TIME],
     'composed-executor': ['--composed', '--spin', 'executor'],
     # CPU placement (--cpus): every node on CPU 0 / the chain on CPU 0, the recorder on 1
     'processes-onecore': [a for n in _CHAIN + ('recorder',) for a in ('--cpus', f'{n}=0')],
@@ -102,8 +106,10 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env.update(a.split('=', 1) for a in args if _ENV_ARG.fullmatch(a))   # NAME=value
     args = [a for a in args if not _ENV_ARG.fullmatch(a)]
+    prefix = [w for a in args if a.startswith('@') for w in a[1:].split()]   # '@chrt -f 10'
+    args = [a for a in args if not a.startswith('@')]
     wall = time.monotonic()
-    p = subprocess.run([scenario, 'e41', '--bag', str(bag), '--t-end', str(t_end), *args],
+    p = subprocess.run([*prefix, scenario, 'e41', '--bag', str(bag), '--t-end', str(t_end), *args],
                        capture_output=True, text=True, env=env)
     wall = time.monotonic() - wall
     if p.returncode != 0:
