@@ -24,7 +24,7 @@ import os
 
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')
 
-from pwa_plant.pwa.benchmark import msd_benchmark  # noqa: E402
+from pwa_plant.thesis.benchmark import msd_benchmark  # noqa: E402
 
 
 def main() -> None:

@@ -52,28 +52,92 @@ def test_ci_runs_exactly_the_readme_test_command():
     assert 'scripts/ws.sh test' in (ROOT / 'README.md').read_text()
 
 
+def _imports(files):
+    """``(file name, absolute module name)`` of every import in ``files``, function-level too.
+
+    Relative imports are resolved against the file's package (``from ..thesis import x`` in
+    ``pwa_plant/pwa/cli.py`` is ``pwa_plant.thesis``), so they cannot hide an upward import.
+    """
+    import ast
+
+    out = []
+    for f in sorted(files):
+        pkg = '.'.join(f.relative_to(ROOT / 'src').parts[1:-1])   # src/<dist>/<pkg...>/f
+        for node in ast.walk(ast.parse(f.read_text())):
+            if isinstance(node, ast.Import):
+                out += [(f.name, a.name) for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                if node.level:
+                    base = pkg.split('.')[:len(pkg.split('.')) - node.level + 1]
+                    mod = '.'.join(base + ([node.module] if node.module else []))
+                else:
+                    mod = node.module
+                out.append((f.name, mod))
+    return out
+
+
+def _outside(imports, allowed):
+    """The imports whose module is neither stdlib nor under one of the ``allowed`` prefixes."""
+    return [(f, m) for f, m in imports
+            if m.split('.')[0] not in sys.stdlib_module_names
+            and not any(m == a or m.startswith(a + '.') for a in allowed)]
+
+
 def test_runtime_package_imports_no_rig_package():
     # the lockstep runtime is generic: it may import the standard library, numpy, ROS and
     # itself, never a rig, controller or thesis package
-    import ast
-
     allowed = {'numpy', 'yaml', 'rclpy', 'std_msgs', 'rosgraph_msgs', 'rcl_interfaces',
                'pwa_runtime'}
     src = ROOT / 'src' / 'pwa_runtime' / 'pwa_runtime'
-    bad = []
-    for f in sorted(src.glob('*.py')):
-        for node in ast.walk(ast.parse(f.read_text())):
-            if isinstance(node, ast.Import):
-                mods = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.level == 0:
-                mods = [node.module]
-            else:
-                continue
-            for m in mods:
-                top = m.split('.')[0]
-                if top not in allowed and top not in sys.stdlib_module_names:
-                    bad.append((f.name, m))
-    assert bad == []
+    assert _outside(_imports(src.glob('*.py')), allowed) == []
+
+
+def test_imports_resolve_relative_ones():
+    # the checks below rely on this: a relative import that leaves pwa/ is seen as such
+    f = ROOT / 'src' / 'pwa_plant' / 'pwa_plant' / 'thesis' / 'studies.py'
+    mods = {m for _, m in _imports([f])}
+    assert {'pwa_plant.thesis.examples', 'pwa_plant.pwa.simulate', 'numpy'} <= mods
+    assert _outside([('x.py', 'pwa_plant.thesis.examples'), ('x.py', 'numpy.linalg'),
+                     ('x.py', 'json')], {'numpy', 'pwa_plant.pwa'}) == [
+        ('x.py', 'pwa_plant.thesis.examples')]
+
+
+#: What the PWA core may import (issue 13, Architecture: the thesis studies, examples and
+#: plots leave the numpy/scipy-only core). The ``pwa`` command is the one exception: its
+#: verbs import matplotlib (``simulate --plot``) and the LMI code (``verify``) when run.
+PWA_CORE_ALLOWED = {'numpy', 'scipy', 'yaml', 'pwa_plant.pwa'}
+PWA_CLI_RUNTIME_IMPORTS = {('cli.py', 'matplotlib'), ('cli.py', 'matplotlib.pyplot'),
+                           ('cli.py', 'pwa_controller.design.lmi')}
+
+
+def test_pwa_core_imports_only_numpy_scipy_and_itself():
+    src = ROOT / 'src' / 'pwa_plant' / 'pwa_plant' / 'pwa'
+    bad = set(_outside(_imports(src.glob('*.py')), PWA_CORE_ALLOWED))
+    assert bad == PWA_CLI_RUNTIME_IMPORTS
+
+
+def _loaded_after_import(modules):
+    env = {**os.environ, 'PYTHONPATH': os.pathsep.join(
+        [str(ROOT / 'src' / p) for p in PACKAGES] + [os.environ.get('PYTHONPATH', '')])}
+    code = ('import sys\n'
+            + ''.join(f'import {m}\n' for m in modules)
+            + 'print("\\n".join(sorted(sys.modules)))')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         env=env, check=True).stdout
+    return set(out.split())
+
+
+def test_importing_the_pwa_core_loads_no_plotting_ros_or_thesis_code():
+    src = ROOT / 'src' / 'pwa_plant' / 'pwa_plant' / 'pwa'
+    modules = ['pwa_plant.pwa'] + [f'pwa_plant.pwa.{f.stem}' for f in sorted(src.glob('*.py'))
+                                   if f.stem != '__init__']
+    loaded = _loaded_after_import(modules)
+    assert set(modules) <= loaded
+    tops = {m.split('.')[0] for m in loaded}
+    assert tops & {'matplotlib', 'rclpy', 'cvxpy', 'pwa_controller', 'diode_circuit',
+                   'mode_switch', 'pwa_bringup'} == set()
+    assert {m for m in loaded if m.startswith(('pwa_plant.thesis', 'pwa_plant.hydraulics'))
+            or m == 'pwa_plant.reproduce_api'} == set()
 
 
 # --- package manifests, rosdep keys and pins (issue 14) ---

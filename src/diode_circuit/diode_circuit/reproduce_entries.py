@@ -15,7 +15,7 @@ __all__ = ['ENTRIES']
 
 
 def _bench_pwa(out_dir: Path, quick: bool) -> StudyResult:
-    from pwa_plant.pwa.benchmark import msd_benchmark
+    from pwa_plant.thesis.benchmark import msd_benchmark
 
     msd = msd_benchmark(quick=quick, progress=studies._say)
     diode = studies.diode_benchmark(quick, progress=studies._say)
@@ -24,7 +24,7 @@ def _bench_pwa(out_dir: Path, quick: bool) -> StudyResult:
             'speedup_diode': diode['speedup'], 'diode_pwa_cost': diode['pwa_cost'],
             'diode_poly_cost': diode['poly_cost']}
     notes = ('Nonlinear cost over PWA cost at equal error (costs: wall seconds per simulated '
-             'second). speedup_msd: pwa_plant.pwa.benchmark.msd_benchmark (sampled stepping, '
+             'second). speedup_msd: pwa_plant.thesis.benchmark.msd_benchmark (sampled stepping, '
              'solve_ivp loosened to the PWA model error). speedup_diode: '
              'diode_circuit.studies.diode_benchmark (sampled closed loop at 0.2 V, both models '
              'at equal numerical accuracy against their own tight solutions).')

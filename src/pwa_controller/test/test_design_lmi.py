@@ -7,8 +7,8 @@ import pytest
 
 from pwa_controller.design import lmi
 from pwa_controller.design import models as dm
-from pwa_plant.pwa.examples import A1_SWITCHED, A2_SWITCHED, switched_system
 from pwa_plant.pwa.system import Cell, PWASystem
+from pwa_plant.thesis.examples import A1_SWITCHED, A2_SWITCHED, switched_system
 
 
 def test_stable_linear_feasible():

@@ -3,7 +3,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from pwa_plant.pwa import Edge, HybridAutomaton, Mode
-from pwa_plant.pwa.examples import (
+from pwa_plant.thesis.examples import (
     bouncing_ball,
     bouncing_ball_zeno_time,
     switched_loop,

@@ -7,7 +7,7 @@ from pwa_plant.pwa.benchmark import (
     rk4_zoh,
     trajectory_error,
 )
-from pwa_plant.pwa.examples import MSDParams, msd_pwa, msd_rhs
+from pwa_plant.thesis.examples import MSDParams, msd_pwa, msd_rhs
 
 
 def test_trajectory_error_is_normalised_per_state():

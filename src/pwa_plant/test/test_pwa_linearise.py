@@ -11,7 +11,7 @@ from pwa_plant.pwa import (
     tangent_linearise,
     tangent_linearise_2d,
 )
-from pwa_plant.pwa.examples import MSDParams, msd_damper, msd_damper_pwa
+from pwa_plant.thesis.examples import MSDParams, msd_damper, msd_damper_pwa
 
 
 def cubic(v):

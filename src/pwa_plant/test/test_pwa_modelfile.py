@@ -6,7 +6,6 @@ import yaml
 from numpy.testing import assert_allclose, assert_array_equal
 
 from pwa_plant.pwa import PiecewiseAffine1D
-from pwa_plant.pwa.examples import msd_pwa
 from pwa_plant.pwa.modelfile import (
     Characteristic,
     PWAModel,
@@ -16,6 +15,7 @@ from pwa_plant.pwa.modelfile import (
     model_from_dict,
     save_model,
 )
+from pwa_plant.thesis.examples import msd_pwa
 
 
 def pendulum_like():

@@ -11,7 +11,7 @@ from pwa_plant.pwa import (
     simulate_pwa_ivp,
     slab_cells,
 )
-from pwa_plant.pwa.examples import A1_SWITCHED, msd_pwa, switched_system
+from pwa_plant.thesis.examples import A1_SWITCHED, msd_pwa, switched_system
 
 
 def line_system(cells_spec):

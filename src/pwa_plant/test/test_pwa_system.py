@@ -3,7 +3,7 @@ import pytest
 from numpy.testing import assert_allclose
 
 from pwa_plant.pwa import Cell, PWASystem, slab_cells
-from pwa_plant.pwa.examples import msd_pwa, switched_system
+from pwa_plant.thesis.examples import msd_pwa, switched_system
 
 # Table B.6 with the cell II offset corrected to 0.0048 A (PARAMETERS.md); V.1 circuit
 W = (0.0411, 0.3252, 0.4342)
@@ -159,7 +159,7 @@ def test_malformed_systems_are_refused():
 
 def test_grid_system_builds_combinations_of_cuts():
     from pwa_plant.pwa import PiecewiseAffine1D, grid_system, simulate_pwa, simulate_pwa_ivp
-    from pwa_plant.pwa.examples import MSDParams, msd_damper_pwa
+    from pwa_plant.thesis.examples import MSDParams, msd_damper_pwa
 
     p = MSDParams()
     damper = msd_damper_pwa(p)

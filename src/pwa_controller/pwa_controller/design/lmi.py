@@ -395,7 +395,7 @@ def project_cases(which: str = 'all') -> dict[str, LMIResult]:
     The tunnel-diode loop (B.13)-(B.18) is certified by
     ``diode_circuit.pwa_model.lyapunov_certificate`` (its ``lmi-pwa`` entry runs both).
     """
-    from pwa_plant.pwa.examples import A1_SWITCHED, A2_SWITCHED, switched_system
+    from pwa_plant.thesis.examples import A1_SWITCHED, A2_SWITCHED, switched_system
 
     if which not in CASES:
         raise ValueError(f"case must be one of {', '.join(CASES)}, got {which!r} (the diode "

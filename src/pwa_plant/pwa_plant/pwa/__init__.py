@@ -17,8 +17,11 @@ ROS-free (numpy and scipy only); every other package builds its PWA models on it
 - :mod:`.modelfile` — model files (YAML, versioned): :func:`load_model`, :func:`save_model`,
   :class:`PWAModel` (names, units, domain, sources; cells or a grid of 1-D characteristics);
 - :mod:`.automaton` — :class:`HybridAutomaton` (1.3) with Zeno detection;
-- :mod:`.examples` — the thesis' examples (1.14), (2.4)-(2.26), Figs. 1.1 and 1.6;
 - :mod:`.benchmark` — PWA against nonlinear simulation cost at equal error.
+
+The thesis' examples, studies and plots are not here: they replay the thesis *with* this core
+and live in :mod:`pwa_plant.thesis` (``test/test_workspace.py`` checks that nothing here
+imports them, nor matplotlib or rclpy).
 """
 
 from .automaton import Edge, HybridAutomaton, HybridResult, Mode

@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .automaton import Edge, HybridAutomaton, Mode
-from .linearise import tangent_linearise
-from .piecewise import PiecewiseAffine1D
-from .system import Cell, PWASystem, slab_cells
+from pwa_plant.pwa.automaton import Edge, HybridAutomaton, Mode
+from pwa_plant.pwa.linearise import tangent_linearise
+from pwa_plant.pwa.piecewise import PiecewiseAffine1D
+from pwa_plant.pwa.system import Cell, PWASystem, slab_cells
 
 __all__ = ['A1_SWITCHED', 'A2_SWITCHED', 'switched_system', 'MSDParams', 'msd_damper',
            'msd_damper_slope', 'msd_rhs', 'msd_damper_pwa', 'msd_pwa', 'thermostat',

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from pwa_plant.pwa.studies import ENTRIES
 from pwa_plant.reproduce_api import check_flat
+from pwa_plant.thesis.studies import ENTRIES
 
 BY_NAME = {e.name: e for e in ENTRIES}
 

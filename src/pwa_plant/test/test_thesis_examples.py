@@ -3,7 +3,7 @@ from numpy.testing import assert_allclose
 from scipy.integrate import solve_ivp
 
 from pwa_plant.pwa import secant_breakpoints, simulate_pwa
-from pwa_plant.pwa.examples import (
+from pwa_plant.thesis.examples import (
     A1_SWITCHED,
     A2_SWITCHED,
     MSDParams,

@@ -19,9 +19,11 @@ from pathlib import Path
 
 import numpy as np
 
+from pwa_plant.pwa.benchmark import nonlinear_zoh, trajectory_error
+from pwa_plant.pwa.linearise import error_report, secant_breakpoints
+from pwa_plant.pwa.simulate import PWAStepper, simulate_pwa
 from pwa_plant.reproduce_api import Entry, StudyResult
 
-from .benchmark import nonlinear_zoh, trajectory_error
 from .examples import (
     A1_SWITCHED,
     A2_SWITCHED,
@@ -34,8 +36,6 @@ from .examples import (
     msd_rhs,
     switched_system,
 )
-from .linearise import error_report, secant_breakpoints
-from .simulate import PWAStepper, simulate_pwa
 
 __all__ = ['ENTRIES', 'run_fig_1_5', 'run_fig_2_9', 'run_fig_1_6']
 
