@@ -4,7 +4,7 @@
 
 Prints the best-of-N wall time of: building and analysing both Paper E closed loops
 (poles, zeros, bandwidth: what ``design poles`` does without plots), one pole placement with
-the linear scenario check, each SDP of ``lmi.project_cases``, the multiple-Lyapunov study
+the linear scenario check, each SDP of ``hydraulic_lmi.project_cases``, the multiple-Lyapunov study
 (Fig. E.5, 4 periods), and one closed-loop simulation of the Paper D optimisation per mode
 (the unit of cost of ``least_squares``: one per free gain per iteration). Wall-clock numbers
 depend on the machine; they are never asserted in tests.
@@ -15,13 +15,13 @@ from __future__ import annotations
 import argparse
 import time
 
-from pwa_controller.design import lmi
-from pwa_controller.design import models as dm
+from pwa_controller.design import hydraulic_lmi
+from pwa_controller.design import hydraulic_models as dm
 from pwa_controller.design.analysis import minimal_poles
+from pwa_controller.design.hydraulic_placement import place_mode
 from pwa_controller.design.lyapunov import periodic_switching_study
 from pwa_controller.design.optimise import SCENARIOS_D, TABLE_D1, _simulate_with_uf
 from pwa_controller.design.paper_e import load_plant_params, table_e2_report
-from pwa_controller.design.placement import place_mode
 from pwa_controller.gains import GAIN_PRESETS
 
 
@@ -48,7 +48,7 @@ def main() -> None:
         ('Fig. E.5 study (4 periods)', lambda: periodic_switching_study(periods=4)),
     ]
     for name in ('linear', 'switched', 'hydraulic'):
-        rows.append((f'SDPs: {name}', lambda name=name: lmi.project_cases(name)))
+        rows.append((f'SDPs: {name}', lambda name=name: hydraulic_lmi.project_cases(name)))
     pd = load_plant_params('paper_d')
     for mode in (dm.POSITION, dm.FORCE):
         sc = SCENARIOS_D[mode]

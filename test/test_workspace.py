@@ -140,6 +140,29 @@ def test_importing_the_pwa_core_loads_no_plotting_ros_or_thesis_code():
             or m == 'pwa_plant.reproduce_api'} == set()
 
 
+#: The generic design modules (issue 13, Architecture: ``models``, ``placement`` and ``lmi``
+#: split generic from hydraulic): they take plain matrices or a ``PWASystem`` and may import
+#: the numerical libraries, the PWA core and each other, never the hydraulic designs
+#: (``hydraulic_*``, ``paper_d``, ``paper_e``, ...), a rig, the gain presets or the thesis.
+DESIGN_GENERIC = ('models', 'placement', 'lmi', 'analysis')
+DESIGN_GENERIC_ALLOWED = {'numpy', 'scipy', 'control', 'cvxpy', 'matplotlib', 'pwa_plant.pwa',
+                          *(f'pwa_controller.design.{m}' for m in DESIGN_GENERIC)}
+
+
+def test_generic_design_modules_import_no_hydraulic_module():
+    src = ROOT / 'src' / 'pwa_controller' / 'pwa_controller' / 'design'
+    files = [src / f'{m}.py' for m in DESIGN_GENERIC]
+    imports = _imports(files)
+    assert {f for f, _ in imports} == {f.name for f in files}   # every module was read
+    assert _outside(imports, DESIGN_GENERIC_ALLOWED) == []
+    loaded = _loaded_after_import([f'pwa_controller.design.{m}' for m in DESIGN_GENERIC])
+    hydraulic = {m for m in loaded if m.startswith(('pwa_plant.hydraulics', 'pwa_plant.thesis',
+                                                    'pwa_controller.design.hydraulic',
+                                                    'pwa_controller.design.paper',
+                                                    'pwa_controller.gains'))}
+    assert hydraulic == set()
+
+
 # --- package manifests, rosdep keys and pins (issue 14) ---
 
 def _package_xmls():

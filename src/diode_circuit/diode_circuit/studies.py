@@ -432,9 +432,10 @@ def study_fig_b17_b20(out_dir: Path, quick: bool) -> StudyResult:
 # --------------------------------------------------------------------------- lmi-pwa
 def study_lmi_pwa(out_dir: Path, quick: bool) -> StudyResult:
     """Piecewise-quadratic Lyapunov SDPs (1.27)-(1.29): the generic cases of
-    ``pwa_controller.design.lmi.project_cases`` (linear, (1.14), Paper E) and the diode loop
-    (B.13)-(B.18) of :func:`pwa_model.diode_pwa_system` (:func:`pwa_model.lmi_cases`)."""
-    from pwa_controller.design.lmi import project_cases
+    ``pwa_controller.design.hydraulic_lmi.project_cases`` (linear, (1.14), Paper E) and the
+    diode loop (B.13)-(B.18) of :func:`pwa_model.diode_pwa_system`
+    (:func:`pwa_model.lmi_cases`)."""
+    from pwa_controller.design.hydraulic_lmi import project_cases
 
     from .pwa_model import DIODE_DOMAIN, diode_pwa_system, lmi_cases
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pwa_controller.design import lmi
-from pwa_controller.design import models as dm
+from pwa_controller.design import hydraulic_lmi, lmi
+from pwa_controller.design import hydraulic_models as dm
 from pwa_plant.pwa.system import Cell, PWASystem
 from pwa_plant.thesis.examples import A1_SWITCHED, A2_SWITCHED, switched_system
 
@@ -76,7 +76,7 @@ def test_box_keeps_the_known_answers():
 
 def test_diode_case_is_not_here():
     with pytest.raises(ValueError, match='diode_circuit.pwa_model --lmi'):
-        lmi.project_cases('diode')
+        hydraulic_lmi.project_cases('diode')
 
 
 @pytest.mark.parametrize('mode, friction', [(dm.POSITION, None), (dm.FORCE, None),
@@ -84,7 +84,7 @@ def test_diode_case_is_not_here():
 def test_hydraulic_loops_sdp_agrees_with_eigenvalues(mode, friction):
     # one cell, origin inside: the SDP is feasible exactly when A is Hurwitz. The states
     # span twelve decades (m to Pa): this checks the scaling of the SDP
-    sys_ = lmi.hydraulic_loop_pwa(mode, friction)
+    sys_ = hydraulic_lmi.hydraulic_loop_pwa(mode, friction)
     hurwitz = bool(np.all(np.linalg.eigvals(sys_.cells[0].A).real < 0))
     res = lmi.pwq_lyapunov(sys_)
     assert res.feasible is hurwitz
@@ -94,7 +94,7 @@ def test_hydraulic_loops_sdp_agrees_with_eigenvalues(mode, friction):
 
 
 def test_common_quadratic_certificate_in_original_coordinates():
-    A = lmi.hydraulic_loop_pwa(dm.FORCE).cells[0].A
+    A = hydraulic_lmi.hydraulic_loop_pwa(dm.FORCE).cells[0].A
     res = lmi.common_quadratic([A])
     P = res.P['P']
     assert np.min(np.linalg.eigvalsh(P)) > 0

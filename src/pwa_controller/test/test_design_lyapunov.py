@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pwa_controller.design import models as dm
+from pwa_controller.design import hydraulic_models as dm
 from pwa_controller.design.lyapunov import DEFAULT_W, periodic_switching, periodic_switching_study
 from pwa_controller.design.paper_e import load_plant_params
 from pwa_controller.gains import GAIN_PRESETS

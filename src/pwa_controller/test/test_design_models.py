@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from pwa_controller.design import models as dm
+from pwa_controller.design import hydraulic_models as dm
 from pwa_controller.design.analysis import (
     bandwidth_hz,
     invariant_zeros,
@@ -14,8 +14,8 @@ from pwa_controller.design.analysis import (
     mode_report,
     transfer_function,
 )
+from pwa_controller.design.hydraulic_placement import nonlinear_check, place_mode, scenario_check
 from pwa_controller.design.paper_e import load_plant_params, table_e2_report
-from pwa_controller.design.placement import nonlinear_check, place_mode, scenario_check
 from pwa_controller.gains import GAIN_PRESETS
 
 POS, FOR = dm.POSITION, dm.FORCE

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pwa_controller.design import models as dm
+from pwa_controller.design import hydraulic_models as dm
 from pwa_controller.design import optimise as op
 
 SHORT = {dm.POSITION: op.ScenarioD(dm.POSITION, 0.6), dm.FORCE: op.ScenarioD(dm.FORCE, 0.5)}

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from pwa_controller.design import models as dm
+from pwa_controller.design import hydraulic_models as dm
 from pwa_controller.design.analysis import mode_report
 from pwa_controller.design.optimise import TABLE_D1
 from pwa_controller.design.paper_d import _composed, paper_d_closed_loop, paper_d_point

@@ -32,7 +32,7 @@ def _parse_poles(text: str) -> list[complex]:
 
 
 def _mode(text: str) -> int:
-    from .models import FORCE, POSITION
+    from .hydraulic_models import FORCE, POSITION
 
     table = {'position': POSITION, 'force': FORCE, '-1': POSITION, '1': FORCE, '+1': FORCE}
     if text not in table:
@@ -62,7 +62,7 @@ def cmd_poles(args) -> int:
 def _poles_paper_d(args) -> int:
     from pwa_controller.gains import GAIN_PRESETS
 
-    from . import models as dm
+    from . import hydraulic_models as dm
     from .analysis import mode_report
     from .paper_d import paper_d_closed_loop, paper_d_point
     from .paper_e import load_plant_params
@@ -83,10 +83,10 @@ def _poles_paper_d(args) -> int:
 
 
 def cmd_place(args) -> int:
-    from . import models as dm
+    from . import hydraulic_models as dm
     from .analysis import mode_report
+    from .hydraulic_placement import place_mode
     from .paper_e import load_plant_params, mode_operating_point
-    from .placement import place_mode
 
     params = load_plant_params(args.params)
     consts = dm.hydraulic_constants(params)
@@ -100,7 +100,7 @@ def cmd_place(args) -> int:
         print(line)
     checks = [res.check]
     if args.nonlinear:
-        from .placement import nonlinear_check
+        from .hydraulic_placement import nonlinear_check
 
         checks.append(nonlinear_check(res.gains, args.mode, params=args.params,
                                       u_max=args.u_max))
@@ -120,7 +120,7 @@ def cmd_lyapunov(args) -> int:
 
 
 def cmd_lmi(args) -> int:
-    from .lmi import project_cases
+    from .hydraulic_lmi import project_cases
 
     ok = True
     for name, res in project_cases(args.case).items():
@@ -141,7 +141,7 @@ def cmd_optimise(args) -> int:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser (also used by the tests)."""
-    from .lmi import CASES as lmi_cases_
+    from .hydraulic_lmi import CASES as lmi_cases_
     p = argparse.ArgumentParser(prog='design', description=__doc__.split('\n')[0])
     sub = p.add_subparsers(dest='command', required=True)
 

@@ -26,11 +26,10 @@ check fails is reported as ``inconclusive``; a solver error or a malformed probl
 ``ValueError`` with the reason, never a solver traceback.
 
 The tools are generic: any ``PWASystem`` (shifted so the equilibrium under study is the
-origin) and, for a local certificate, an operating box. The project's cases here are the
-plant-agnostic ones (a linear system, (1.14)) and the linearised Paper E loops; the
-tunnel-diode loop of Paper B is built and certified by ``diode_circuit.pwa_model``
-(``diode_pwa_system``, ``lyapunov_certificate``), which also registers the ``lmi-pwa``
-reproduce entry.
+origin) and, for a local certificate, an operating box. The thesis' cases ((1.14), the
+linearised Paper E loops) are :mod:`.hydraulic_lmi`; the tunnel-diode loop of Paper B is
+built and certified by ``diode_circuit.pwa_model`` (``diode_pwa_system``,
+``lyapunov_certificate``), which also registers the ``lmi-pwa`` reproduce entry.
 """
 
 from __future__ import annotations
@@ -41,10 +40,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.linalg
 
-from . import models as dm
-
-__all__ = ['LMIResult', 'pwq_lyapunov', 'common_quadratic', 'stable_linear_system',
-           'hydraulic_loop_pwa', 'CASES', 'project_cases']
+__all__ = ['LMIResult', 'pwq_lyapunov', 'common_quadratic', 'stable_linear_system']
 
 _SOLVER = 'CLARABEL'
 
@@ -351,7 +347,7 @@ def common_quadratic(As: Sequence[np.ndarray], expected: bool | None = None) -> 
                      {'P': Px}, expected=expected)
 
 
-# --- the project's PWA systems ----------------------------------------------------------------
+# --- a generic test case -------------------------------------------------------------------------
 
 def stable_linear_system():
     """A one-cell PWA system with a stable (Hurwitz) matrix: the trivially feasible case."""
@@ -360,58 +356,3 @@ def stable_linear_system():
     A = np.array([[0.0, 1.0], [-4.0, -0.5]])   # poles -0.25 +- 1.98j
     return PWASystem([Cell('all', np.zeros((0, 3)), A, None, np.zeros(2))], 2, 0,
                      domain=[(-1.0, 1.0), (-1.0, 1.0)])
-
-
-def hydraulic_loop_pwa(mode: int, friction: str | None = None, gains='paper_e'):
-    """The linearised Paper E loop (E.27) of a mode as a one-cell system about its
-    equilibrium (4 states: the decoupled F_L / x is left out, see analysis.minimal_poles).
-
-    ``friction=None`` uses the E.3.5 operating point, else :func:`models.operating_point`
-    with that friction line.
-    """
-    from pwa_controller.gains import GAIN_PRESETS
-    from pwa_plant.pwa.system import Cell, PWASystem
-
-    from .paper_e import load_plant_params
-
-    params = load_plant_params('paper_e')
-    consts = dm.hydraulic_constants(params)
-    op = (dm.printed_operating_point(params, mode) if friction is None
-          else dm.operating_point(params, mode, friction=friction))
-    loop = dm.paper_e_closed_loop(consts, op, GAIN_PRESETS[gains].for_mode(mode))
-    idx = [0, 1, 2, 4] if mode == dm.POSITION else [1, 2, 3, 4]
-    A = loop.A[np.ix_(idx, idx)]
-    return PWASystem([Cell(dm.mode_name(mode), np.zeros((0, 5)), A, None, np.zeros(4))], 4, 0,
-                     domain=[(-1.0, 1.0)] * 4)
-
-
-CASES = ('all', 'linear', 'switched', 'hydraulic')
-
-
-def project_cases(which: str = 'all') -> dict[str, LMIResult]:
-    """The SDPs with known answers owned here: ``linear``, ``switched`` (1.14) and
-    ``hydraulic`` (the linearised Paper E loops (E.27), whose eigenvalues give the answer).
-
-    The tunnel-diode loop (B.13)-(B.18) is certified by
-    ``diode_circuit.pwa_model.lyapunov_certificate`` (its ``lmi-pwa`` entry runs both).
-    """
-    from pwa_plant.thesis.examples import A1_SWITCHED, A2_SWITCHED, switched_system
-
-    if which not in CASES:
-        raise ValueError(f"case must be one of {', '.join(CASES)}, got {which!r} (the diode "
-                         "loop: python -m diode_circuit.pwa_model --lmi)")
-    out: dict[str, LMIResult] = {}
-    if which in ('all', 'linear'):
-        out['stable linear system'] = pwq_lyapunov(stable_linear_system(), expected=True)
-    if which in ('all', 'switched'):
-        out['switched (1.14), common quadratic'] = common_quadratic(
-            [A1_SWITCHED, A2_SWITCHED], expected=False)
-        out['switched (1.14), piecewise quadratic'] = pwq_lyapunov(switched_system(),
-                                                                   expected=False)
-    if which in ('all', 'hydraulic'):
-        for mode in (dm.POSITION, dm.FORCE):
-            out[f'Paper E {dm.mode_name(mode)} loop (E.27), Table E.2'] = pwq_lyapunov(
-                hydraulic_loop_pwa(mode), expected=True)
-        out['Paper E position loop, friction of Table C.5 cell VI (unstable)'] = pwq_lyapunov(
-            hydraulic_loop_pwa(dm.POSITION, friction='cell'), expected=False)
-    return out

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import scipy.linalg
 
-from . import models as dm
+from . import hydraulic_models as dm
 
 __all__ = ['DEFAULT_W', 'DEFAULT_PERTURBATION', 'SwitchingResult', 'periodic_switching',
            'periodic_switching_study']

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import models as dm
+from . import hydraulic_models as dm
 from .paper_e import load_plant_params
 
 __all__ = ['PAPER_D_START', 'TABLE_D1', 'FREE_GAINS', 'ScenarioD', 'SCENARIOS_D',

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
-from . import models as dm
+from . import hydraulic_models as dm
 
 __all__ = ['PaperDPoint', 'paper_d_point', 'paper_d_closed_loop']
 

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import models as dm
+from . import hydraulic_models as dm
 from .analysis import ModeReport, mode_report, plot_bode, plot_pole_zero
 
 __all__ = ['load_plant_params', 'mode_operating_point', 'table_e2_report', 'plant_poles',
@@ -29,7 +29,8 @@ def load_plant_params(name: str = 'paper_e'):
 
 def mode_operating_point(params, mode: int, operating: str = 'printed',
                          friction: str = 'asymptote') -> dm.OperatingPoint:
-    """``'printed'``: E.3.5's Omega, k_s, d_s; ``'derived'``: :func:`models.operating_point`."""
+    """``'printed'``: E.3.5's Omega, k_s, d_s; ``'derived'``:
+    :func:`.hydraulic_models.operating_point`."""
     if operating == 'printed':
         return dm.printed_operating_point(params, mode)
     if operating == 'derived':

@@ -1,8 +1,9 @@
 """Reproduce studies of issue 6: ``fig-e3-e4``, ``fig-e5``, ``fig-d3-d4``.
 
 ``reproduce_entries.py`` only lists them; the work is here and in the modules it calls. The
-``lmi-pwa`` entry (the SDPs of :mod:`.lmi` on the linear, (1.14), Paper E and tunnel-diode
-cases) is registered by ``diode_circuit``, which owns the diode loop.
+``lmi-pwa`` entry (the SDPs of :mod:`.lmi`, cases in :mod:`.hydraulic_lmi`, on the linear,
+(1.14), Paper E and tunnel-diode cases) is registered by ``diode_circuit``, which owns the
+diode loop.
 """
 
 from __future__ import annotations
@@ -11,7 +12,7 @@ from pathlib import Path
 
 from pwa_plant.reproduce_api import Entry, StudyResult
 
-from . import models as dm
+from . import hydraulic_models as dm
 
 __all__ = ['ENTRIES', 'run_fig_e3_e4']
 
