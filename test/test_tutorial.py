@@ -1,6 +1,7 @@
 """docs/tutorial.md, end to end: every ``sh`` and ``bash`` block, in order, exactly as written,
 in a shell in a fresh directory (a copy of examples/) with the built workspace on PATH; then
-the files the tutorial promises and the numbers it quotes.
+the files the tutorial promises and the numbers it quotes. The one test of the tutorial
+(issue 13: "A test runs the tutorial's commands exactly as written").
 
 Needs the workspace built (``scripts/ws.sh test`` builds it first).
 """
@@ -78,13 +79,43 @@ def test_tutorial_runs_as_written(tmp_path):
         log = proc.stdout + proc.stderr
         assert proc.returncode == code, f'{cmd}: exit {proc.returncode}, not {code}\n' \
                                         f'{log[-3000:]}'
-        out.setdefault(shlex.split(cmd)[0], []).append(log)
+        argv = shlex.split(cmd)
+        out.setdefault(argv[0], []).append(log)
+        if argv[0] == 'pwa':
+            out.setdefault(f'pwa {argv[1]}', []).append(proc.stdout)
     t = tmp_path / 'out' / 'tutorial'
 
-    # sections 1-6: the model file and the designed loop
+    # sections 2-5: the model file, cut, checked, simulated, verified (the numbers the text
+    # quotes)
+    cut, = out['pwa cut']
+    assert re.search(r'gravity\s+18\s+0\.01\s', cut) and re.search(r'coulomb\s+8\s+0\.05', cut)
+    assert 'cells of the system: 432' in cut and '18 x 8 x 3 = 432' in flat
     assert len(load_model(t / 'pendulum.yaml').system.cells) == 432
+    assert 'equilibria at tau = 0: 3' in out['pwa info'][0]
+    check, check_loop = out['pwa check']
+    assert 'partition: ok' in check
+    swing, over, loop = out['pwa simulate']
+    err = float(re.search(r'solve_ivp\): theta (\S+) rad', swing).group(1))
+    assert 0.005 < err < 0.1                       # 'a few hundredths of a radian'
+    data = np.loadtxt(t / 'swing.csv', delimiter=',', skiprows=1)
+    assert data.shape == (5001, 5) and abs(data[-1, 0] - 5.0) < 1e-9
+    assert (t / 'swing.png').stat().st_size > 10000
+    assert 'outcome: left_domain' in over
+    t_over = float(re.search(r'left_domain at t = (\S+) s', over).group(1))
+    assert abs(t_over - 0.385) < 1e-3 and 'after 0.385 s' in flat
+    verify, verify_loop = out['pwa verify']
+    assert 'feasible' in verify
+
+    # section 6: the designed loop, checked, simulated, verified
+    assert 'partition: ok' in check_loop
+    jump = float(re.search(r'largest jump of the vector field (\S+)', check_loop)[1])
+    assert jump < 1e-12
+    assert 'outcome: ok' in loop
+    assert abs(float(re.search(r'final theta = (\S+) rad', loop)[1]) - 0.3) < 1e-3
+    assert 'equilibrium theta = 0.3, omega = 0, e = -0.185' in verify_loop
+    assert ': feasible' in verify_loop
     design = out['python'][0]
-    assert 'closed loop: 144 cells' in design
+    assert 'closed loop: 144 cells' in design and 'achieved poles -6+0j, -5+0j, -4+0j' in design
     m = re.search(r'predicted run \(ok, 1000 steps of 0.005 s\): final theta - r = (\S+) rad, '
                   r'overshoot (\S+) %, largest \|tau\| (\S+) N m', design)
     assert m, design
