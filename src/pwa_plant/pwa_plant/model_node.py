@@ -11,9 +11,12 @@ Topics (relative names; protocol in :mod:`pwa_runtime.topics`):
 * ``run_status`` (output) — end-of-run signal (DONE / ABORTED)
 * ``run_info`` (output) [std_msgs/msg/String] — this node's parameters, once
 * ``command`` (input) — :func:`pwa_runtime.topics.command_topic` (``k, t, run, u, u_c,
-  status``) with ``u`` ranging over the domain of the driven input: ``u`` is held on the
-  model input ``input`` for one step (a model with several inputs holds the others at
-  ``held``); a ``u`` outside the input's domain is rejected and counted
+  status``): ``u`` is held on the model input ``input`` for one step (a model with several
+  inputs holds the others at ``held``). ``u`` must be finite (else the command is rejected
+  and counted); a finite ``u`` outside the input's domain ends the run ABORTED with outcome
+  ``left_domain`` naming the input, the value and the domain (the model has no dynamics
+  there; rejecting it instead would leave the run to end on ``command_timeout``, since the
+  controller has answered that step)
 
 Parameters: :data:`PARAMS`. The plant is :class:`pwa_plant.model_plant.ModelPlant` (exact
 per-cell steps of :class:`pwa_plant.pwa.PWAStepper`); the protocol
@@ -83,14 +86,17 @@ def measurement_spec(plant) -> Any:
 
 
 def command_spec(plant) -> Any:
-    """The command layout the node reads: ``u`` over the domain of the driven input."""
+    """The command layout the node reads: ``u`` finite (its domain is the plant's to enforce,
+    with a typed outcome: :meth:`~pwa_plant.model_plant.ModelPlant.step`)."""
     m = plant.model
     var = m.inputs[plant.j]
     dom = m.system.domain
-    u_range = UNBOUNDED if dom is None else tuple(float(v) for v in dom[m.system.n_x + plant.j])
-    return command_topic(u_range, var.unit or '1',
-                         f'Command of step k: u drives input {var.name!r} of the PWA model '
-                         f'{m.name!r}.')
+    within = '' if dom is None else \
+        ' (domain [{:.6g}, {:.6g}]: outside it the run ends left_domain)'.format(
+            *dom[m.system.n_x + plant.j])
+    return command_topic(UNBOUNDED, var.unit or '1',
+                         f'Command of step k: u drives input {var.name!r}{within} of the PWA '
+                         f'model {m.name!r}.')
 
 
 def build_plant(p: dict) -> Any:

@@ -11,10 +11,11 @@ it has the ``step(u, dt)`` / ``measure()`` interface of :class:`pwa_runtime.lock
 * **Input**: the command's one value ``u`` drives one model input (``input``; the model's
   only input by default). A model with several inputs holds the others at constant values
   (``held``, one per input in model order; the entry of the driven input is ignored).
-* **Domain**: a step that leaves the model's declared domain (or a command outside the
-  input's domain) ends the run: :class:`PlantStopped` carries the stepper's typed outcome
-  (``left_domain``, ``sliding``, ``chattering``) and message, and every later step raises
-  it again. The plant never runs on outside its model.
+* **Domain**: a step that leaves the model's declared domain, or a command outside the
+  driven input's domain, ends the run: :class:`PlantStopped` carries the stepper's typed
+  outcome (``left_domain``, ``sliding``, ``chattering``) and message (for a command: the
+  input's name, the value and the domain), and every later step raises it again. The plant
+  never runs on outside its model.
 """
 
 from __future__ import annotations
@@ -163,6 +164,16 @@ class ModelPlant:
         u = float(u)
         if not np.isfinite(u):
             raise ValueError(f'{self.input} = {u} is not finite')
+        if st._u_lo is not None and not st._u_lo[self.j] <= u <= st._u_hi[self.j]:
+            # the stepper would stop here too (naming u[j]); say it with the model's names
+            var = self.model.inputs[self.j]
+            lo, hi = self.model.system.domain[self.model.system.n_x + self.j]
+            st.outcome = 'left_domain'
+            st.message = (f'left_domain at t = {st.t:.6g} s: the command {var.name} = {u:.6g}'
+                          f'{" " + var.unit if var.unit else ""} lies outside the domain of '
+                          f'input {var.name!r} [{lo:.6g}, {hi:.6g}] (the model holds no '
+                          'dynamics there)')
+            raise PlantStopped(st.outcome, st.message)
         self.u[self.j] = u
         st.step(self.u, dt)
         if st.outcome != 'ok':

@@ -75,8 +75,16 @@ def test_leaving_the_domain_stops_and_stays_stopped(cart_file):
         plant.step(0.0, 0.01)
     # a command outside the input's domain [-3, 3] N is not extrapolated either
     plant = ModelPlant(load_model(cart_file))
-    with pytest.raises(PlantStopped, match='left_domain'):
+    plant.step(3.0, 0.01)                                    # the edge is inside
+    with pytest.raises(PlantStopped) as exc:
         plant.step(3.5, 0.01)
+    assert exc.value.outcome == 'left_domain'
+    assert str(exc.value) == ("left_domain: left_domain at t = 0.01 s: the command F = 3.5 N "
+                              "lies outside the domain of input 'F' [-3, 3] (the model holds "
+                              'no dynamics there)')
+    assert plant.stepper.t == pytest.approx(0.01, abs=1e-15)   # the step was not taken
+    with pytest.raises(PlantStopped, match='F = 3.5 N'):
+        plant.step(0.0, 0.01)                                # and the run stays ended
 
 
 def test_several_inputs_outputs_and_noise(tmp_path):
@@ -102,7 +110,9 @@ def test_several_inputs_outputs_and_noise(tmp_path):
     assert spec.ranges[3:] == ((-np.inf, np.inf),) * 2          # outputs are not the states
     cmd = command_spec(plant)
     assert cmd.fields == ('k', 't', 'run', 'u', 'u_c', 'status') and cmd.units[3] == 'N'
-    assert cmd.ranges[3] == (-5.0, 5.0)                          # the domain of input d
+    # u only finite: outside the domain of input d the plant ends the run (left_domain)
+    assert cmd.ranges[3] == (-np.inf, np.inf)
+    assert "input 'd' (domain [-5, 5]: outside it the run ends left_domain)" in cmd.description
 
 
 def test_bad_settings_name_what_is_wrong(cart_file, tmp_path):
