@@ -104,7 +104,12 @@ def test_tutorial_runs_as_written(tmp_path):
     t_over = float(re.search(r'left_domain at t = (\S+) s', over).group(1))
     assert abs(t_over - 0.385) < 1e-3 and 'after 0.385 s' in flat
     verify, verify_loop = out['pwa verify']
-    assert 'feasible' in verify
+    assert ': feasible' in verify and 'verdict: certified' in verify
+    assert '(48 of 432 cells meet it)' in verify and 'other equilibria in the box: none' in verify
+    rate = re.search(r'with a = (\S+) 1/s', verify)[1]
+    best = re.search(r'allows at most (\S+) 1/s', verify)[1]
+    assert float(rate) == pytest.approx(float(best) / 8, rel=1e-3)
+    assert f'a = {rate} 1/s' in flat and f'({best} 1/s here)' in flat
 
     # section 6: the designed loop, checked, simulated, verified
     assert 'partition: ok' in check_loop
@@ -113,7 +118,11 @@ def test_tutorial_runs_as_written(tmp_path):
     assert 'outcome: ok' in loop
     assert abs(float(re.search(r'final theta = (\S+) rad', loop)[1]) - 0.3) < 1e-3
     assert 'equilibrium theta = 0.3, omega = 0, e = -0.185' in verify_loop
-    assert ': feasible' in verify_loop
+    assert ': feasible' in verify_loop and 'verdict: certified' in verify_loop
+    rate = re.search(r'with a = (\S+) 1/s', verify_loop)[1]
+    best = re.search(r'allows at most (\S+) 1/s', verify_loop)[1]
+    assert float(rate) == pytest.approx(float(best) / 32, rel=1e-3)
+    assert f'decay rate a = {rate} 1/s (1/32 of the linearisation\'s {best} 1/s' in flat
     design = out['python'][0]
     assert 'closed loop: 144 cells' in design and 'achieved poles -6+0j, -5+0j, -4+0j' in design
     m = re.search(r'predicted run \(ok, 1000 steps of 0.005 s\): final theta - r = (\S+) rad, '

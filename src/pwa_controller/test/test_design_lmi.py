@@ -102,3 +102,28 @@ def test_common_quadratic_certificate_in_original_coordinates():
     # negative definite (relative to its size: the entries span many decades)
     d = 1 / np.sqrt(np.abs(np.diag(M)))
     assert np.max(np.linalg.eigvalsh(d[:, None] * M * d[None, :])) < 0
+
+
+def test_s_procedure_keeps_facets_once_and_the_trivial_row():
+    box = np.array([[-1.0, 1.0], [-1.0, 1.0]])
+    cell = np.array([[1.0, 0.0, -0.5]])                       # x >= 0.5
+    rows = np.vstack([cell, lmi._domain_rows(lmi.stable_linear_system(), box), cell])
+    kept = lmi._s_procedure_rows(rows, box)
+    # x >= 0.5, x <= 1, y >= -1, y <= 1 (x >= -1 is implied, the repeated row kept once)
+    want = {(1.0, 0.0, -0.5), (-1.0, 0.0, 1.0), (0.0, 1.0, 1.0), (0.0, -1.0, 1.0),
+            (0.0, 0.0, 1.0)}
+    assert {tuple(np.round(r, 12) + 0.0) for r in kept} == want and len(kept) == 5
+
+
+def test_certified_decay_rate_of_a_linear_system():
+    # poles -0.25 +- 1.98j: a quadratic L decays at any rate below 2 * 0.25 = 0.5, none above
+    s = lmi.stable_linear_system()
+    res = lmi.pwq_lyapunov(s, rate=0.4)
+    assert res.feasible and res.decay_rate == pytest.approx(0.4, rel=1e-12)
+    assert res.bounding_cells() == [('all', pytest.approx(0.4, rel=1e-12))]
+    assert not lmi.pwq_lyapunov(s, rate=0.6).feasible
+    # without an imposed rate the margin alone proves a smaller, positive one
+    plain = lmi.pwq_lyapunov(s)
+    assert plain.feasible and 0.05 < plain.decay_rate <= 0.5
+    with pytest.raises(ValueError, match='rate must be finite and >= 0'):
+        lmi.pwq_lyapunov(s, rate=-1.0)

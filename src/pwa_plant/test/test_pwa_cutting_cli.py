@@ -1,5 +1,6 @@
 """Cutting a Python nonlinear model and the `pwa` command (beyond the tutorial's run)."""
 
+import re
 import sys
 from pathlib import Path
 
@@ -117,3 +118,37 @@ def test_simulate_writes_npz_with_names(tmp_path, capsys):
     assert list(z['states']) == ['x', 'v'] and z['x'].shape == (2001, 2)
     assert np.allclose(z['u'], 0.2) and str(z['outcome']) == 'ok'
     assert load_model(q).system.names == pm.system.names
+
+
+def _two_cells(tmp_path):
+    """x_dot = v; v_dot = -x - v for x <= 0.5 (stable focus at 0, poles -0.5 +- 0.87j),
+    v_dot = x - v - 1 for x >= 0.5 (continuous at x = 0.5; a saddle at (1, 0))."""
+    d = {'pwa_model': 1, 'name': 'two', 'inputs': [],
+         'states': [{'name': 'x', 'unit': 'm'}, {'name': 'v', 'unit': 'm/s'}],
+         'domain': {'x': [-1.0, 1.5], 'v': [-1.0, 1.0]},
+         'cells': [{'name': 'L', 'G': [[-1.0, 0.0, 0.5]], 'A': [[0.0, 1.0], [-1.0, -1.0]],
+                    'f': [0.0, 0.0]},
+                   {'name': 'R', 'G': [[1.0, 0.0, -0.5]], 'A': [[0.0, 1.0], [1.0, -1.0]],
+                    'f': [0.0, -1.0]}]}
+    p = tmp_path / 'two.yaml'
+    p.write_text(yaml.safe_dump(d))
+    return p
+
+
+def test_verify_reports_region_decay_rate_and_what_stands_in_the_way(tmp_path, capsys):
+    p = _two_cells(tmp_path)
+    # on x <= 0.5 only the focus: certified at half the best rate 2 * 0.5 = 1 1/s
+    assert main(['verify', str(p), '--box', 'x=-1,0.5', 'v=-1,1']) == 0
+    out = capsys.readouterr().out
+    assert 'region: the box x in [-1, 0.5] m, v in [-1, 1] m/s (1 of 2 cells meet it)' in out
+    assert 'verdict: certified: the equilibrium (0, 0) is exponentially stable' in out
+    a = float(re.search(r'with a = (\S+) 1/s', out)[1])
+    assert a == pytest.approx(0.5, rel=1e-3) and 'not certified:' not in out
+    assert 'allows at most 1 1/s' in out and "bound the rate (least slack in L_dot <= -a L): 'L'" \
+        in out
+    # over the whole domain the saddle (1, 0) lies in the box: no certificate can exist
+    assert main(['verify', str(p)]) == 1
+    out = capsys.readouterr().out
+    assert 'verdict: not certified on this box' in out
+    assert "cells in the box whose own dynamics are not stable: 1 ('R')" in out
+    assert 'other equilibria in the box: (1, 0) unstable' in out

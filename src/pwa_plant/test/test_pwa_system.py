@@ -221,3 +221,42 @@ def test_printed_auxiliary_matrices_b28_b31_are_valid_continuity_matrices():
     err, pair = s.continuity_matrices_error(bad)
     assert_allclose(err, 0.01, rtol=1e-9)
     assert pair in (('II', 'III'), ('III', 'IV'))
+
+
+def _wedges():
+    """Four cells of the square [-1, 1]^2 cut by the diagonals x = y and x = -y (no face is
+    axis-aligned, so the cells are no boxes), continuous x_dot = A x + b max(0, x - y)."""
+    A = np.array([[-1.0, 2.0], [-2.0, -1.0]])
+    b = np.array([0.0, -0.5])
+    faces = {'E': [[1, -1, 0], [1, 1, 0]], 'N': [[-1, 1, 0], [1, 1, 0]],
+             'W': [[-1, 1, 0], [-1, -1, 0]], 'S': [[1, -1, 0], [-1, -1, 0]]}
+    cells = []
+    for name, G in faces.items():
+        on = np.array(G[0][:2]) if name in ('E', 'S') else np.zeros(2)   # x - y >= 0 there
+        cells.append(Cell(name, np.array(G, float), A + np.outer(b, on), None, np.zeros(2)))
+    return PWASystem(cells, 2, 0, domain=[(-1.0, 1.0), (-1.0, 1.0)])
+
+
+def test_polytope_vertices_empty_flat_and_a_triangle():
+    from pwa_plant.pwa.system import polytope_vertices
+
+    sq = [(0.0, 1.0), (0.0, 1.0)]
+    V = polytope_vertices([[-1.0, -1.0, 1.0]], sq)             # x + y <= 1 in the unit square
+    assert sorted(map(tuple, np.round(V, 12) + 0.0)) == [(0.0, 0.0), (0.0, 1.0), (1.0, 0.0)]
+    assert polytope_vertices([[1.0, 1.0, -3.0]], sq).shape == (0, 2)      # x + y >= 3: empty
+    assert polytope_vertices([[1.0, -1.0, 0.0], [-1.0, 1.0, 0.0]], sq) is None   # x = y: flat
+
+
+def test_continuity_matrices_from_vertices_equal_the_lp_ones(monkeypatch):
+    import pwa_plant.pwa.system as system
+
+    s = _wedges()
+    assert s.boxes() is None
+    fast = s.continuity_matrices()
+    monkeypatch.setattr(system, 'polytope_vertices', lambda *a: None)    # every range by LP
+    slow = _wedges().continuity_matrices()
+    assert [F.shape for F in fast] == [F.shape for F in slow] == [(4, 3)] * 4
+    for a, b in zip(fast, slow):
+        assert_allclose(a, b, rtol=0, atol=1e-12)
+    err, _ = s.continuity_matrices_error(fast)
+    assert err < 1e-12

@@ -63,6 +63,21 @@ class LMIResult:
     P: dict[str, np.ndarray] = field(default_factory=dict)   # in the original coordinates
     detail: str = ''
     expected: bool | None = None
+    #: per cell, a lower bound of the decay rate of ``L`` (1 / the system's time unit) that
+    #: the certificate proves: ``L_dot <= -rate L`` in that cell (feasible results only)
+    rates: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def decay_rate(self) -> float:
+        """The certified decay rate of ``L``: ``L(t) <= L(0) exp(-decay_rate t)`` while the
+        state stays in the certified region (``|x|`` decays at half of it); nan if none."""
+        return min(self.rates.values()) if self.rates else float('nan')
+
+    def bounding_cells(self, k: int = 3) -> list[tuple[str, float]]:
+        """The ``k`` cells that bound the rate: smallest rate, then least slack in the
+        decrease LMI (its largest eigenvalue nearest 0), with their rates."""
+        return sorted(self.rates.items(),
+                      key=lambda kv: (kv[1], -self.margins.get(kv[0], (0.0, 0.0))[0]))[:k]
 
     @property
     def expected_ok(self) -> bool:
@@ -154,8 +169,55 @@ def _domain_rows(system, box=None) -> np.ndarray:
     return np.array(rows)
 
 
+def _s_procedure_rows(Ebar: np.ndarray, box: np.ndarray) -> np.ndarray:
+    """The rows of a bounded cell's ``Ebar [x; 1] >= 0`` the S-procedure needs: its facets
+    (each once) and the trivial row ``1 >= 0``.
+
+    Every other row ``r`` is implied by them (affine Farkas: ``r = sum l_i f_i + m 1`` with
+    ``l, m >= 0``), so its products with any row are non-negative combinations of products
+    of the kept ones: ``Ebar^T U Ebar`` loses nothing, and the multipliers ``U``, ``W``
+    shrink from ``m x m`` to about ``2 n + 1`` square. A cell of a closed loop has its grid
+    faces, the saturation faces and every face of the box (most of them redundant, some
+    twice): 480 cells had ~14 rows each. Without vertices (a flat cell, qhull failing) the
+    rows are kept as they are.
+    """
+    from pwa_plant.pwa.system import polytope_vertices
+
+    n = Ebar.shape[1] - 1
+    V = polytope_vertices(Ebar, box)
+    if V is None or len(V) <= n:
+        return Ebar
+    nrm = np.linalg.norm(Ebar[:, :n], axis=1)
+    size = 1.0 + float(np.max(np.abs(box)))
+    keep: list[np.ndarray] = []
+    for row, r in zip(Ebar, nrm):
+        if r <= 1e-12:
+            continue                       # a constant row: 1 >= 0 below covers it
+        h = row / r
+        on = V[np.abs(V @ h[:n] + h[n]) <= 1e-9 * size]
+        if len(on) < n or np.linalg.matrix_rank(on[1:] - on[0], tol=1e-9 * size) < n - 1:
+            continue                       # not a facet: implied by the others
+        if not any(np.allclose(h, k, rtol=0, atol=1e-9) for k in keep):
+            keep.append(h)
+    return np.vstack([*keep, np.r_[np.zeros(n), 1.0]])
+
+
+def _upper_bound_I1(T: np.ndarray, Fs: list[np.ndarray], n: int) -> float:
+    """``beta`` with ``L = |F_q z_bar|_T^2 <= beta |z|^2`` on every cell (scaled coordinates).
+
+    ``F_q z_bar = [z; phi(z)]`` where each row of ``phi`` is one continuous piecewise affine
+    function of ``z`` over all cells (``Fs``: every cell's matrix), zero at the origin
+    ((1.26)), with the slopes ``F_q[k, :n]``; along the segment from 0 to ``z`` (the box is
+    convex) ``|phi_k(z)| <= max_q |F_q[k, :n]| |z|``. So
+    ``L <= lambda_max(T) (1 + sum_k max_q |F_q[k, :n]|^2) |z|^2``.
+    """
+    lip = np.max([np.linalg.norm(F[n:, :n], axis=1) for F in Fs], axis=0) \
+        if Fs[0].shape[0] > n else np.zeros(0)
+    return max(float(np.max(np.linalg.eigvalsh(T))), 0.0) * (1.0 + float(np.sum(lip ** 2)))
+
+
 def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: bool = False,
-                 box=None, eps_rel: float = 1e-7) -> LMIResult:
+                 box=None, eps_rel: float = 1e-7, rate: float = 0.0) -> LMIResult:
     """Search a piecewise quadratic Lyapunov function (1.27)-(1.29) for ``system``.
 
     Parameters
@@ -184,6 +246,11 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
     eps_rel : float
         A certificate counts only if the margins are at least this fraction of the size of
         the matrices involved (guards against numerically meaningless "solutions").
+    rate : float
+        Decay rate to certify (1 / the system's time unit, >= 0): the decrease LMI becomes
+        ``A^T P + P A + rate P + E^T U E < 0``, so ``L_dot <= -rate L`` in every cell.
+        ``LMIResult.rates`` holds per cell the larger of ``rate`` and what the margin alone
+        proves.
 
     Raises
     ------
@@ -196,10 +263,13 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
     cells = getattr(system, 'cells', None)
     if not cells:
         raise ValueError('pwq_lyapunov: the system has no cells')
+    if not (np.isfinite(rate) and rate >= 0):
+        raise ValueError(f'pwq_lyapunov: rate must be finite and >= 0, got {rate!r}')
     n = system.n_x
     if box is not None:
         bound_domain = True
     box_rows = _domain_rows(system, box) if bound_domain else None
+    box_xy = _box(system, box) if bound_domain else None
     try:
         Fbar = system.continuity_matrices(u)
     except ValueError as exc:
@@ -219,7 +289,7 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
         Abar = system.extended_A(q, u)
         Ebar = system.cell_bounding(q, u)
         if bound_domain and not i0:
-            Ebar = np.vstack([Ebar, box_rows])
+            Ebar = _s_procedure_rows(np.vstack([Ebar, box_rows]), box_xy)
         F = Fbar[q]
         if F.shape != (k_rows, n + 1):
             raise ValueError(f'pwq_lyapunov: continuity matrix of cell {c.name!r} has shape '
@@ -245,7 +315,7 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
         P = F_.T @ T @ F_
         U = _sym_nonneg(cp, m, f'U_{c.name}', cons)
         W = _sym_nonneg(cp, m, f'W_{c.name}', cons)
-        dec = A_.T @ P + P @ A_
+        dec = A_.T @ P + P @ A_ + (rate / w) * P
         pos = P
         if U is not None:
             dec = dec + E_.T @ U @ E_
@@ -276,10 +346,12 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
     margins = {}
     ok = True
     Ps = {}
+    rates = {}
     scale = max(1.0, float(np.max(np.abs(Tv))))
+    beta_1 = _upper_bound_I1(Tv, [F_ for _, _, _, _, F_, _, _ in exprs], n)
     for name, i0, A_, E_, F_, U, W in exprs:
         P = F_.T @ Tv @ F_
-        dec = A_.T @ P + P @ A_
+        dec = A_.T @ P + P @ A_ + (rate / w) * P
         pos = P.copy()
         if U is not None:
             Uv, Wv = U.value, W.value
@@ -295,6 +367,10 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
         ev_dec = float(np.max(np.linalg.eigvalsh(0.5 * (dec + dec.T) + half)))
         ev_pos = float(np.min(np.linalg.eigvalsh(0.5 * (pos + pos.T) - half)))
         margins[name] = (ev_dec, ev_pos)
+        # decay: dec <= -(1/2 - ev_dec) I_bar, so L_dot <= -(1/2 - ev_dec) |z|^2 in the cell
+        # (scaled time tau = w t); L <= beta |z|^2 there (an I_0 cell: its P; else beta_1)
+        beta = float(np.max(np.linalg.eigvalsh(P))) if i0 else beta_1
+        rates[name] = max(rate, w * (0.5 - ev_dec) / beta if beta > 0 else float('inf'))
         size = max(1.0, float(np.max(np.abs(dec))), float(np.max(np.abs(pos))))
         if not (ev_dec <= eps_rel * size and ev_pos >= -eps_rel * size):
             ok = False
@@ -303,7 +379,8 @@ def pwq_lyapunov(system, u=None, *, expected: bool | None = None, bound_domain: 
         Ps[name] = Tr.T @ P @ Tr
     if ok:
         return LMIResult('feasible', status, True, margins, Tv, Ps,
-                         detail='certificate checked by eigenvalues', expected=expected)
+                         detail='certificate checked by eigenvalues', expected=expected,
+                         rates=rates)
     return LMIResult('inconclusive', status, False, margins, Tv, Ps,
                      detail='the solver reported a solution but the recomputed LMIs are not '
                             'strictly satisfied', expected=expected)

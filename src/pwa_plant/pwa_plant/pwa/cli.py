@@ -282,13 +282,49 @@ def cmd_verify(args) -> int:
           f'{", ".join(f"{complex(e):.4g}" for e in eq.eigenvalues)})')
     shifted = shift_to_equilibrium(s, xs, box, u=u)
     local = restrict(shifted, box - xs[:, None])
-    print(f'cells meeting the box {box.tolist()}: {len(local.cells)}')
-    try:
-        res = pwq_lyapunov(local, bound_domain=True)
-    except ValueError as exc:
-        raise _Fail(str(exc)) from None
+    units = [v.unit for v in m.states]
+    region = ', '.join(f'{n} in [{lo:.6g}, {hi:.6g}]{" " + un if un else ""}'
+                       for n, (lo, hi), un in zip(names, box, units))
+    print(f'region: the box {region} ({len(local.cells)} of {len(s.cells)} cells meet it)')
+    # the best L can do: twice the slowest decay of the linearisation at the equilibrium
+    r_eq = 2.0 * float(-np.max(np.real(eq.eigenvalues))) if eq.stable else 0.0
+    if args.rate is not None:
+        tries = [args.rate]
+    else:                   # one solve when r_eq / 2 holds, else a slower rate, else none
+        tries = [r_eq / 2, r_eq / 8, r_eq / 32, r_eq / 128, 0.0] if r_eq > 0 else [0.0]
+    for rate in tries:
+        try:
+            res = pwq_lyapunov(local, bound_domain=True, rate=rate)
+        except ValueError as exc:
+            raise _Fail(str(exc)) from None
+        if res.feasible:
+            break
     print(f'piecewise-quadratic Lyapunov function (1.27)-(1.29): {res.status} '
           f'({res.solver_status}; {res.detail})')
+    eq_txt = f'{", ".join(f"{v:.6g}" for v in xs)}'
+    if res.feasible:
+        print(f'verdict: certified: the equilibrium ({eq_txt}) is exponentially stable on the '
+              'box: every trajectory that stays in the box converges to it')
+        failed = ', '.join(f'{r:.4g}' for r in tries[:tries.index(rate)])
+        how = '' if rate > 0 else ' (no rate asked for or certified: what the margin alone ' \
+            'proves; --rate A asks for one)'
+        print(f'decay rate: L(t) <= L(0) exp(-a t) with a = {res.decay_rate:.4g} 1/s (|x - x_eq| '
+              f'at a/2){how}{"; not certified: " + failed + " 1/s" if failed else ""}; the '
+              f'linearisation at the equilibrium allows at most {r_eq:.4g} 1/s')
+        print('cells that bound the rate (least slack in L_dot <= -a L): ' + ', '.join(
+            repr(n) for n, _ in res.bounding_cells(3)))
+    else:
+        print(f'verdict: not certified on this box (tried decay rates '
+              f'{", ".join(f"{r:.4g}" for r in tries)} 1/s); a smaller --box may be')
+        bad = [c.name for c in local.cells if np.max(np.real(np.linalg.eigvals(c.A))) >= 0]
+        if bad:
+            print(f'cells in the box whose own dynamics are not stable: {len(bad)} ('
+                  + ', '.join(repr(b) for b in bad[:3]) + (', ...' if len(bad) > 3 else '') + ')')
+    inside = [e for e in eqs[1:] if np.all((box[:, 0] <= np.asarray(e.x))
+                                          & (np.asarray(e.x) <= box[:, 1]))]
+    print('other equilibria in the box: ' + ('none' if not inside else '; '.join(
+        f'({", ".join(f"{v:.6g}" for v in e.x)}) {"stable" if e.stable else "unstable"}'
+        for e in inside) + ' (no certificate over a region holding them can exist)'))
     return 0 if res.status == 'feasible' else 1
 
 
@@ -332,6 +368,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help='near which equilibrium (default the first found)')
     v.add_argument('--box', nargs='*', metavar='NAME=LO,HI',
                    help='state box of the certificate (default the domain)')
+    v.add_argument('--rate', type=float, default=None, metavar='A',
+                   help='certify this decay rate of L [1/s] (default: half the best the '
+                        'linearisation allows, then an eighth, then 0)')
     v.set_defaults(func=cmd_verify)
     return p
 

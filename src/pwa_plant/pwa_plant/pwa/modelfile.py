@@ -531,7 +531,9 @@ def load_model(path) -> PWAModel:
     except OSError as exc:
         raise ValueError(f'{path}: cannot read ({exc.strerror})') from None
     try:
-        d = yaml.safe_load(text)
+        # libyaml's parser when present (the same safe constructor, ~10x faster: a closed
+        # loop of hundreds of cells took seconds to read with the pure-Python one)
+        d = yaml.load(text, Loader=getattr(yaml, 'CSafeLoader', yaml.SafeLoader))
     except yaml.YAMLError as exc:
         raise ValueError(f'{path}: not valid YAML ({exc})') from None
     return model_from_dict(d, where=str(path))

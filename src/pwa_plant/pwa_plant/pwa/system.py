@@ -29,7 +29,8 @@ import numpy as np
 from scipy.optimize import linprog
 
 __all__ = ['Cell', 'PWASystem', 'PartitionReport', 'ContinuityReport', 'slab_cells',
-           'grid_system', 'Equilibrium', 'equilibria', 'shift_to_equilibrium']
+           'grid_system', 'Equilibrium', 'equilibria', 'shift_to_equilibrium',
+           'polytope_vertices']
 
 _TOL = 1e-9
 
@@ -674,10 +675,11 @@ class PWASystem:
                 if not any(np.allclose(h, k, atol=1e-9) for k in hyper):
                     hyper.append(h)
         rows_per_cell: list[list[np.ndarray]] = [[] for _ in self.cells]
-        for h in hyper:
+        ranges = self._ranges_on_cells(np.array(hyper).reshape(-1, nx + 1), u)
+        for k, h in enumerate(hyper):
             sides = []
             for q in range(len(self.cells)):
-                lo, hi = self._range_on_cell(q, h, u)
+                lo, hi = ranges[q](k)
                 if lo >= -1e-9:
                     sides.append(1)
                 elif hi <= 1e-9:
@@ -739,6 +741,36 @@ class PWASystem:
                                 worst, where = float(val), (self.names[a], self.names[b])
         return worst, where
 
+    def _ranges_on_cells(self, H: np.ndarray, u: np.ndarray) -> list:
+        """Per cell, a function ``k -> (min, max)`` of ``H[k] [x; 1]`` over the cell.
+
+        A cell with an interior has its vertices enumerated once (one LP for an interior
+        point, then qhull), so each hyperplane costs a matrix product, not two LPs: the
+        continuity matrices of a closed loop with hundreds of non-box cells and as many
+        hyperplanes took minutes of LPs. Box cells, flat cells and 1-D systems use
+        :meth:`_range_on_cell`.
+        """
+        out: list = []
+        for q in range(len(self.cells)):
+            V = None if self.boxes() is not None else self._cell_vertices(q, u)
+            if V is None:
+                out.append(lambda k, q=q: self._range_on_cell(q, H[k], u))
+            elif V.size == 0:
+                out.append(lambda k: (0.0, 0.0))   # empty at this input: either side will do
+            else:
+                vals = V @ H[:, :-1].T + H[:, -1]
+                lo, hi = vals.min(axis=0), vals.max(axis=0)
+                out.append(lambda k, lo=lo, hi=hi: (float(lo[k]), float(hi[k])))
+        return out
+
+    def _cell_vertices(self, q: int, u: np.ndarray) -> np.ndarray | None:
+        """Vertices ``(k, n_x)`` of cell ``q`` (at input ``u``) within the domain
+        (:func:`polytope_vertices`)."""
+        nx = self.n_x
+        c = self.cells[q]
+        E = np.hstack([c.G[:, :nx], (c.G[:, -1] + c.G[:, nx:-1] @ u)[:, None]])
+        return polytope_vertices(E, self.domain[:nx])
+
     def _range_on_cell(self, q: int, h: np.ndarray, u: np.ndarray) -> tuple[float, float]:
         """min and max of ``h [x; 1]`` over cell ``q`` (at input ``u``) within the domain."""
         nx = self.n_x
@@ -761,6 +793,41 @@ class PWASystem:
         if lo.status != 0 or hi.status != 0:
             return 0.0, 0.0  # empty cell at this input: either side will do
         return float(lo.fun + h[-1]), float(-hi.fun + h[-1])
+
+
+def polytope_vertices(E: np.ndarray, bounds: np.ndarray) -> np.ndarray | None:
+    """Vertices ``(k, n)`` of ``{x : E[:, :n] x + E[:, n] >= 0, lo <= x <= hi}``.
+
+    ``bounds`` is ``(n, 2)`` (finite). One LP (the Chebyshev centre: the largest ball
+    inside) and qhull's halfspace intersection. Returns an empty ``(0, n)`` array when the
+    set is empty, and None when the vertices cannot be had (no interior, ``n < 2``, unbounded
+    bounds, a qhull failure): then the caller uses LPs.
+    """
+    from scipy.spatial import HalfspaceIntersection, QhullError
+
+    E = np.asarray(E, float)
+    dom = np.asarray(bounds, float)
+    n = dom.shape[0]
+    if n < 2 or not np.all(np.isfinite(dom)):
+        return None
+    # qhull's form [a, b]: a x + b <= 0
+    H = np.vstack([-E.reshape(-1, n + 1), np.hstack([np.eye(n), -dom[:, 1:]]),
+                   np.hstack([-np.eye(n), dom[:, :1]])])
+    nrm = np.linalg.norm(H[:, :-1], axis=1)
+    flat = nrm < _TOL
+    if np.any(H[flat, -1] > _TOL):
+        return np.zeros((0, n))               # a row 0 >= positive: empty
+    H = H[~flat] / nrm[~flat, None]
+    res = linprog(np.r_[np.zeros(n), -1.0], A_ub=np.hstack([H[:, :-1], np.ones((len(H), 1))]),
+                  b_ub=-H[:, -1], bounds=[(None, None)] * n + [(0.0, None)], method='highs')
+    if res.status == 2:
+        return np.zeros((0, n))               # infeasible: empty
+    if res.status != 0 or res.x[-1] < 1e-7 * (1.0 + float(np.max(np.abs(dom)))):
+        return None                           # no interior: LPs decide
+    try:
+        return HalfspaceIntersection(H, res.x[:n]).intersections
+    except (QhullError, ValueError):
+        return None
 
 
 def slab_cells(breaks: Sequence[float], index: int, n_z: int) -> list[np.ndarray]:
