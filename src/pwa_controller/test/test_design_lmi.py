@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pwa_controller.design import lmi
-from pwa_controller.design import models as dm
-from pwa_plant.pwa.examples import A1_SWITCHED, A2_SWITCHED, switched_system
+from pwa_controller.design import hydraulic_lmi, lmi
+from pwa_controller.design import hydraulic_models as dm
 from pwa_plant.pwa.system import Cell, PWASystem
+from pwa_plant.thesis.examples import A1_SWITCHED, A2_SWITCHED, switched_system
 
 
 def test_stable_linear_feasible():
@@ -76,7 +76,7 @@ def test_box_keeps_the_known_answers():
 
 def test_diode_case_is_not_here():
     with pytest.raises(ValueError, match='diode_circuit.pwa_model --lmi'):
-        lmi.project_cases('diode')
+        hydraulic_lmi.project_cases('diode')
 
 
 @pytest.mark.parametrize('mode, friction', [(dm.POSITION, None), (dm.FORCE, None),
@@ -84,7 +84,7 @@ def test_diode_case_is_not_here():
 def test_hydraulic_loops_sdp_agrees_with_eigenvalues(mode, friction):
     # one cell, origin inside: the SDP is feasible exactly when A is Hurwitz. The states
     # span twelve decades (m to Pa): this checks the scaling of the SDP
-    sys_ = lmi.hydraulic_loop_pwa(mode, friction)
+    sys_ = hydraulic_lmi.hydraulic_loop_pwa(mode, friction)
     hurwitz = bool(np.all(np.linalg.eigvals(sys_.cells[0].A).real < 0))
     res = lmi.pwq_lyapunov(sys_)
     assert res.feasible is hurwitz
@@ -94,7 +94,7 @@ def test_hydraulic_loops_sdp_agrees_with_eigenvalues(mode, friction):
 
 
 def test_common_quadratic_certificate_in_original_coordinates():
-    A = lmi.hydraulic_loop_pwa(dm.FORCE).cells[0].A
+    A = hydraulic_lmi.hydraulic_loop_pwa(dm.FORCE).cells[0].A
     res = lmi.common_quadratic([A])
     P = res.P['P']
     assert np.min(np.linalg.eigvalsh(P)) > 0
@@ -102,3 +102,28 @@ def test_common_quadratic_certificate_in_original_coordinates():
     # negative definite (relative to its size: the entries span many decades)
     d = 1 / np.sqrt(np.abs(np.diag(M)))
     assert np.max(np.linalg.eigvalsh(d[:, None] * M * d[None, :])) < 0
+
+
+def test_s_procedure_keeps_facets_once_and_the_trivial_row():
+    box = np.array([[-1.0, 1.0], [-1.0, 1.0]])
+    cell = np.array([[1.0, 0.0, -0.5]])                       # x >= 0.5
+    rows = np.vstack([cell, lmi._domain_rows(lmi.stable_linear_system(), box), cell])
+    kept = lmi._s_procedure_rows(rows, box)
+    # x >= 0.5, x <= 1, y >= -1, y <= 1 (x >= -1 is implied, the repeated row kept once)
+    want = {(1.0, 0.0, -0.5), (-1.0, 0.0, 1.0), (0.0, 1.0, 1.0), (0.0, -1.0, 1.0),
+            (0.0, 0.0, 1.0)}
+    assert {tuple(np.round(r, 12) + 0.0) for r in kept} == want and len(kept) == 5
+
+
+def test_certified_decay_rate_of_a_linear_system():
+    # poles -0.25 +- 1.98j: a quadratic L decays at any rate below 2 * 0.25 = 0.5, none above
+    s = lmi.stable_linear_system()
+    res = lmi.pwq_lyapunov(s, rate=0.4)
+    assert res.feasible and res.decay_rate == pytest.approx(0.4, rel=1e-12)
+    assert res.bounding_cells() == [('all', pytest.approx(0.4, rel=1e-12))]
+    assert not lmi.pwq_lyapunov(s, rate=0.6).feasible
+    # without an imposed rate the margin alone proves a smaller, positive one
+    plain = lmi.pwq_lyapunov(s)
+    assert plain.feasible and 0.05 < plain.decay_rate <= 0.5
+    with pytest.raises(ValueError, match='rate must be finite and >= 0'):
+        lmi.pwq_lyapunov(s, rate=-1.0)
