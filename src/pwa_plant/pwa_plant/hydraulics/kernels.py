@@ -2,8 +2,35 @@
 
 Each ``make_*`` returns ``substep(s, u, h[, w0]) -> list`` advancing the state list ``s`` by
 ``h`` seconds under valve command ``u``. Physics and integrator are described in
-:mod:`pwa_plant.hydraulics.plant`; here they are written out flat for speed (the closed-loop
-studies call them 10^5-10^6 times per run).
+:mod:`pwa_plant.hydraulics.plant`.
+
+How the kernels are built. The closed-loop studies call a substep 10^5-10^6 times per run,
+where a Python call costs about as much as a dozen float operations, so the hot kernels are
+flat: no calls but the math functions, the parameters bound as closure constants. They are
+*generated* from one definition each instead of being written out by hand:
+
+- the pieces every model shares are source templates defined once: the valve's dead-zone
+  map is :data:`~pwa_plant.hydraulics.params.DEADZONE_SOURCE` (next to
+  :class:`~pwa_plant.hydraulics.params.DeadZone`, whose ``__call__`` is compiled from the
+  same text); the Stribeck friction (C.11) and its Jacobian slope are :data:`STRIBECK_SOURCE`
+  and :data:`STRIBECK_SLOPE_SOURCE`; the Table C.5 friction
+  (:attr:`HydraulicParams.stribeck_linearised`) and the ``C_q`` cells are a cell lookup
+  generated from the breaks (:func:`_cell_source`) with :data:`PWA_FRICTION_SOURCE` and
+  :data:`PWA_SLOPE_SOURCE`;
+- one template per model family (:data:`FULL_ORDER_TEMPLATE`: free, hard stop, antagonist;
+  :data:`REDUCED_TEMPLATE`, :data:`PWA_TEMPLATE`, :data:`REDUCED_ANTAGONIST_TEMPLATE`:
+  reduced or PWA against the antagonist; :data:`PWA_PLANT_STEP_TEMPLATE`) writes the
+  model's stages out, with ``%name args`` lines where a shared piece goes, ``%if flag`` /
+  ``%else`` / ``%end`` around what one environment adds and ``[[flag: text]]`` for a term;
+- :func:`_generate` expands a template for one configuration (:func:`expand`), compiles
+  it once per distinct source (cached) into a factory and calls that with the constants.
+  ``kernel.source`` is the generated text, to read what runs.
+
+The expansion only pastes text, so the arithmetic is the hand-written kernels' expression for
+expression: ``test/test_kernels_golden.py`` holds their trajectories bit for bit, and the
+generic kernels below (:func:`make_full_order`, :func:`make_reduced`, :func:`make_pwa`:
+``rhs``/``solve`` functions, readable, slower) are the cross-check
+(``test_hydraulics_models``).
 
 The valve (C.3) is linear with ``u`` and ``omega0`` held over a step, so its two states are
 advanced exactly (:func:`valve_exact`); the Rosenbrock stages still carry them to evaluate
@@ -19,15 +46,185 @@ velocity is predicted to reverse within the step, else the steeper end of the st
 from __future__ import annotations
 
 import math
+import re
+import textwrap
 
-from .params import HydraulicParams
+from .params import DeadZone, HydraulicParams
 
 __all__ = ['valve_exact', 'make_jslope', 'make_pwa_jslope', 'make_friction',
            'make_full_order', 'make_full_order_fast', 'make_full_order_antagonist_fast',
            'make_reduced', 'make_reduced_fast', 'make_reduced_antagonist_fast', 'make_pwa',
-           'make_pwa_fast', 'GAMMA']
+           'make_pwa_fast', 'make_pwa_plant_step', 'expand', 'GAMMA', 'STRIBECK_SOURCE',
+           'STRIBECK_SLOPE_SOURCE', 'PWA_FRICTION_SOURCE', 'PWA_SLOPE_SOURCE']
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2 (Verwer et al. 1999)
+
+# ----------------------------------------------------------------- the shared definitions
+#: Stribeck friction (C.11) at velocity ``{v}``: ``f = f_cs + f_visc`` with the
+#: Coulomb/Stribeck part ``f_cs`` and the viscous part ``f_visc``, kept apart since the
+#: kernels' force sums subtract them one by one. Leaves ``a = |v / chi|``, ``th``, ``ad``,
+#: ``ee`` for :data:`STRIBECK_SLOPE_SOURCE`. Constants: the names of :func:`_stribeck_constants`.
+STRIBECK_TERMS_SOURCE = """\
+a = {v} * inv_chi
+if a < 0.0:
+    a = -a
+th = tanh(gamma * {v})
+ad = a ** delta
+ee = exp(-ad)
+"""
+STRIBECK_SOURCE = STRIBECK_TERMS_SOURCE + """\
+f_cs = th * (fc + dfs * ee)
+f_visc = sigma * {v}
+"""
+
+#: The friction slope ``sl`` for the Jacobian (:func:`make_jslope`) at velocity ``{v}``
+#: heading to ``{vp}``, after :data:`STRIBECK_TERMS_SOURCE` at ``{v}`` (its terms are reused
+#: when the slope is taken at ``v`` itself).
+STRIBECK_SLOPE_SOURCE = """\
+if {v} * {vp} <= 0.0:
+    sl = slope0
+else:
+    w = ({v} if {v} < {vp} else {vp}) if {v} > 0.0 else ({v} if {v} > {vp} else {vp})
+    if w != {v}:
+        %stribeck_terms w
+    if a == 0.0:
+        sl = slope0
+    else:
+        sl = (gamma * (1.0 - th * th) * (fc + dfs * ee) - th * dfs * ee * delta * ad / w
+              + sigma)
+"""
+
+#: Table C.5 friction at ``{v}``: the cell ``{j}`` (:func:`_cell_source`, breaks ``wb<i>``)
+#: and the terms ``f = f_k + f_d`` of its line (slopes ``wk``, offsets ``wd``).
+PWA_FRICTION_SOURCE = """\
+%cell {v} {j} wb
+f_k = wk[{j}] * {v}
+f_d = wd[{j}]
+"""
+
+#: :func:`make_pwa_jslope` as statements: the slope ``sl`` of the steepest cell on a
+#: reversal, else the steeper of the cells of ``{v}`` (cell ``{j}``) and ``{vp}``.
+PWA_SLOPE_SOURCE = """\
+if {v} * {vp} <= 0.0:
+    sl = k_max
+elif lo_b[{j}] <= {vp} < hi_b[{j}]:
+    sl = wk[{j}]
+else:
+    %cell {vp} j2 wb
+    sl = wk[{j}] if wk[{j}] > wk[j2] else wk[j2]
+"""
+
+
+def _cell_source(v: str, i: str, prefix: str, n: int) -> str:
+    """``i = 0 if v < b0 else 1 if v < b1 ... else n``: the cell of ``v`` among the ``n``
+    increasing breaks bound as ``<prefix>0 ...`` (as ``PiecewiseAffine1D`` picks it)."""
+    chain = ' else '.join(f'{k} if {v} < {prefix}{k}' for k in range(n))
+    return f'{i} = ({chain} else {n})\n' if n else f'{i} = 0\n'
+
+
+def _snippets(env: dict) -> dict:
+    return {
+        'deadzone': lambda nu, z, a='an': DeadZone.source(
+            nu, z, a, beta='beta', alpha='alpha', k_creep='kcr', creep_break='cbr',
+            saturation_break='sbr'),
+        'stribeck_terms': lambda v: STRIBECK_TERMS_SOURCE.format(v=v),
+        'stribeck': lambda v: STRIBECK_SOURCE.format(v=v),
+        'stribeck_slope': lambda v, vp: STRIBECK_SLOPE_SOURCE.format(v=v, vp=vp),
+        'pwa_friction': lambda v, j: PWA_FRICTION_SOURCE.format(v=v, j=j),
+        'pwa_slope': lambda v, vp, j: PWA_SLOPE_SOURCE.format(v=v, vp=vp, j=j),
+        'cell': lambda v, i, prefix: _cell_source(v, i, prefix, env[f'n_{prefix}']),
+    }
+
+
+_INLINE = re.compile(r'\[\[(!?)(\w+): ([^\]]*)\]\]')
+
+
+def expand(template: str, env: dict) -> str:
+    """The source of ``template`` for one configuration.
+
+    ``env`` maps flag names to bools and ``n_<prefix>`` to break counts (:func:`_cell_source`).
+    Lines ``%if flag`` / ``%if !flag`` / ``%else`` / ``%end`` keep or drop the lines between
+    them; ``[[flag: text]]`` (``[[!flag: text]]``) inside a line is ``text`` when the flag
+    is set (not set); a line ``%name args`` is replaced by the shared piece ``name``
+    (:data:`STRIBECK_SOURCE`, ``DEADZONE_SOURCE``, ...) at that line's indentation.
+    """
+    snippets = _snippets(env)
+    out: list[str] = []
+    keep = [True]
+    for line in template.splitlines():
+        body = line.strip()
+        if body.startswith('%'):
+            word, *args = body[1:].split()
+            if word == 'if':
+                flag = args[0]
+                on = not env[flag[1:]] if flag.startswith('!') else bool(env[flag])
+                keep.append(keep[-1] and on)
+            elif word == 'else':
+                keep[-1] = keep[-2] and not keep[-1]
+            elif word == 'end':
+                keep.pop()
+            elif keep[-1]:
+                indent = line[:len(line) - len(line.lstrip())]
+                piece = expand(snippets[word](*args), env)
+                out += [indent + p for p in piece.splitlines()]
+            continue
+        if keep[-1]:
+            out.append(_INLINE.sub(lambda m: m.group(3) if bool(env[m.group(2)]) != bool(
+                m.group(1)) else '', line))
+    if len(keep) != 1:
+        raise ValueError('expand: unbalanced %if/%end')
+    return '\n'.join(out) + '\n'
+
+
+_FACTORIES: dict = {}
+
+
+def _generate(template: str, env: dict, consts: dict, name: str = 'substep'):
+    """Expand ``template`` for ``env``, compile it (once per distinct source) into a factory
+    of the closure ``name`` over ``consts``, and return that closure (``.source`` attached)."""
+    src = expand(template, env)
+    names = tuple(sorted(consts))
+    factory = _FACTORIES.get((src, names))
+    if factory is None:
+        text = (f'def _factory({", ".join(names)}):\n' + textwrap.indent(src, '    ')
+                + f'    return {name}\n')
+        ns: dict = {}
+        exec(compile(text, f'<kernels.{name}>', 'exec'), ns)    # noqa: S102 (our templates)
+        factory = _FACTORIES[(src, names)] = ns['_factory']
+    fn = factory(**consts)
+    fn.source = src
+    return fn
+
+
+_MATH = {'sqrt': math.sqrt, 'tanh': math.tanh, 'exp': math.exp}
+
+
+def _deadzone_constants(p: HydraulicParams) -> dict:
+    dz = p.deadzone
+    return {'beta': dz.beta, 'alpha': dz.alpha, 'kcr': dz.k_creep, 'cbr': dz.creep_break,
+            'sbr': dz.saturation_break}
+
+
+def _stribeck_constants(p: HydraulicParams) -> dict:
+    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
+    return {'fc': fc, 'dfs': fs - fc, 'sigma': sigma, 'inv_chi': 1.0 / chi, 'delta': delta,
+            'gamma': gamma, 'slope0': gamma * fs + sigma, **_MATH}
+
+
+def _pwa_friction_constants(p: HydraulicParams) -> tuple[dict, dict]:
+    """The constants and the ``env`` entry of the Table C.5 pieces."""
+    lin = p.stribeck_linearised
+    wb, wk = lin.breaks, lin.slopes
+    consts = {'wk': wk, 'wd': lin.offsets, 'k_max': max(wk), 'lo_b': (-math.inf, *wb),
+              'hi_b': (*wb, math.inf), **{f'wb{i}': b for i, b in enumerate(wb)}}
+    return consts, {'n_wb': len(wb)}
+
+
+def _cq_constants(pwa_flow) -> tuple[dict, dict]:
+    cb = pwa_flow.cq.breaks
+    consts = {'ck': pwa_flow.cq.slopes, 'cd': pwa_flow.cq.offsets,
+              **{f'cb{i}': b for i, b in enumerate(cb)}}
+    return consts, {'n_cb': len(cb)}
 
 
 def valve_exact(zeta: float):
@@ -55,45 +252,24 @@ def valve_exact(zeta: float):
 
 
 def make_friction(p: HydraulicParams):
-    """``f(v)`` of (C.11) as a fast scalar closure."""
-    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-    dfs = fs - fc
-    inv_chi = 1.0 / chi
-    tanh = math.tanh
-    exp = math.exp
+    """``f(v)`` of (C.11) as a fast scalar closure (from :data:`STRIBECK_SOURCE`)."""
+    return _generate('def friction(v: float) -> float:\n    %stribeck v\n'
+                     '    return f_cs + f_visc\n', {}, _stribeck_constants(p), 'friction')
 
-    def friction(v: float) -> float:
-        a = v * inv_chi
-        if a < 0.0:
-            a = -a
-        return tanh(gamma * v) * (fc + dfs * exp(-(a ** delta))) + sigma * v
 
-    return friction
+def make_pwa_friction(p: HydraulicParams):
+    """``f(v)`` of Table C.5 (:attr:`HydraulicParams.stribeck_linearised`) as a closure."""
+    consts, env = _pwa_friction_constants(p)
+    return _generate('def fric(v):\n    %pwa_friction v j\n    return f_k + f_d\n', env,
+                     consts, 'fric')
 
 
 def make_pwa_jslope(p: HydraulicParams):
     """The Table C.5 analogue of :func:`make_jslope`: the steepest cell on a reversal, else
-    the steeper of the cells holding ``v`` and ``v_pred``."""
-    lin = p.stribeck_linearised
-    wb, wk = lin.breaks, lin.slopes
-    k_max = max(wk)
-
-    def cell(v):
-        i = 0
-        for b in wb:
-            if v < b:
-                break
-            i += 1
-        return i
-
-    def jslope(v, v_pred):
-        if v * v_pred <= 0.0:
-            return k_max
-        a = wk[cell(v)]
-        b = wk[cell(v_pred)]
-        return a if a > b else b
-
-    return jslope
+    the steeper of the cells holding ``v`` and ``v_pred`` (:data:`PWA_SLOPE_SOURCE`)."""
+    consts, env = _pwa_friction_constants(p)
+    return _generate('def jslope(v, vp):\n    %cell v j wb\n    %pwa_slope v vp j\n'
+                     '    return sl\n', env, consts, 'jslope')
 
 
 def make_jslope(p: HydraulicParams):
@@ -103,36 +279,10 @@ def make_jslope(p: HydraulicParams):
     (a reversal through the steep tanh region), the maximum slope ``gamma F_s + sigma``;
     otherwise the exact slope of (C.11) at the end nearer to zero velocity: the stiff tanh
     slope falls monotonically with |v|, so this bounds it along the step (elsewhere the slope
-    stays below ~sigma, which is not stiff at these steps).
+    stays below ~sigma, which is not stiff at these steps). :data:`STRIBECK_SLOPE_SOURCE`.
     """
-    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-    dfs = fs - fc
-    inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    tanh = math.tanh
-    exp = math.exp
-
-    def exact(w):
-        th = tanh(gamma * w)
-        a = w * inv_chi
-        if a < 0.0:
-            a = -a
-        if a == 0.0:
-            return slope0
-        ad = a ** delta
-        e = exp(-ad)
-        return gamma * (1.0 - th * th) * (fc + dfs * e) - th * dfs * e * delta * ad / w + sigma
-
-    def jslope(v, v_pred):
-        if v * v_pred <= 0.0:
-            return slope0
-        if v > 0.0:
-            return exact(v if v < v_pred else v_pred)
-        return exact(v if v > v_pred else v_pred)
-
-    return jslope
-
-
+    return _generate('def jslope(v, vp):\n    %stribeck_terms v\n    %stribeck_slope v vp\n'
+                     '    return sl\n', {}, _stribeck_constants(p), 'jslope')
 def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """ROS2 substep of the full-order model (C.1)-(C.11) in ``environment``."""
     friction = make_friction(p)
@@ -141,8 +291,6 @@ def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
     V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
     zeta = p.valve_zeta
     dz = p.deadzone
-    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
-    cbr, sbr = dz.creep_break, dz.saturation_break
     reg2 = p.dp_reg ** 2
     stop = environment != 'free'
     ant = environment == 'antagonist'
@@ -161,14 +309,7 @@ def make_full_order(p: HydraulicParams, environment: str, f_load: float = 0.0):
         p_b = s[3]
         x = s[4]
         v = s[5]
-        # dead-zone / saturation / creep, Table C.4
-        an = nu if nu >= 0.0 else -nu
-        if an <= cbr:
-            z = kcr * nu
-        elif an < sbr:
-            z = nu - beta if nu > 0.0 else nu + beta
-        else:
-            z = alpha if nu > 0.0 else -alpha
+        z = dz(nu)      # dead-zone / saturation / creep, Table C.4
         if z > 0.0:
             da = P_S - p_a
             db = p_b - P_T
@@ -400,20 +541,8 @@ def make_reduced(p: HydraulicParams, environment: str, f_load: float = 0.0):
 
 def make_pwa(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
     """Linearly-implicit trapezoidal substep of the PWA model (C.16)-(C.28)."""
-    lin = p.stribeck_linearised
-    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
-    fslope = make_pwa_jslope(p)
-
-    def fric(v):
-        i = 0
-        for b in wb:
-            if v < b:
-                break
-            i += 1
-        return wk[i] * v + wd[i]
-
-    rhs, solve, dz = _reduced_core(p, environment, pwa_flow.flow, pwa_flow.dq_dp, fric, fslope,
-                                   f_load)
+    rhs, solve, dz = _reduced_core(p, environment, pwa_flow.flow, pwa_flow.dq_dp,
+                                   make_pwa_friction(p), make_pwa_jslope(p), f_load)
 
     def substep(s, u, h):
         z = dz(u)
@@ -467,300 +596,630 @@ def _valve_coefficients(zeta: float, g0: float):
     return coef
 
 
+
+#: Full-order family (C.1)-(C.11), ROS2, flags ``stop`` (the hard stop at ``x_s``) and ``ant``
+#: (the antagonist of E.4.2, three more states, both cylinders' friction).
+FULL_ORDER_TEMPLATE = """\
+def substep(s, u, h, w0):
+%if ant
+    nu, nud, p_a, p_b, x, v, p_c, p_d, p_prv = s
+%else
+    nu, nud, p_a, p_b, x, v = s
+%end
+    g, tzw, w2, e1, det, ve, va, vb, vc, vd = coef(h, w0)
+    ah = 2.0 * h * (v if v >= 0.0 else -v)
+    # Jacobian pieces that do not change between the stages
+%if stop
+    k_x = c_stop if x - x_s + ah > 0.0 else 0.0
+%else
+    k_x = 0.0
+%end
+    if x < ah or x > L - ah:
+        k_x += c_end
+    j_vx = -k_x * inv_m
+    # ---- stage one, at s
+    %deadzone nu z
+    if z > 0.0:
+        da = P_S - p_a
+        db = p_b - P_T
+    else:
+        da = p_a - P_T
+        db = P_S - p_b
+    qa2 = da * da + reg2
+    qb2 = db * db + reg2
+    ra = sqrt(sqrt(qa2))
+    rb = sqrt(sqrt(qb2))
+    zk = z * K
+    c_a = E / (V_A + A_A * x)
+    c_b = E / (VBL - A_B * x)
+    leak = C_L * (p_a - p_b)
+    r2 = c_a * (zk * da / ra - A_A * v - leak)
+    r3 = c_b * (-zk * db / rb + A_B * v + leak)
+%if ant
+    dc = p_prv - p_c
+    dd = p_d - P_T
+    qc2 = dc * dc + reg2
+    qd2 = dd * dd + reg2
+    rc = sqrt(sqrt(qc2))
+    rd = sqrt(sqrt(qd2))
+    c_c = E / (VC0 - A_C * x)
+    c_d = E / (VD0 + A_D * x)
+    r6 = c_c * (K_b * dc / rc + A_C * v)
+    r7 = c_d * (-K_b * dd / rd - A_D * v)
+%end
+    %stribeck v
+%if ant
+    fr = f_cs + f_visc
+    force = p_a * A_A - p_b * A_B - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
+%else
+    force = p_a * A_A - p_b * A_B - f_cs - f_visc - f_load
+%end
+%if stop
+    if x > x_s:
+        force -= c_stop * (x - x_s)
+%end
+    if x < 0.0:
+        force -= c_end * x
+    elif x > L:
+        force -= c_end * (x - L)
+    r1 = w2 * (u - nu) - tzw * nud
+    r5 = force * inv_m
+    azk = zk if zk >= 0.0 else -zk
+    j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
+    j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
+%if ant
+    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+%end
+    j_av = -c_a * A_A
+    j_bv = c_b * A_B
+    # friction slope (make_jslope; both cylinders' friction with the antagonist)
+    vp = v + 2.0 * h * r5
+    %stribeck_slope v vp
+    j_vv = -[[ant: 2.0 * ]]sl * inv_m
+%if ant
+    j_cv = c_c * A_C
+    j_dv = -c_d * A_D
+%end
+    da_ = 1.0 - g * j_aa
+    db_ = 1.0 - g * j_bb
+    ia = g * j_va / da_
+    ib = g * j_vb / db_
+%if ant
+    dc_ = 1.0 - g * j_cc
+    dd_ = 1.0 - g * j_dd
+    ic = g * j_vc / dc_
+    id_ = g * j_vd / dd_
+%end
+    lhs = (1.0 - g * j_vv - g * (ia * j_av + ib * j_bv[[ant:  + ic * j_cv + id_ * j_dv]])
+           - g * g * j_vx)
+    gjx = g * j_vx
+    gav = g * j_av
+    gbv = g * j_bv
+%if ant
+    gcv = g * j_cv
+    gdv = g * j_dv
+%end
+    dv = (r5 + ia * r2 + ib * r3[[ant:  + ic * r6 + id_ * r7]] + gjx * v) / lhs
+    k0 = (e1 * nud + g * r1) / det
+    k1 = (r1 - g * w2 * nud) / det
+    k2 = (r2 + gav * dv) / da_
+    k3 = (r3 + gbv * dv) / db_
+    k4 = v + g * dv
+    k5 = dv
+%if ant
+    k6 = (r6 + gcv * dv) / dc_
+    k7 = (r7 + gdv * dv) / dd_
+%end
+    # ---- stage two, at s + h k
+    nu_ = nu + h * k0
+    nud_ = nud + h * k1
+    p_a_ = p_a + h * k2
+    p_b_ = p_b + h * k3
+    x_ = x + h * k4
+    v_ = v + h * k5
+    %deadzone nu_ z
+    if z > 0.0:
+        da = P_S - p_a_
+        db = p_b_ - P_T
+    else:
+        da = p_a_ - P_T
+        db = P_S - p_b_
+    zk = z * K
+    c_a = E / (V_A + A_A * x_)
+    c_b = E / (VBL - A_B * x_)
+    leak = C_L * (p_a_ - p_b_)
+    r2 = c_a * (zk * da / sqrt(sqrt(da * da + reg2)) - A_A * v_ - leak) - 2.0 * k2
+    r3 = c_b * (-zk * db / sqrt(sqrt(db * db + reg2)) + A_B * v_ + leak) - 2.0 * k3
+%if ant
+    p_c_ = p_c + h * k6
+    p_d_ = p_d + h * k7
+    dc = p_prv - p_c_
+    dd = p_d_ - P_T
+    c_c = E / (VC0 - A_C * x_)
+    c_d = E / (VD0 + A_D * x_)
+    r6 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k6
+    r7 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k7
+%end
+    %stribeck v_
+%if ant
+    fr = f_cs + f_visc
+    force = p_a_ * A_A - p_b_ * A_B - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
+%else
+    force = p_a_ * A_A - p_b_ * A_B - f_cs - f_visc - f_load
+%end
+%if stop
+    if x_ > x_s:
+        force -= c_stop * (x_ - x_s)
+%end
+    if x_ < 0.0:
+        force -= c_end * x_
+    elif x_ > L:
+        force -= c_end * (x_ - L)
+    r0 = nud_ - 2.0 * k0
+    r1 = w2 * (u - nu_) - tzw * nud_ - 2.0 * k1
+    r4 = v_ - 2.0 * k4
+    r5 = force * inv_m - 2.0 * k5
+    dv = (r5 + ia * r2 + ib * r3[[ant:  + ic * r6 + id_ * r7]] + gjx * r4) / lhs
+    if ve is not None:
+        y = nu - u
+        nu_n = u + ve * (va * y + vb * nud)
+        nud_n = ve * (vc * y + vd * nud)
+    else:
+        nu_n = nu + h * (1.5 * k0 + 0.5 * ((e1 * r0 + g * r1) / det))
+        nud_n = nud + h * (1.5 * k1 + 0.5 * ((r1 - g * w2 * r0) / det))
+    return [nu_n, nud_n,
+            p_a + h * (1.5 * k2 + 0.5 * ((r2 + gav * dv) / da_)),
+            p_b + h * (1.5 * k3 + 0.5 * ((r3 + gbv * dv) / db_)),
+            x + h * (1.5 * k4 + 0.5 * (r4 + g * dv)), v + h * (1.5 * k5 + 0.5 * dv),
+%if ant
+            p_c + h * (1.5 * k6 + 0.5 * ((r6 + gcv * dv) / dc_)),
+            p_d + h * (1.5 * k7 + 0.5 * ((r7 + gdv * dv) / dd_)),
+            p_prv]
+%else
+            ]
+%end
+"""
+
+
+def _antagonist_constants(p: HydraulicParams) -> dict:
+    """The left cylinder of E.4.2 (its chambers' volumes written as affine in ``x``)."""
+    A_C, A_D, V_C, V_D, L, x_s = p.A_C, p.A_D, p.V_C, p.V_D, p.stroke, p.x_s
+    return {'A_C': A_C, 'A_D': A_D,
+            'K_b': p.K_bdcv * p.bdcv_opening,   # the BDCV at its feed-forward opening (E.4.2)
+            'VC0': V_C + A_C * x_s,             # V_C + A_C (x_s - x) = VC0 - A_C x
+            'VD0': V_D + A_D * (L - x_s)}       # V_D + A_D (L - x_s + x) = VD0 + A_D x
+
+
+def _mechanics_constants(p: HydraulicParams, ant: bool) -> dict:
+    inv_m = 1.0 / (p.m + p.m_left) if ant else 1.0 / p.m
+    out = {'x_s': p.x_s, 'c_stop': p.c_stop, 'c_end': p.c_end, 'L': p.stroke, 'inv_m': inv_m,
+           'reg2': p.dp_reg ** 2, 'E': p.E, 'C_L': p.C_L, 'P_T': p.P_T}
+    if ant:
+        out.update(_antagonist_constants(p), j_vc=-p.A_C * inv_m, j_vd=p.A_D * inv_m)
+    return out
+
+
+def _full_order(p: HydraulicParams, environment: str, f_load: float):
+    ant = environment == 'antagonist'
+    A_A, A_B = p.A_A, p.A_B
+    consts = {**_mechanics_constants(p, ant), **_stribeck_constants(p),
+              **_deadzone_constants(p), 'A_A': A_A, 'A_B': A_B, 'K': p.K, 'V_A': p.V_A,
+              'VBL': p.V_B + A_B * p.stroke, 'P_S': p.P_S, 'f_load': f_load,
+              'coef': _valve_coefficients(p.valve_zeta, GAMMA)}
+    consts['j_va'] = A_A * consts['inv_m']
+    consts['j_vb'] = -A_B * consts['inv_m']
+    return _generate(FULL_ORDER_TEMPLATE, {'stop': environment != 'free', 'ant': ant}, consts)
+
+
 def make_full_order_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """Flat ROS2 substep of the full-order model, free or hard stop (no lists, no calls
     but the math functions): the hot loop of the closed-loop scenarios.
 
-    The same equations and Jacobian as :func:`make_full_order`, the two stages written out,
-    the friction slope of :func:`make_jslope` inlined (reusing the stage-one friction terms
-    when it is taken at the current velocity) and the valve update's coefficients cached
-    while ``h`` and ``omega0`` stay the same.
+    The same equations and Jacobian as :func:`make_full_order`, generated from
+    :data:`FULL_ORDER_TEMPLATE`: the two stages written out, the friction slope of
+    :func:`make_jslope` inlined (reusing the stage-one friction terms when it is taken at the
+    current velocity) and the valve update's coefficients cached while ``h`` and ``omega0``
+    stay the same.
     """
-    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-    dfs = fs - fc
-    inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
-    V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
-    VBL = V_B + A_B * L
-    zeta = p.valve_zeta
-    dz = p.deadzone
-    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
-    cbr, sbr = dz.creep_break, dz.saturation_break
-    reg2 = p.dp_reg ** 2
-    stop = environment != 'free'
-    x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
-    inv_m = 1.0 / p.m
-    j_va = A_A * inv_m
-    j_vb = -A_B * inv_m
-    coef = _valve_coefficients(zeta, GAMMA)
-    sqrt = math.sqrt
-    tanh = math.tanh
-    exp = math.exp
-
-    def substep(s, u, h, w0):
-        nu, nud, p_a, p_b, x, v = s
-        g, tzw, w2, e1, det, ve, va, vb, vc, vd = coef(h, w0)
-        ah = 2.0 * h * (v if v >= 0.0 else -v)
-        # Jacobian pieces that do not change between the stages
-        k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
-        if x < ah or x > L - ah:
-            k_x += c_end
-        j_vx = -k_x * inv_m
-        # ---- stage one, at s
-        an = nu if nu >= 0.0 else -nu
-        if an <= cbr:
-            z = kcr * nu
-        elif an < sbr:
-            z = nu - beta if nu > 0.0 else nu + beta
-        else:
-            z = alpha if nu > 0.0 else -alpha
-        if z > 0.0:
-            da = P_S - p_a
-            db = p_b - P_T
-        else:
-            da = p_a - P_T
-            db = P_S - p_b
-        qa2 = da * da + reg2
-        qb2 = db * db + reg2
-        ra = sqrt(sqrt(qa2))
-        rb = sqrt(sqrt(qb2))
-        zk = z * K
-        c_a = E / (V_A + A_A * x)
-        c_b = E / (VBL - A_B * x)
-        leak = C_L * (p_a - p_b)
-        r2 = c_a * (zk * da / ra - A_A * v - leak)
-        r3 = c_b * (-zk * db / rb + A_B * v + leak)
-        a = v * inv_chi
-        if a < 0.0:
-            a = -a
-        th = tanh(gamma * v)
-        ad = a ** delta
-        ee = exp(-ad)
-        force = p_a * A_A - p_b * A_B - th * (fc + dfs * ee) - sigma * v - f_load
-        if stop and x > x_s:
-            force -= c_stop * (x - x_s)
-        if x < 0.0:
-            force -= c_end * x
-        elif x > L:
-            force -= c_end * (x - L)
-        r1 = w2 * (u - nu) - tzw * nud
-        r5 = force * inv_m
-        azk = zk if zk >= 0.0 else -zk
-        j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
-        j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
-        j_av = -c_a * A_A
-        j_bv = c_b * A_B
-        # friction slope (make_jslope, inlined)
-        vp = v + 2.0 * h * r5
-        if v * vp <= 0.0:
-            sl = slope0
-        else:
-            w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
-            if w != v:
-                th = tanh(gamma * w)
-                a = w * inv_chi
-                if a < 0.0:
-                    a = -a
-                ad = a ** delta
-                ee = exp(-ad)
-            if a == 0.0:
-                sl = slope0
-            else:
-                sl = (gamma * (1.0 - th * th) * (fc + dfs * ee) - th * dfs * ee * delta * ad / w
-                      + sigma)
-        j_vv = -sl * inv_m
-        da_ = 1.0 - g * j_aa
-        db_ = 1.0 - g * j_bb
-        ia = g * j_va / da_
-        ib = g * j_vb / db_
-        lhs = 1.0 - g * j_vv - g * (ia * j_av + ib * j_bv) - g * g * j_vx
-        gjx = g * j_vx
-        gav = g * j_av
-        gbv = g * j_bv
-        dv = (r5 + ia * r2 + ib * r3 + gjx * v) / lhs
-        k0 = (e1 * nud + g * r1) / det
-        k1 = (r1 - g * w2 * nud) / det
-        k2 = (r2 + gav * dv) / da_
-        k3 = (r3 + gbv * dv) / db_
-        k4 = v + g * dv
-        k5 = dv
-        # ---- stage two, at s + h k
-        nu_ = nu + h * k0
-        nud_ = nud + h * k1
-        p_a_ = p_a + h * k2
-        p_b_ = p_b + h * k3
-        x_ = x + h * k4
-        v_ = v + h * k5
-        an = nu_ if nu_ >= 0.0 else -nu_
-        if an <= cbr:
-            z = kcr * nu_
-        elif an < sbr:
-            z = nu_ - beta if nu_ > 0.0 else nu_ + beta
-        else:
-            z = alpha if nu_ > 0.0 else -alpha
-        if z > 0.0:
-            da = P_S - p_a_
-            db = p_b_ - P_T
-        else:
-            da = p_a_ - P_T
-            db = P_S - p_b_
-        zk = z * K
-        c_a = E / (V_A + A_A * x_)
-        c_b = E / (VBL - A_B * x_)
-        leak = C_L * (p_a_ - p_b_)
-        r2 = c_a * (zk * da / sqrt(sqrt(da * da + reg2)) - A_A * v_ - leak) - 2.0 * k2
-        r3 = c_b * (-zk * db / sqrt(sqrt(db * db + reg2)) + A_B * v_ + leak) - 2.0 * k3
-        a = v_ * inv_chi
-        if a < 0.0:
-            a = -a
-        force = (p_a_ * A_A - p_b_ * A_B - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta)))
-                 - sigma * v_ - f_load)
-        if stop and x_ > x_s:
-            force -= c_stop * (x_ - x_s)
-        if x_ < 0.0:
-            force -= c_end * x_
-        elif x_ > L:
-            force -= c_end * (x_ - L)
-        r0 = nud_ - 2.0 * k0
-        r1 = w2 * (u - nu_) - tzw * nud_ - 2.0 * k1
-        r4 = v_ - 2.0 * k4
-        r5 = force * inv_m - 2.0 * k5
-        dv = (r5 + ia * r2 + ib * r3 + gjx * r4) / lhs
-        if ve is not None:
-            y = nu - u
-            nu_n = u + ve * (va * y + vb * nud)
-            nud_n = ve * (vc * y + vd * nud)
-        else:
-            nu_n = nu + h * (1.5 * k0 + 0.5 * ((e1 * r0 + g * r1) / det))
-            nud_n = nud + h * (1.5 * k1 + 0.5 * ((r1 - g * w2 * r0) / det))
-        return [nu_n, nud_n,
-                p_a + h * (1.5 * k2 + 0.5 * ((r2 + gav * dv) / da_)),
-                p_b + h * (1.5 * k3 + 0.5 * ((r3 + gbv * dv) / db_)),
-                x + h * (1.5 * k4 + 0.5 * (r4 + g * dv)), v + h * (1.5 * k5 + 0.5 * dv)]
-
-    return substep
+    if environment not in ('free', 'hard_stop'):
+        raise ValueError(f'make_full_order_fast: environment must be free or hard_stop, got '
+                         f'{environment!r} (make_full_order_antagonist_fast)')
+    return _full_order(p, environment, f_load)
 
 
-def _stops(p: HydraulicParams, environment: str):
-    return environment != 'free', p.x_s, p.c_stop, p.c_end, p.stroke
+def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
+    """Flat ROS2 substep of the full-order model coupled to the antagonist (E.4.2).
+
+    State ``(nu, nu_dot, P_A, P_B, x, x_dot, P_C, P_D, P_PRV)``; the same equations and
+    Jacobian as :func:`make_full_order` with ``environment='antagonist'``, generated from
+    :data:`FULL_ORDER_TEMPLATE` as :func:`make_full_order_fast` is.
+    """
+    return _full_order(p, 'antagonist', f_load)
 
 
-def _pwa_constants(p: HydraulicParams, environment: str, pwa_flow, who: str) -> tuple:
-    """The constants :func:`make_pwa_fast` and :func:`make_pwa_plant_step` bind (one place)."""
+#: Reduced model (C.12)-(C.15), free (``stop`` off) or hard stop, ROS2.
+REDUCED_TEMPLATE = """\
+def substep(s, u, h):
+    x, v, p_l = s
+    %deadzone u z
+    zk = z * K
+    sg = 1.0 if z > 0.0 else -1.0
+    g = g0 * h
+    ah = 2.0 * h * (v if v >= 0.0 else -v)
+%if stop
+    k_x = c_stop if x - x_s + ah > 0.0 else 0.0
+%else
+    k_x = 0.0
+%end
+    if x < ah or x > L - ah:
+        k_x += c_end
+    j_vx = -k_x * inv_m
+    # ---- stage one, at s
+    arg = 0.5 * (P_S - sg * p_l)
+    q2 = arg * arg + reg2
+    r = sqrt(sqrt(q2))
+    r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
+    %stribeck v
+    force = p_l * A - f_cs - f_visc - f_load
+%if stop
+    if x > x_s:
+        force -= c_stop * (x - x_s)
+%end
+    if x < 0.0:
+        force -= c_end * x
+    elif x > L:
+        force -= c_end * (x - L)
+    r1 = force * inv_m
+    azk = zk if zk >= 0.0 else -zk
+    j_pp = -c4 * (0.5 * azk * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+    # friction slope (make_jslope)
+    vp = v + 2.0 * h * r1
+    %stribeck_slope v vp
+    j_vv = -sl * inv_m
+    dp_ = 1.0 - g * j_pp
+    lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
+    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
+    k0 = v + g * dv
+    k1 = dv
+    k2 = (r2 + g * j_pv * dv) / dp_
+    # ---- stage two, at s + h k
+    x_ = x + h * k0
+    v_ = v + h * k1
+    p_ = p_l + h * k2
+    arg = 0.5 * (P_S - sg * p_)
+    r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
+    %stribeck v_
+    force = p_ * A - f_cs - f_visc - f_load
+%if stop
+    if x_ > x_s:
+        force -= c_stop * (x_ - x_s)
+%end
+    if x_ < 0.0:
+        force -= c_end * x_
+    elif x_ > L:
+        force -= c_end * (x_ - L)
+    r0 = v_ - 2.0 * k0
+    r1 = force * inv_m - 2.0 * k1
+    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0)) / lhs
+    return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
+            p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_))]
+"""
+
+#: PWA model (C.16)-(C.28), free or hard stop, ``Q_L = C_q z``: away from the stops one
+#: linearly-implicit trapezoidal stage; with a contact spring in J, ROS2 (same Jacobian).
+PWA_TEMPLATE = """\
+def rhs(x, v, p_l, z):
+    pt = p_l if z > 0.0 else -p_l
+    %cell pt i cb
+    f_p = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+    %pwa_friction v j
+    force = p_l * A - f_k - f_d - f_load
+%if stop
+    if x > x_s:
+        force -= c_stop * (x - x_s)
+%end
+    if x < 0.0:
+        force -= c_end * x
+    elif x > L:
+        force -= c_end * (x - L)
+    return force * inv_m, f_p, i
+
+
+def substep(s, u, h):
+    x, v, p_l = s
+    %deadzone u z au
+    if z > 0.0:
+        pt = p_l
+        az = z
+    else:
+        pt = -p_l
+        az = -z
+    %cell pt i cb
+    r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+    j_pp = c4 * (az * ck[i] - C_L)
+    %pwa_friction v j
+    force = p_l * A - f_k - f_d - f_load
+    ah = 2.0 * h * (v if v >= 0.0 else -v)
+    k_x = 0.0
+%if stop
+    if x > x_s:
+        force -= c_stop * (x - x_s)
+    if x - x_s + ah > 0.0:
+        k_x = c_stop
+%end
+    if x < 0.0:
+        force -= c_end * x
+    elif x > L:
+        force -= c_end * (x - L)
+    if x < ah or x > L - ah:
+        k_x += c_end
+    r1 = force * inv_m
+    # friction slope for J (make_pwa_jslope)
+    vp = v + 2.0 * h * r1
+    %pwa_slope v vp j
+    j_vv = -sl * inv_m
+    j_vx = -k_x * inv_m
+    g = g0 * h if k_x else 0.5 * h
+    dp_ = 1.0 - g * j_pp
+    lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
+    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
+    k0, k1_, k2 = v + g * dv, dv, (r2 + g * j_pv * dv) / dp_
+    if not k_x:
+        return [x + h * k0, v + h * k1_, p_l + h * k2]
+    # ROS2 second stage
+    a1, a2, _ = rhs(x + h * k0, v + h * k1_, p_l + h * k2, z)
+    q0 = v + h * k1_ - 2.0 * k0
+    q1 = a1 - 2.0 * k1_
+    q2 = a2 - 2.0 * k2
+    dv = (q1 + g * (j_vp * q2 / dp_ + j_vx * q0)) / lhs
+    m0, m1, m2 = q0 + g * dv, dv, (q2 + g * j_pv * dv) / dp_
+    return [x + h * (1.5 * k0 + 0.5 * m0), v + h * (1.5 * k1_ + 0.5 * m1),
+            p_l + h * (1.5 * k2 + 0.5 * m2)]
+"""
+
+
+def _reduced_constants(p: HydraulicParams, ant: bool, f_load: float) -> dict:
+    c4 = 4.0 * p.E / p.V_t
+    inv_m = 1.0 / (p.m + p.m_left) if ant else 1.0 / p.m
+    return {**_mechanics_constants(p, ant), **_stribeck_constants(p), **_deadzone_constants(p),
+            'A': p.A_bar, 'K': p.K, 'P_S': p.P_S, 'c4': c4, 'f_load': f_load, 'g0': GAMMA,
+            'j_pv': -c4 * p.A_bar, 'j_vp': p.A_bar * inv_m}
+
+
+def _check_pwa_flow(pwa_flow, who: str) -> None:
     if pwa_flow.include_cqp or not pwa_flow.signed:
         raise ValueError(f'{who}: include_cqp or signed=False need make_pwa')
-    lin = p.stribeck_linearised
-    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
-    if len(wb) != 6:
-        raise ValueError(f'{who}: needs seven friction cells')
-    cb, ck, cd = pwa_flow.cq.breaks, pwa_flow.cq.slopes, pwa_flow.cq.offsets
-    if len(cb) != 4:
-        raise ValueError(f'{who}: needs five C_q cells')
-    A, E, V_t, C_L = p.A_bar, p.E, p.V_t, p.C_L
-    c4 = 4.0 * E / V_t
-    dz = p.deadzone
-    stop, x_s, c_stop, c_end, L = _stops(p, environment)
-    inv_m = 1.0 / p.m
-    return (wb, wk, wd, max(wk), (-math.inf, *wb), (*wb, math.inf), cb, ck, cd, A, C_L, c4,
-            dz.beta, dz.alpha, dz.k_creep, dz.creep_break, dz.saturation_break, stop, x_s,
-            c_stop, c_end, L, inv_m, -c4 * A, A * inv_m)
+
+
+def _pwa_constants(p: HydraulicParams, pwa_flow, ant: bool, f_load: float) -> tuple[dict, dict]:
+    fric, env_w = _pwa_friction_constants(p)
+    cq, env_c = _cq_constants(pwa_flow)
+    return {**_reduced_constants(p, ant, f_load), **fric, **cq}, {**env_w, **env_c}
+
+
+def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
+    """Flat ROS2 substep of the reduced model, free or hard stop (stages written out, the
+    friction slope of :func:`make_jslope` inlined), from :data:`REDUCED_TEMPLATE`."""
+    return _generate(REDUCED_TEMPLATE, {'stop': environment != 'free'},
+                     _reduced_constants(p, False, f_load))
 
 
 def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
-    """Flat substep of the PWA model, free or hard stop, ``Q_L = C_q z``.
+    """Flat substep of the PWA model, free or hard stop, ``Q_L = C_q z``
+    (:data:`PWA_TEMPLATE`).
 
     Away from the stops one linearly-implicit trapezoidal stage (exact trapezoid inside a
     cell); while a contact spring is in the Jacobian, ROS2 with the same Jacobian, since the
     trapezoid does not damp the under-resolved contact oscillation (its R(inf) = -1).
     """
-    (wb, wk, wd, k_max, lo_b, hi_b, cb, ck, cd, A, C_L, c4, beta, alpha, kcr, cbr, sbr, stop,
-     x_s, c_stop, c_end, L, inv_m, j_pv, j_vp) = _pwa_constants(
-        p, environment, pwa_flow, 'make_pwa_fast')
-    w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    b0, b1, b2, b3 = cb
-    g0 = GAMMA
+    _check_pwa_flow(pwa_flow, 'make_pwa_fast')
+    consts, env = _pwa_constants(p, pwa_flow, False, f_load)
+    return _generate(PWA_TEMPLATE, {**env, 'stop': environment != 'free'}, consts)
 
-    def rhs(x, v, p_l, z):
-        pt = p_l if z > 0.0 else -p_l
-        i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
-        f_p = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
-        j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
-             4 if v < w4_ else 5 if v < w5_ else 6)
-        force = p_l * A - wk[j] * v - wd[j] - f_load
-        if stop and x > x_s:
-            force -= c_stop * (x - x_s)
-        if x < 0.0:
-            force -= c_end * x
-        elif x > L:
-            force -= c_end * (x - L)
-        return force * inv_m, f_p, i
 
-    def substep(s, u, h):
-        x, v, p_l = s
-        au = u if u >= 0.0 else -u
-        if au <= cbr:
-            z = kcr * u
-        elif au < sbr:
-            z = u - beta if u > 0.0 else u + beta
-        else:
-            z = alpha if u > 0.0 else -alpha
-        if z > 0.0:
-            pt = p_l
-            az = z
-        else:
-            pt = -p_l
-            az = -z
-        i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
-        r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
-        j_pp = c4 * (az * ck[i] - C_L)
-        j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
-             4 if v < w4_ else 5 if v < w5_ else 6)
-        force = p_l * A - wk[j] * v - wd[j] - f_load
-        ah = 2.0 * h * (v if v >= 0.0 else -v)
-        k_x = 0.0
-        if stop:
-            if x > x_s:
-                force -= c_stop * (x - x_s)
-            if x - x_s + ah > 0.0:
-                k_x = c_stop
-        if x < 0.0:
-            force -= c_end * x
-        elif x > L:
-            force -= c_end * (x - L)
-        if x < ah or x > L - ah:
-            k_x += c_end
-        r1 = force * inv_m
-        # friction slope for J (make_pwa_jslope, inlined)
-        vp = v + 2.0 * h * r1
-        if v * vp <= 0.0:
-            sl = k_max
-        elif lo_b[j] <= vp < hi_b[j]:
-            sl = wk[j]
-        else:
-            j2 = (0 if vp < w0_ else 1 if vp < w1_ else 2 if vp < w2_ else 3 if vp < w3_ else
-                  4 if vp < w4_ else 5 if vp < w5_ else 6)
-            sl = wk[j] if wk[j] > wk[j2] else wk[j2]
-        j_vv = -sl * inv_m
-        j_vx = -k_x * inv_m
-        g = g0 * h if k_x else 0.5 * h
-        dp_ = 1.0 - g * j_pp
-        lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
-        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
-        k0, k1_, k2 = v + g * dv, dv, (r2 + g * j_pv * dv) / dp_
-        if not k_x:
-            return [x + h * k0, v + h * k1_, p_l + h * k2]
-        # ROS2 second stage
-        a1, a2, _ = rhs(x + h * k0, v + h * k1_, p_l + h * k2, z)
-        q0 = v + h * k1_ - 2.0 * k0
-        q1 = a1 - 2.0 * k1_
-        q2 = a2 - 2.0 * k2
-        dv = (q1 + g * (j_vp * q2 / dp_ + j_vx * q0)) / lhs
-        m0, m1, m2 = q0 + g * dv, dv, (q2 + g * j_pv * dv) / dp_
-        return [x + h * (1.5 * k0 + 0.5 * m0), v + h * (1.5 * k1_ + 0.5 * m1),
-                p_l + h * (1.5 * k2 + 0.5 * m2)]
+#: The reduced (``pwa`` off, ROS2) or PWA (trapezoid, ROS2 near a stop) model coupled to the
+#: antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``.
+REDUCED_ANTAGONIST_TEMPLATE = """\
+def substep(s, u, h):
+    x, v, p_l, p_c, p_d, p_prv = s
+    %deadzone u z
+    zk = z * K
+    sg = 1.0 if z > 0.0 else -1.0
+    az = z if z >= 0.0 else -z
+    ah = 2.0 * h * (v if v >= 0.0 else -v)
+    k_x = c_stop if x - x_s + ah > 0.0 else 0.0
+    if x < ah or x > L - ah:
+        k_x += c_end
+%if pwa
+    # PWA away from the stops: one trapezoidal stage; otherwise ROS2 (see make_pwa_fast)
+    trap = not k_x
+    g = 0.5 * h if trap else g0 * h
+%else
+    g = g0 * h
+%end
+    j_vx = -k_x * inv_m
+    # ---- stage one, at s
+%if pwa
+    pt = sg * p_l
+    %cell pt i cb
+    r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+    %pwa_friction v j
+    fr = f_k + f_d
+%else
+    arg = 0.5 * (P_S - sg * p_l)
+    q2 = arg * arg + reg2
+    r = sqrt(sqrt(q2))
+    r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
+    %stribeck v
+    fr = f_cs + f_visc
+%end
+    dc = p_prv - p_c
+    dd = p_d - P_T
+    qc2 = dc * dc + reg2
+    qd2 = dd * dd + reg2
+    rc = sqrt(sqrt(qc2))
+    rd = sqrt(sqrt(qd2))
+    c_c = E / (VC0 - A_C * x)
+    c_d = E / (VD0 + A_D * x)
+    r3 = c_c * (K_b * dc / rc + A_C * v)
+    r4 = c_d * (-K_b * dd / rd - A_D * v)
+    force = p_l * A - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
+    if x > x_s:
+        force -= c_stop * (x - x_s)
+    if x < 0.0:
+        force -= c_end * x
+    elif x > L:
+        force -= c_end * (x - L)
+    r1 = force * inv_m
+    vp = v + 2.0 * h * r1
+%if pwa
+    j_pp = c4 * (az * ck[i] - C_L)
+    %pwa_slope v vp j
+%else
+    j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+    %stribeck_slope v vp
+%end
+    j_vv = -2.0 * sl * inv_m
+    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+    j_cv = c_c * A_C
+    j_dv = -c_d * A_D
+    dp_ = 1.0 - g * j_pp
+    dc_ = 1.0 - g * j_cc
+    dd_ = 1.0 - g * j_dd
+    lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx + j_vc * j_cv / dc_
+                                     + j_vd * j_dv / dd_))
+    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
+    k0 = v + g * dv
+    k1 = dv
+    k2 = (r2 + g * j_pv * dv) / dp_
+    k3 = (r3 + g * j_cv * dv) / dc_
+    k4 = (r4 + g * j_dv * dv) / dd_
+%if pwa
+    if trap:
+        return [x + h * k0, v + h * k1, p_l + h * k2, p_c + h * k3, p_d + h * k4, p_prv]
+%end
+    # ---- stage two, at s + h k
+    x_ = x + h * k0
+    v_ = v + h * k1
+    p_ = p_l + h * k2
+    p_c_ = p_c + h * k3
+    p_d_ = p_d + h * k4
+%if pwa
+    pt = sg * p_
+    %cell pt i cb
+    r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v_ - C_L * p_) - 2.0 * k2
+    %pwa_friction v_ j
+    fr = f_k + f_d
+%else
+    arg = 0.5 * (P_S - sg * p_)
+    r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
+    %stribeck v_
+    fr = f_cs + f_visc
+%end
+    dc = p_prv - p_c_
+    dd = p_d_ - P_T
+    c_c = E / (VC0 - A_C * x_)
+    c_d = E / (VD0 + A_D * x_)
+    r3 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k3
+    r4 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k4
+    force = p_ * A - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
+    if x_ > x_s:
+        force -= c_stop * (x_ - x_s)
+    if x_ < 0.0:
+        force -= c_end * x_
+    elif x_ > L:
+        force -= c_end * (x_ - L)
+    r0 = v_ - 2.0 * k0
+    r1 = force * inv_m - 2.0 * k1
+    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0 + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
+    return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
+            p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_)),
+            p_c + h * (1.5 * k3 + 0.5 * ((r3 + g * j_cv * dv) / dc_)),
+            p_d + h * (1.5 * k4 + 0.5 * ((r4 + g * j_dv * dv) / dd_)), p_prv]
+"""
 
-    return substep
+
+def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: float = 0.0):
+    """Flat substep of the reduced (``pwa_flow=None``, ROS2) or PWA (trapezoid, ROS2 near a
+    stop) model coupled to the antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``. Same
+    equations and Jacobian as :func:`make_reduced` / :func:`make_pwa` (antagonist), from
+    :data:`REDUCED_ANTAGONIST_TEMPLATE`.
+    """
+    if pwa_flow is None:
+        return _generate(REDUCED_ANTAGONIST_TEMPLATE, {'pwa': False},
+                         _reduced_constants(p, True, f_load))
+    _check_pwa_flow(pwa_flow, 'make_reduced_antagonist_fast')
+    consts, env = _pwa_constants(p, pwa_flow, True, f_load)
+    return _generate(REDUCED_ANTAGONIST_TEMPLATE, {**env, 'pwa': True}, consts)
+
+
+#: ``plant.step(u, dt)`` of the PWA model with :data:`PWA_TEMPLATE`'s trapezoid stage fused in
+#: (``stop``: hard stop; ``contact``: ``contact_substeps`` > ``substeps``).
+PWA_PLANT_STEP_TEMPLATE = """\
+def step(u: float, dt: float) -> None:
+    u = float(u)
+    if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
+        raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
+    if not 0.0 < dt < 1e3:
+        raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+    plant._u = u
+    s = plant._s
+    x, v, p_l = s
+    n = n0
+%if contact
+    if v > v_impact or v < -v_impact:
+        reach = 2.0 * dt * (v if v >= 0.0 else -v)
+        if ([[stop: x + reach > x_s or ]]x < reach or x > L - reach):
+            n = nc
+%end
+    if n != 1:
+        h = dt / n
+        for _ in range(n):
+            s = substep(s, u, h)
+    else:
+        ah = 2.0 * dt * (v if v >= 0.0 else -v)
+        if [[stop: x - x_s + ah > 0.0 or ]]x < ah or x > L - ah:
+            s = substep(s, u, dt)          # a contact spring in the Jacobian: ROS2
+        else:
+            # make_pwa_fast's substep without contact terms (none apply here)
+            h = dt
+            %deadzone u z au
+            if z > 0.0:
+                pt = p_l
+                az = z
+            else:
+                pt = -p_l
+                az = -z
+            %cell pt i cb
+            r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
+            j_pp = c4 * (az * ck[i] - C_L)
+            %pwa_friction v j
+            r1 = (p_l * A - f_k - f_d - f_load) * inv_m
+            vp = v + 2.0 * h * r1
+            %pwa_slope v vp j
+            j_vv = -sl * inv_m
+            g = 0.5 * h
+            dp_ = 1.0 - g * j_pp
+            lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_)
+            dv = (r1 + g * (j_vp * r2 / dp_)) / lhs
+            s = [x + h * (v + g * dv), v + h * dv, p_l + h * ((r2 + g * j_pv * dv) / dp_)]
+    plant._s = s
+    plant.t += dt
+    x = s[0]
+%if stop
+    pen = x - x_s
+    plant._f_l = load if pen <= 0.0 else c_stop * pen + load
+%else
+    plant._f_l = load
+%end
+    if -pl_max <= s[2] <= pl_max and x_lo <= x <= x_hi and -1e3 < s[1] < 1e3:
+        if plant._out_now:
+            plant._out_now = set()
+    else:
+        check_range(s)
+"""
 
 
 def make_pwa_plant_step(p: HydraulicParams, environment: str, pwa_flow, f_load: float,
@@ -773,592 +1232,15 @@ def make_pwa_plant_step(p: HydraulicParams, environment: str, pwa_flow, f_load: 
     arithmetic inline, expression for expression, so the state is bit for bit what
     ``substep`` gives (``test_bound_fast_step_equals_the_step_method``); near a stop, or
     with several substeps, it calls ``substep``. The bookkeeping is ``HydraulicPlant.step``'s.
+    Generated from :data:`PWA_PLANT_STEP_TEMPLATE`.
     """
     if substep is None:
         raise ValueError("make_pwa_plant_step: needs make_pwa_fast's substep")
-    (wb, wk, wd, k_max, lo_b, hi_b, cb, ck, cd, A, C_L, c4, beta, alpha, kcr, cbr, sbr, stop,
-     x_s, c_stop, c_end, L, inv_m, j_pv, j_vp) = _pwa_constants(
-        p, environment, pwa_flow, 'make_pwa_plant_step')
-    w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    b0, b1, b2, b3 = cb
-    contact = nc > n0
-    pl_max = plant._pl_max
-    x_lo, x_hi = -p.x_tol_report, p.stroke + p.x_tol_report
-    load = plant.load_force
-
-    def step(u: float, dt: float) -> None:
-        u = float(u)
-        if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
-            raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
-        if not 0.0 < dt < 1e3:
-            raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
-        plant._u = u
-        s = plant._s
-        x, v, p_l = s
-        n = n0
-        if contact and (v > v_impact or v < -v_impact):
-            reach = 2.0 * dt * (v if v >= 0.0 else -v)
-            if (stop and x + reach > x_s) or x < reach or x > L - reach:
-                n = nc
-        if n != 1:
-            h = dt / n
-            for _ in range(n):
-                s = substep(s, u, h)
-        else:
-            ah = 2.0 * dt * (v if v >= 0.0 else -v)
-            if (stop and x - x_s + ah > 0.0) or x < ah or x > L - ah:
-                s = substep(s, u, dt)          # a contact spring in the Jacobian: ROS2
-            else:
-                # make_pwa_fast's substep without contact terms (none apply here)
-                h = dt
-                au = u if u >= 0.0 else -u
-                if au <= cbr:
-                    z = kcr * u
-                elif au < sbr:
-                    z = u - beta if u > 0.0 else u + beta
-                else:
-                    z = alpha if u > 0.0 else -alpha
-                if z > 0.0:
-                    pt = p_l
-                    az = z
-                else:
-                    pt = -p_l
-                    az = -z
-                i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
-                r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
-                j_pp = c4 * (az * ck[i] - C_L)
-                j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_ else
-                     4 if v < w4_ else 5 if v < w5_ else 6)
-                r1 = (p_l * A - wk[j] * v - wd[j] - f_load) * inv_m
-                vp = v + 2.0 * h * r1
-                if v * vp <= 0.0:
-                    sl = k_max
-                elif lo_b[j] <= vp < hi_b[j]:
-                    sl = wk[j]
-                else:
-                    j2 = (0 if vp < w0_ else 1 if vp < w1_ else 2 if vp < w2_ else
-                          3 if vp < w3_ else 4 if vp < w4_ else 5 if vp < w5_ else 6)
-                    sl = wk[j] if wk[j] > wk[j2] else wk[j2]
-                j_vv = -sl * inv_m
-                g = 0.5 * h
-                dp_ = 1.0 - g * j_pp
-                lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_)
-                dv = (r1 + g * (j_vp * r2 / dp_)) / lhs
-                s = [x + h * (v + g * dv), v + h * dv, p_l + h * ((r2 + g * j_pv * dv) / dp_)]
-        plant._s = s
-        plant.t += dt
-        x = s[0]
-        if stop:
-            pen = x - x_s
-            plant._f_l = load if pen <= 0.0 else c_stop * pen + load
-        else:
-            plant._f_l = load
-        if -pl_max <= s[2] <= pl_max and x_lo <= x <= x_hi and -1e3 < s[1] < 1e3:
-            if plant._out_now:
-                plant._out_now = set()
-        else:
-            check_range(s)
-
-    return step
-
-
-def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
-    """Flat ROS2 substep of the reduced model, free or hard stop (stages written out, the
-    friction slope of :func:`make_jslope` inlined)."""
-    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-    dfs = fs - fc
-    inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    A, E, V_t, C_L, K, P_S = p.A_bar, p.E, p.V_t, p.C_L, p.K, p.P_S
-    c4 = 4.0 * E / V_t
-    dz = p.deadzone
-    reg2 = p.dp_reg ** 2
-    stop, x_s, c_stop, c_end, L = _stops(p, environment)
-    inv_m = 1.0 / p.m
-    j_pv = -c4 * A
-    j_vp = A * inv_m
-    g0 = GAMMA
-    sqrt = math.sqrt
-    tanh = math.tanh
-    exp = math.exp
-
-    def substep(s, u, h):
-        x, v, p_l = s
-        z = dz(u)
-        zk = z * K
-        sg = 1.0 if z > 0.0 else -1.0
-        g = g0 * h
-        ah = 2.0 * h * (v if v >= 0.0 else -v)
-        k_x = c_stop if (stop and x - x_s + ah > 0.0) else 0.0
-        if x < ah or x > L - ah:
-            k_x += c_end
-        j_vx = -k_x * inv_m
-        # ---- stage one, at s
-        arg = 0.5 * (P_S - sg * p_l)
-        q2 = arg * arg + reg2
-        r = sqrt(sqrt(q2))
-        r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
-        a = v * inv_chi
-        if a < 0.0:
-            a = -a
-        th = tanh(gamma * v)
-        ad = a ** delta
-        ee = exp(-ad)
-        force = p_l * A - th * (fc + dfs * ee) - sigma * v - f_load
-        if stop and x > x_s:
-            force -= c_stop * (x - x_s)
-        if x < 0.0:
-            force -= c_end * x
-        elif x > L:
-            force -= c_end * (x - L)
-        r1 = force * inv_m
-        azk = zk if zk >= 0.0 else -zk
-        j_pp = -c4 * (0.5 * azk * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
-        # friction slope (make_jslope, inlined)
-        vp = v + 2.0 * h * r1
-        if v * vp <= 0.0:
-            sl = slope0
-        else:
-            w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
-            if w != v:
-                th = tanh(gamma * w)
-                a = w * inv_chi
-                if a < 0.0:
-                    a = -a
-                ad = a ** delta
-                ee = exp(-ad)
-            if a == 0.0:
-                sl = slope0
-            else:
-                sl = (gamma * (1.0 - th * th) * (fc + dfs * ee) - th * dfs * ee * delta * ad / w
-                      + sigma)
-        j_vv = -sl * inv_m
-        dp_ = 1.0 - g * j_pp
-        lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
-        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
-        k0 = v + g * dv
-        k1 = dv
-        k2 = (r2 + g * j_pv * dv) / dp_
-        # ---- stage two, at s + h k
-        x_ = x + h * k0
-        v_ = v + h * k1
-        p_ = p_l + h * k2
-        arg = 0.5 * (P_S - sg * p_)
-        r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
-        a = v_ * inv_chi
-        if a < 0.0:
-            a = -a
-        force = (p_ * A - tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) - sigma * v_
-                 - f_load)
-        if stop and x_ > x_s:
-            force -= c_stop * (x_ - x_s)
-        if x_ < 0.0:
-            force -= c_end * x_
-        elif x_ > L:
-            force -= c_end * (x_ - L)
-        r0 = v_ - 2.0 * k0
-        r1 = force * inv_m - 2.0 * k1
-        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0)) / lhs
-        return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
-                p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_))]
-
-    return substep
-
-
-def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
-    """Flat ROS2 substep of the full-order model coupled to the antagonist (E.4.2).
-
-    State ``(nu, nu_dot, P_A, P_B, x, x_dot, P_C, P_D, P_PRV)``; the same equations and
-    Jacobian as :func:`make_full_order` with ``environment='antagonist'``, written out as
-    :func:`make_full_order_fast` (stages unrolled, friction slope inlined, valve
-    coefficients cached).
-    """
-    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-    dfs = fs - fc
-    inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    A_A, A_B, K, E = p.A_A, p.A_B, p.K, p.E
-    V_A, V_B, C_L, P_S, P_T, L = p.V_A, p.V_B, p.C_L, p.P_S, p.P_T, p.stroke
-    VBL = V_B + A_B * L
-    zeta = p.valve_zeta
-    dz = p.deadzone
-    beta, alpha, kcr = dz.beta, dz.alpha, dz.k_creep
-    cbr, sbr = dz.creep_break, dz.saturation_break
-    reg2 = p.dp_reg ** 2
-    x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
-    inv_m = 1.0 / (p.m + p.m_left)
-    A_C, A_D, V_C, V_D = p.A_C, p.A_D, p.V_C, p.V_D
-    K_b = p.K_bdcv * p.bdcv_opening   # the BDCV at its feed-forward opening (E.4.2)
-    VC0 = V_C + A_C * x_s           # V_C + A_C (x_s - x) = VC0 - A_C x
-    VD0 = V_D + A_D * (L - x_s)     # V_D + A_D (L - x_s + x) = VD0 + A_D x
-    j_va = A_A * inv_m
-    j_vb = -A_B * inv_m
-    j_vc = -A_C * inv_m
-    j_vd = A_D * inv_m
-    coef = _valve_coefficients(zeta, GAMMA)
-    sqrt = math.sqrt
-    tanh = math.tanh
-    exp = math.exp
-
-    def substep(s, u, h, w0):
-        nu, nud, p_a, p_b, x, v, p_c, p_d, p_prv = s
-        g, tzw, w2, e1, det, ve, va, vb, vc, vd = coef(h, w0)
-        ah = 2.0 * h * (v if v >= 0.0 else -v)
-        k_x = c_stop if x - x_s + ah > 0.0 else 0.0
-        if x < ah or x > L - ah:
-            k_x += c_end
-        j_vx = -k_x * inv_m
-        # ---- stage one, at s
-        an = nu if nu >= 0.0 else -nu
-        if an <= cbr:
-            z = kcr * nu
-        elif an < sbr:
-            z = nu - beta if nu > 0.0 else nu + beta
-        else:
-            z = alpha if nu > 0.0 else -alpha
-        if z > 0.0:
-            da = P_S - p_a
-            db = p_b - P_T
-        else:
-            da = p_a - P_T
-            db = P_S - p_b
-        qa2 = da * da + reg2
-        qb2 = db * db + reg2
-        ra = sqrt(sqrt(qa2))
-        rb = sqrt(sqrt(qb2))
-        zk = z * K
-        c_a = E / (V_A + A_A * x)
-        c_b = E / (VBL - A_B * x)
-        leak = C_L * (p_a - p_b)
-        r2 = c_a * (zk * da / ra - A_A * v - leak)
-        r3 = c_b * (-zk * db / rb + A_B * v + leak)
-        dc = p_prv - p_c
-        dd = p_d - P_T
-        qc2 = dc * dc + reg2
-        qd2 = dd * dd + reg2
-        rc = sqrt(sqrt(qc2))
-        rd = sqrt(sqrt(qd2))
-        c_c = E / (VC0 - A_C * x)
-        c_d = E / (VD0 + A_D * x)
-        r6 = c_c * (K_b * dc / rc + A_C * v)
-        r7 = c_d * (-K_b * dd / rd - A_D * v)
-        a = v * inv_chi
-        if a < 0.0:
-            a = -a
-        th = tanh(gamma * v)
-        ad = a ** delta
-        ee = exp(-ad)
-        fr = th * (fc + dfs * ee) + sigma * v
-        force = p_a * A_A - p_b * A_B - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
-        if x > x_s:
-            force -= c_stop * (x - x_s)
-        if x < 0.0:
-            force -= c_end * x
-        elif x > L:
-            force -= c_end * (x - L)
-        r1 = w2 * (u - nu) - tzw * nud
-        r5 = force * inv_m
-        azk = zk if zk >= 0.0 else -zk
-        j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
-        j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
-        j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-        j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-        j_av = -c_a * A_A
-        j_bv = c_b * A_B
-        # friction slope (make_jslope, inlined), both cylinders' friction
-        vp = v + 2.0 * h * r5
-        if v * vp <= 0.0:
-            sl = slope0
-        else:
-            w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
-            if w != v:
-                th = tanh(gamma * w)
-                a = w * inv_chi
-                if a < 0.0:
-                    a = -a
-                ad = a ** delta
-                ee = exp(-ad)
-            if a == 0.0:
-                sl = slope0
-            else:
-                sl = (gamma * (1.0 - th * th) * (fc + dfs * ee) - th * dfs * ee * delta * ad / w
-                      + sigma)
-        j_vv = -2.0 * sl * inv_m
-        j_cv = c_c * A_C
-        j_dv = -c_d * A_D
-        da_ = 1.0 - g * j_aa
-        db_ = 1.0 - g * j_bb
-        dc_ = 1.0 - g * j_cc
-        dd_ = 1.0 - g * j_dd
-        ia = g * j_va / da_
-        ib = g * j_vb / db_
-        ic = g * j_vc / dc_
-        id_ = g * j_vd / dd_
-        lhs = (1.0 - g * j_vv - g * (ia * j_av + ib * j_bv + ic * j_cv + id_ * j_dv)
-               - g * g * j_vx)
-        gjx = g * j_vx
-        gav = g * j_av
-        gbv = g * j_bv
-        gcv = g * j_cv
-        gdv = g * j_dv
-        dv = (r5 + ia * r2 + ib * r3 + ic * r6 + id_ * r7 + gjx * v) / lhs
-        k0 = (e1 * nud + g * r1) / det
-        k1 = (r1 - g * w2 * nud) / det
-        k2 = (r2 + gav * dv) / da_
-        k3 = (r3 + gbv * dv) / db_
-        k4 = v + g * dv
-        k5 = dv
-        k6 = (r6 + gcv * dv) / dc_
-        k7 = (r7 + gdv * dv) / dd_
-        # ---- stage two, at s + h k
-        nu_ = nu + h * k0
-        nud_ = nud + h * k1
-        p_a_ = p_a + h * k2
-        p_b_ = p_b + h * k3
-        x_ = x + h * k4
-        v_ = v + h * k5
-        p_c_ = p_c + h * k6
-        p_d_ = p_d + h * k7
-        an = nu_ if nu_ >= 0.0 else -nu_
-        if an <= cbr:
-            z = kcr * nu_
-        elif an < sbr:
-            z = nu_ - beta if nu_ > 0.0 else nu_ + beta
-        else:
-            z = alpha if nu_ > 0.0 else -alpha
-        if z > 0.0:
-            da = P_S - p_a_
-            db = p_b_ - P_T
-        else:
-            da = p_a_ - P_T
-            db = P_S - p_b_
-        zk = z * K
-        c_a = E / (V_A + A_A * x_)
-        c_b = E / (VBL - A_B * x_)
-        leak = C_L * (p_a_ - p_b_)
-        r2 = c_a * (zk * da / sqrt(sqrt(da * da + reg2)) - A_A * v_ - leak) - 2.0 * k2
-        r3 = c_b * (-zk * db / sqrt(sqrt(db * db + reg2)) + A_B * v_ + leak) - 2.0 * k3
-        dc = p_prv - p_c_
-        dd = p_d_ - P_T
-        c_c = E / (VC0 - A_C * x_)
-        c_d = E / (VD0 + A_D * x_)
-        r6 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k6
-        r7 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k7
-        a = v_ * inv_chi
-        if a < 0.0:
-            a = -a
-        fr = tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) + sigma * v_
-        force = p_a_ * A_A - p_b_ * A_B - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
-        if x_ > x_s:
-            force -= c_stop * (x_ - x_s)
-        if x_ < 0.0:
-            force -= c_end * x_
-        elif x_ > L:
-            force -= c_end * (x_ - L)
-        r0 = nud_ - 2.0 * k0
-        r1 = w2 * (u - nu_) - tzw * nud_ - 2.0 * k1
-        r4 = v_ - 2.0 * k4
-        r5 = force * inv_m - 2.0 * k5
-        dv = (r5 + ia * r2 + ib * r3 + ic * r6 + id_ * r7 + gjx * r4) / lhs
-        if ve is not None:
-            y = nu - u
-            nu_n = u + ve * (va * y + vb * nud)
-            nud_n = ve * (vc * y + vd * nud)
-        else:
-            nu_n = nu + h * (1.5 * k0 + 0.5 * ((e1 * r0 + g * r1) / det))
-            nud_n = nud + h * (1.5 * k1 + 0.5 * ((r1 - g * w2 * r0) / det))
-        return [nu_n, nud_n,
-                p_a + h * (1.5 * k2 + 0.5 * ((r2 + gav * dv) / da_)),
-                p_b + h * (1.5 * k3 + 0.5 * ((r3 + gbv * dv) / db_)),
-                x + h * (1.5 * k4 + 0.5 * (r4 + g * dv)), v + h * (1.5 * k5 + 0.5 * dv),
-                p_c + h * (1.5 * k6 + 0.5 * ((r6 + gcv * dv) / dc_)),
-                p_d + h * (1.5 * k7 + 0.5 * ((r7 + gdv * dv) / dd_)),
-                p_prv]
-
-    return substep
-
-
-def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: float = 0.0):
-    """Flat substep of the reduced (``pwa_flow=None``, ROS2) or PWA (trapezoid, ROS2 near a
-    stop) model coupled to the antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``. Same
-    equations and Jacobian as :func:`make_reduced` / :func:`make_pwa` (antagonist), the
-    stages written out and the friction slope inlined.
-    """
-    pwa = pwa_flow is not None
-    if pwa and (pwa_flow.include_cqp or not pwa_flow.signed or len(pwa_flow.cq.breaks) != 4):
-        raise ValueError('make_reduced_antagonist_fast: needs the default five-cell PWAFlow')
-    fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-    dfs = fs - fc
-    inv_chi = 1.0 / chi
-    slope0 = gamma * fs + sigma
-    lin = p.stribeck_linearised
-    wb, wk, wd = lin.breaks, lin.slopes, lin.offsets
-    w0_, w1_, w2_, w3_, w4_, w5_ = wb
-    k_max = max(wk)
-    lo_b = (-math.inf, *wb)
-    hi_b = (*wb, math.inf)
-    if pwa:
-        b0, b1, b2, b3 = pwa_flow.cq.breaks
-        ck, cd = pwa_flow.cq.slopes, pwa_flow.cq.offsets
-    A, E, V_t, C_L, K, P_S, P_T, L = p.A_bar, p.E, p.V_t, p.C_L, p.K, p.P_S, p.P_T, p.stroke
-    c4 = 4.0 * E / V_t
-    dz = p.deadzone
-    reg2 = p.dp_reg ** 2
-    x_s, c_stop, c_end = p.x_s, p.c_stop, p.c_end
-    inv_m = 1.0 / (p.m + p.m_left)
-    A_C, A_D, V_C, V_D = p.A_C, p.A_D, p.V_C, p.V_D
-    K_b = p.K_bdcv * p.bdcv_opening   # the BDCV at its feed-forward opening (E.4.2)
-    VC0 = V_C + A_C * x_s
-    VD0 = V_D + A_D * (L - x_s)
-    j_pv = -c4 * A
-    j_vp = A * inv_m
-    j_vc = -A_C * inv_m
-    j_vd = A_D * inv_m
-    g0 = GAMMA
-    sqrt = math.sqrt
-    tanh = math.tanh
-    exp = math.exp
-
-    def substep(s, u, h):
-        x, v, p_l, p_c, p_d, p_prv = s
-        z = dz(u)
-        zk = z * K
-        sg = 1.0 if z > 0.0 else -1.0
-        az = z if z >= 0.0 else -z
-        ah = 2.0 * h * (v if v >= 0.0 else -v)
-        k_x = c_stop if x - x_s + ah > 0.0 else 0.0
-        if x < ah or x > L - ah:
-            k_x += c_end
-        # PWA away from the stops: one trapezoidal stage; otherwise ROS2 (see make_pwa_fast)
-        trap = pwa and not k_x
-        g = 0.5 * h if trap else g0 * h
-        j_vx = -k_x * inv_m
-        # ---- stage one, at s
-        if pwa:
-            pt = sg * p_l
-            i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
-            r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
-            j = (0 if v < w0_ else 1 if v < w1_ else 2 if v < w2_ else 3 if v < w3_
-                 else 4 if v < w4_ else 5 if v < w5_ else 6)
-            fr = wk[j] * v + wd[j]
-        else:
-            arg = 0.5 * (P_S - sg * p_l)
-            q2 = arg * arg + reg2
-            r = sqrt(sqrt(q2))
-            r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
-            a = v * inv_chi
-            if a < 0.0:
-                a = -a
-            th = tanh(gamma * v)
-            ad = a ** delta
-            ee = exp(-ad)
-            fr = th * (fc + dfs * ee) + sigma * v
-        dc = p_prv - p_c
-        dd = p_d - P_T
-        qc2 = dc * dc + reg2
-        qd2 = dd * dd + reg2
-        rc = sqrt(sqrt(qc2))
-        rd = sqrt(sqrt(qd2))
-        c_c = E / (VC0 - A_C * x)
-        c_d = E / (VD0 + A_D * x)
-        r3 = c_c * (K_b * dc / rc + A_C * v)
-        r4 = c_d * (-K_b * dd / rd - A_D * v)
-        force = p_l * A - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
-        if x > x_s:
-            force -= c_stop * (x - x_s)
-        if x < 0.0:
-            force -= c_end * x
-        elif x > L:
-            force -= c_end * (x - L)
-        r1 = force * inv_m
-        vp = v + 2.0 * h * r1
-        if pwa:
-            j_pp = c4 * (az * ck[i] - C_L)
-            # make_pwa_jslope, inlined
-            if v * vp <= 0.0:
-                sl = k_max
-            elif lo_b[j] <= vp < hi_b[j]:
-                sl = wk[j]
-            else:
-                j2 = (0 if vp < w0_ else 1 if vp < w1_ else 2 if vp < w2_ else 3 if vp < w3_
-                      else 4 if vp < w4_ else 5 if vp < w5_ else 6)
-                sl = wk[j] if wk[j] > wk[j2] else wk[j2]
-        else:
-            j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
-            # make_jslope, inlined (reusing the stage-one terms at w = v)
-            if v * vp <= 0.0:
-                sl = slope0
-            else:
-                w = (v if v < vp else vp) if v > 0.0 else (v if v > vp else vp)
-                if w != v:
-                    th = tanh(gamma * w)
-                    a = w * inv_chi
-                    if a < 0.0:
-                        a = -a
-                    ad = a ** delta
-                    ee = exp(-ad)
-                if a == 0.0:
-                    sl = slope0
-                else:
-                    sl = (gamma * (1.0 - th * th) * (fc + dfs * ee)
-                          - th * dfs * ee * delta * ad / w + sigma)
-        j_vv = -2.0 * sl * inv_m
-        j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-        j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-        j_cv = c_c * A_C
-        j_dv = -c_d * A_D
-        dp_ = 1.0 - g * j_pp
-        dc_ = 1.0 - g * j_cc
-        dd_ = 1.0 - g * j_dd
-        lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx + j_vc * j_cv / dc_
-                                         + j_vd * j_dv / dd_))
-        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
-        k0 = v + g * dv
-        k1 = dv
-        k2 = (r2 + g * j_pv * dv) / dp_
-        k3 = (r3 + g * j_cv * dv) / dc_
-        k4 = (r4 + g * j_dv * dv) / dd_
-        if trap:
-            return [x + h * k0, v + h * k1, p_l + h * k2, p_c + h * k3, p_d + h * k4, p_prv]
-        # ---- stage two, at s + h k
-        x_ = x + h * k0
-        v_ = v + h * k1
-        p_ = p_l + h * k2
-        p_c_ = p_c + h * k3
-        p_d_ = p_d + h * k4
-        if pwa:
-            pt = sg * p_
-            i = 0 if pt < b0 else 1 if pt < b1 else 2 if pt < b2 else 3 if pt < b3 else 4
-            r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v_ - C_L * p_) - 2.0 * k2
-            j = (0 if v_ < w0_ else 1 if v_ < w1_ else 2 if v_ < w2_ else 3 if v_ < w3_
-                 else 4 if v_ < w4_ else 5 if v_ < w5_ else 6)
-            fr = wk[j] * v_ + wd[j]
-        else:
-            arg = 0.5 * (P_S - sg * p_)
-            r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
-            a = v_ * inv_chi
-            if a < 0.0:
-                a = -a
-            fr = tanh(gamma * v_) * (fc + dfs * exp(-(a ** delta))) + sigma * v_
-        dc = p_prv - p_c_
-        dd = p_d_ - P_T
-        c_c = E / (VC0 - A_C * x_)
-        c_d = E / (VD0 + A_D * x_)
-        r3 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k3
-        r4 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k4
-        force = p_ * A - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
-        if x_ > x_s:
-            force -= c_stop * (x_ - x_s)
-        if x_ < 0.0:
-            force -= c_end * x_
-        elif x_ > L:
-            force -= c_end * (x_ - L)
-        r0 = v_ - 2.0 * k0
-        r1 = force * inv_m - 2.0 * k1
-        dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0 + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
-        return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
-                p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_)),
-                p_c + h * (1.5 * k3 + 0.5 * ((r3 + g * j_cv * dv) / dc_)),
-                p_d + h * (1.5 * k4 + 0.5 * ((r4 + g * j_dv * dv) / dd_)), p_prv]
-
-    return substep
+    _check_pwa_flow(pwa_flow, 'make_pwa_plant_step')
+    consts, env = _pwa_constants(p, pwa_flow, False, f_load)
+    consts.update(plant=plant, substep=substep, n0=n0, nc=nc, v_impact=v_impact,
+                  check_range=check_range, pl_max=plant._pl_max, x_lo=-p.x_tol_report,
+                  x_hi=p.stroke + p.x_tol_report, load=plant.load_force)
+    return _generate(PWA_PLANT_STEP_TEMPLATE,
+                     {**env, 'stop': environment != 'free', 'contact': nc > n0}, consts,
+                     'step')

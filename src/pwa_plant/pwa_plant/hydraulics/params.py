@@ -30,6 +30,21 @@ PARAM_SETS = ('paper_c', 'paper_d', 'paper_e')
 TABLE_C4_NAMES = ('I', 'II', 'III', 'IV', 'V')
 
 
+#: The dead-zone/saturation/creep map of :class:`DeadZone` (Table C.4) as Python statements,
+#: its one definition: ``{nu}`` the spool position, ``{z}`` the opening assigned, ``{a}`` a
+#: scratch name; the parameters by name (:meth:`DeadZone.source` fills them in).
+DEADZONE_SOURCE = """\
+{a} = {nu} if {nu} >= 0.0 else -{nu}
+if {a} <= {creep_break}:
+    {z} = {k_creep} * {nu}
+elif {a} < {saturation_break}:
+    {z} = {nu} - {beta} if {nu} > 0.0 else {nu} + {beta}
+else:
+    {z} = {alpha} if {nu} > 0.0 else -{alpha}
+"""
+_DEADZONE_CONSTANTS = ('beta', 'alpha', 'k_creep', 'creep_break', 'saturation_break')
+
+
 @dataclass(frozen=True)
 class DeadZone:
     """The valve's dead-zone and saturation (C.2) with the creep of C.6.2 (Table C.4).
@@ -88,14 +103,32 @@ class DeadZone:
             (0.0, 1.0, self.k_creep, 1.0, 0.0),
             (-self.alpha, self.beta, 0.0, -self.beta, self.alpha), TABLE_C4_NAMES)
 
-    def __call__(self, nu: float) -> float:
-        """Orifice opening ``z`` for spool position ``nu`` (scalar, fast)."""
-        a = nu if nu >= 0.0 else -nu
-        if a <= self.creep_break:
-            return self.k_creep * nu
-        if a < self.alpha + self.beta:
-            return nu - self.beta if nu > 0.0 else nu + self.beta
-        return self.alpha if nu > 0.0 else -self.alpha
+    @staticmethod
+    def source(nu: str, z: str, a: str = 'a', **names: str) -> str:
+        """The map as Python statements assigning ``z`` from ``nu`` (both names; ``a`` a
+        scratch name), formatted from :data:`DEADZONE_SOURCE`: the one definition, which
+        :meth:`__call__` is compiled from and the rig kernels inline
+        (:mod:`~pwa_plant.hydraulics.kernels`). ``names`` gives the expressions of
+        ``beta, alpha, k_creep, creep_break, saturation_break`` (default ``self.<name>``)."""
+        fill = {k: names.get(k, f'self.{k}') for k in _DEADZONE_CONSTANTS}
+        return DEADZONE_SOURCE.format(nu=nu, z=z, a=a, **fill)
+
+
+def _compile_deadzone_call():
+    """``DeadZone.__call__(self, nu) -> z`` from :data:`DEADZONE_SOURCE` (the properties
+    ``creep_break``, ``saturation_break`` give the same floats as the kernels' bound ones)."""
+    src = DeadZone.source('nu', 'z')
+    body = ''.join('    ' + line + '\n' for line in src.splitlines())
+    ns: dict = {}
+    exec(compile(f'def __call__(self, nu: float) -> float:\n{body}    return z\n',
+                 '<DeadZone.__call__>', 'exec'), ns)
+    call = ns['__call__']
+    call.__doc__ = 'Orifice opening ``z`` for spool position ``nu`` (scalar, fast).'
+    call.__qualname__ = 'DeadZone.__call__'
+    return call
+
+
+DeadZone.__call__ = _compile_deadzone_call()
 
 
 def _positive(obj: Any, *names: str) -> None:
