@@ -17,10 +17,10 @@ flat: no calls but the math functions, the parameters bound as closure constants
   (:attr:`HydraulicParams.stribeck_linearised`) and the ``C_q`` cells are a cell lookup
   generated from the breaks (:func:`_cell_source`) with :data:`PWA_FRICTION_SOURCE` and
   :data:`PWA_SLOPE_SOURCE`;
-- one template per model family (:data:`FULL_ORDER_TEMPLATE`: free, hard stop, antagonist;
-  :data:`REDUCED_TEMPLATE`, :data:`PWA_TEMPLATE`, :data:`REDUCED_ANTAGONIST_TEMPLATE`:
-  reduced or PWA against the antagonist; :data:`PWA_PLANT_STEP_TEMPLATE`) writes the
-  model's stages out, with ``%name args`` lines where a shared piece goes, ``%if flag`` /
+- one template per model family writes the model's stages out: :data:`FULL_ORDER_TEMPLATE`
+  (free, hard stop, antagonist), :data:`REDUCED_TEMPLATE` (the reduced and the PWA model,
+  free, hard stop, antagonist) and :data:`PWA_PLANT_STEP_TEMPLATE` (the PWA ``plant.step``
+  with the trapezoid stage fused in), with ``%name args`` lines where a shared piece goes, ``%if flag`` /
   ``%else`` / ``%end`` around what one environment adds and ``[[flag: text]]`` for a term;
 - :func:`_generate` expands a template for one configuration (:func:`expand`), compiles
   it once per distinct source (cached) into a factory and calls that with the constants.
@@ -133,6 +133,12 @@ def _snippets(env: dict) -> dict:
         'pwa_friction': lambda v, j: PWA_FRICTION_SOURCE.format(v=v, j=j),
         'pwa_slope': lambda v, vp, j: PWA_SLOPE_SOURCE.format(v=v, vp=vp, j=j),
         'cell': lambda v, i, prefix: _cell_source(v, i, prefix, env[f'n_{prefix}']),
+        'contact_force': lambda x: CONTACT_FORCE_SOURCE.format(x=x),
+        'contact_jacobian': lambda: CONTACT_JACOBIAN_SOURCE,
+        'antagonist': lambda x, v, p_c, p_d, f_c, f_d: ANTAGONIST_SOURCE.format(
+            x=x, v=v, p_c=p_c, p_d=p_d, f_c=f_c, f_d=f_d),
+        'full_order_rhs': lambda s='': FULL_ORDER_RHS_SOURCE.format(s=s),
+        'reduced_rhs': lambda s='': REDUCED_RHS_SOURCE.format(s=s),
     }
 
 
@@ -143,35 +149,41 @@ def expand(template: str, env: dict) -> str:
     """The source of ``template`` for one configuration.
 
     ``env`` maps flag names to bools and ``n_<prefix>`` to break counts (:func:`_cell_source`).
-    Lines ``%if flag`` / ``%if !flag`` / ``%else`` / ``%end`` keep or drop the lines between
-    them; ``[[flag: text]]`` (``[[!flag: text]]``) inside a line is ``text`` when the flag
+    Lines ``%if flag`` (``%if !flag``) / ``%elif flag`` / ``%else`` / ``%end`` keep or drop
+    the lines between them; ``[[flag: text]]`` (``[[!flag: text]]``) inside a line is ``text`` when the flag
     is set (not set); a line ``%name args`` is replaced by the shared piece ``name``
     (:data:`STRIBECK_SOURCE`, ``DEADZONE_SOURCE``, ...) at that line's indentation.
     """
     snippets = _snippets(env)
     out: list[str] = []
-    keep = [True]
+    frames = [[True, True, True]]       # [parent active, a branch taken, active] per %if
     for line in template.splitlines():
         body = line.strip()
         if body.startswith('%'):
             word, *args = body[1:].split()
-            if word == 'if':
+            top = frames[-1]
+            if word in ('if', 'elif'):
                 flag = args[0]
                 on = not env[flag[1:]] if flag.startswith('!') else bool(env[flag])
-                keep.append(keep[-1] and on)
+                if word == 'if':
+                    frames.append([top[2], on, top[2] and on])
+                else:
+                    top[2] = top[0] and not top[1] and on
+                    top[1] = top[1] or on
             elif word == 'else':
-                keep[-1] = keep[-2] and not keep[-1]
+                top[2] = top[0] and not top[1]
+                top[1] = True
             elif word == 'end':
-                keep.pop()
-            elif keep[-1]:
+                frames.pop()
+            elif top[2]:
                 indent = line[:len(line) - len(line.lstrip())]
                 piece = expand(snippets[word](*args), env)
                 out += [indent + p for p in piece.splitlines()]
             continue
-        if keep[-1]:
+        if frames[-1][2]:
             out.append(_INLINE.sub(lambda m: m.group(3) if bool(env[m.group(2)]) != bool(
                 m.group(1)) else '', line))
-    if len(keep) != 1:
+    if len(frames) != 1:
         raise ValueError('expand: unbalanced %if/%end')
     return '\n'.join(out) + '\n'
 
@@ -597,109 +609,120 @@ def _valve_coefficients(zeta: float, g0: float):
 
 
 
+#: Contact forces at position ``{x}``: the hard stop (flag ``stop``, pushing only, (D.14))
+#: and the cylinder's own end stops at 0 and ``L``.
+CONTACT_FORCE_SOURCE = """\
+%if stop
+if {x} > x_s:
+    force -= c_stop * ({x} - x_s)
+%end
+if {x} < 0.0:
+    force -= c_end * {x}
+elif {x} > L:
+    force -= c_end * ({x} - L)
+"""
+
+#: The contact springs in the Jacobian ``k_x``: a stop within ``ah = 2 h |x_dot|``.
+CONTACT_JACOBIAN_SOURCE = """\
+%if stop
+k_x = c_stop if x - x_s + ah > 0.0 else 0.0
+%else
+k_x = 0.0
+%end
+if x < ah or x > L - ah:
+    k_x += c_end
+"""
+
+#: The antagonist's chambers (E.4.2) at rod position ``{x}``, velocity ``{v}``: the pressure
+#: rates ``{f_c}``, ``{f_d}`` of the left cap (fed by the PRV through the BDCV) and rod
+#: (to tank) chambers, with the regularised orifice roots ``rc``, ``rd`` kept for J.
+ANTAGONIST_SOURCE = """\
+dc = p_prv - {p_c}
+dd = {p_d} - P_T
+qc2 = dc * dc + reg2
+qd2 = dd * dd + reg2
+rc = sqrt(sqrt(qc2))
+rd = sqrt(sqrt(qd2))
+c_c = E / (VC0 - A_C * {x})
+c_d = E / (VD0 + A_D * {x})
+{f_c} = c_c * (K_b * dc / rc + A_C * {v})
+{f_d} = c_d * (-K_b * dd / rd - A_D * {v})
+"""
+
+#: Right-hand side of the full-order model (C.1)-(C.11) at the stage whose state names end
+#: in ``{s}``: the pressure rates ``r2``, ``r3`` (``r6``, ``r7`` with ``ant``) and ``force``.
+FULL_ORDER_RHS_SOURCE = """\
+%deadzone nu{s} z
+if z > 0.0:
+    da = P_S - p_a{s}
+    db = p_b{s} - P_T
+else:
+    da = p_a{s} - P_T
+    db = P_S - p_b{s}
+qa2 = da * da + reg2
+qb2 = db * db + reg2
+ra = sqrt(sqrt(qa2))
+rb = sqrt(sqrt(qb2))
+zk = z * K
+c_a = E / (V_A + A_A * x{s})
+c_b = E / (VBL - A_B * x{s})
+leak = C_L * (p_a{s} - p_b{s})
+r2 = c_a * (zk * da / ra - A_A * v{s} - leak)
+r3 = c_b * (-zk * db / rb + A_B * v{s} + leak)
+%stribeck v{s}
+%if ant
+%antagonist x{s} v{s} p_c{s} p_d{s} r6 r7
+fr = f_cs + f_visc
+force = p_a{s} * A_A - p_b{s} * A_B - 2.0 * fr - f_load - p_c{s} * A_C + p_d{s} * A_D
+%else
+force = p_a{s} * A_A - p_b{s} * A_B - f_cs - f_visc - f_load
+%end
+%contact_force x{s}
+"""
+
 #: Full-order family (C.1)-(C.11), ROS2, flags ``stop`` (the hard stop at ``x_s``) and ``ant``
 #: (the antagonist of E.4.2, three more states, both cylinders' friction).
 FULL_ORDER_TEMPLATE = """\
 def substep(s, u, h, w0):
-%if ant
-    nu, nud, p_a, p_b, x, v, p_c, p_d, p_prv = s
-%else
-    nu, nud, p_a, p_b, x, v = s
-%end
+    nu, nud, p_a, p_b, x, v[[ant: , p_c, p_d, p_prv]] = s
     g, tzw, w2, e1, det, ve, va, vb, vc, vd = coef(h, w0)
     ah = 2.0 * h * (v if v >= 0.0 else -v)
-    # Jacobian pieces that do not change between the stages
-%if stop
-    k_x = c_stop if x - x_s + ah > 0.0 else 0.0
-%else
-    k_x = 0.0
-%end
-    if x < ah or x > L - ah:
-        k_x += c_end
+    %contact_jacobian
     j_vx = -k_x * inv_m
     # ---- stage one, at s
-    %deadzone nu z
-    if z > 0.0:
-        da = P_S - p_a
-        db = p_b - P_T
-    else:
-        da = p_a - P_T
-        db = P_S - p_b
-    qa2 = da * da + reg2
-    qb2 = db * db + reg2
-    ra = sqrt(sqrt(qa2))
-    rb = sqrt(sqrt(qb2))
-    zk = z * K
-    c_a = E / (V_A + A_A * x)
-    c_b = E / (VBL - A_B * x)
-    leak = C_L * (p_a - p_b)
-    r2 = c_a * (zk * da / ra - A_A * v - leak)
-    r3 = c_b * (-zk * db / rb + A_B * v + leak)
-%if ant
-    dc = p_prv - p_c
-    dd = p_d - P_T
-    qc2 = dc * dc + reg2
-    qd2 = dd * dd + reg2
-    rc = sqrt(sqrt(qc2))
-    rd = sqrt(sqrt(qd2))
-    c_c = E / (VC0 - A_C * x)
-    c_d = E / (VD0 + A_D * x)
-    r6 = c_c * (K_b * dc / rc + A_C * v)
-    r7 = c_d * (-K_b * dd / rd - A_D * v)
-%end
-    %stribeck v
-%if ant
-    fr = f_cs + f_visc
-    force = p_a * A_A - p_b * A_B - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
-%else
-    force = p_a * A_A - p_b * A_B - f_cs - f_visc - f_load
-%end
-%if stop
-    if x > x_s:
-        force -= c_stop * (x - x_s)
-%end
-    if x < 0.0:
-        force -= c_end * x
-    elif x > L:
-        force -= c_end * (x - L)
+    %full_order_rhs
     r1 = w2 * (u - nu) - tzw * nud
     r5 = force * inv_m
     azk = zk if zk >= 0.0 else -zk
     j_aa = -c_a * (azk * (0.5 * da * da + reg2) / (qa2 * ra) + C_L)
     j_bb = -c_b * (azk * (0.5 * db * db + reg2) / (qb2 * rb) + C_L)
-%if ant
-    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-%end
     j_av = -c_a * A_A
     j_bv = c_b * A_B
     # friction slope (make_jslope; both cylinders' friction with the antagonist)
     vp = v + 2.0 * h * r5
     %stribeck_slope v vp
     j_vv = -[[ant: 2.0 * ]]sl * inv_m
-%if ant
-    j_cv = c_c * A_C
-    j_dv = -c_d * A_D
-%end
     da_ = 1.0 - g * j_aa
     db_ = 1.0 - g * j_bb
     ia = g * j_va / da_
     ib = g * j_vb / db_
 %if ant
+    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+    j_cv = c_c * A_C
+    j_dv = -c_d * A_D
     dc_ = 1.0 - g * j_cc
     dd_ = 1.0 - g * j_dd
     ic = g * j_vc / dc_
     id_ = g * j_vd / dd_
+    gcv = g * j_cv
+    gdv = g * j_dv
 %end
     lhs = (1.0 - g * j_vv - g * (ia * j_av + ib * j_bv[[ant:  + ic * j_cv + id_ * j_dv]])
            - g * g * j_vx)
     gjx = g * j_vx
     gav = g * j_av
     gbv = g * j_bv
-%if ant
-    gcv = g * j_cv
-    gdv = g * j_dv
-%end
     dv = (r5 + ia * r2 + ib * r3[[ant:  + ic * r6 + id_ * r7]] + gjx * v) / lhs
     k0 = (e1 * nud + g * r1) / det
     k1 = (r1 - g * w2 * nud) / det
@@ -707,10 +730,6 @@ def substep(s, u, h, w0):
     k3 = (r3 + gbv * dv) / db_
     k4 = v + g * dv
     k5 = dv
-%if ant
-    k6 = (r6 + gcv * dv) / dc_
-    k7 = (r7 + gdv * dv) / dd_
-%end
     # ---- stage two, at s + h k
     nu_ = nu + h * k0
     nud_ = nud + h * k1
@@ -718,48 +737,23 @@ def substep(s, u, h, w0):
     p_b_ = p_b + h * k3
     x_ = x + h * k4
     v_ = v + h * k5
-    %deadzone nu_ z
-    if z > 0.0:
-        da = P_S - p_a_
-        db = p_b_ - P_T
-    else:
-        da = p_a_ - P_T
-        db = P_S - p_b_
-    zk = z * K
-    c_a = E / (V_A + A_A * x_)
-    c_b = E / (VBL - A_B * x_)
-    leak = C_L * (p_a_ - p_b_)
-    r2 = c_a * (zk * da / sqrt(sqrt(da * da + reg2)) - A_A * v_ - leak) - 2.0 * k2
-    r3 = c_b * (-zk * db / sqrt(sqrt(db * db + reg2)) + A_B * v_ + leak) - 2.0 * k3
 %if ant
+    k6 = (r6 + gcv * dv) / dc_
+    k7 = (r7 + gdv * dv) / dd_
     p_c_ = p_c + h * k6
     p_d_ = p_d + h * k7
-    dc = p_prv - p_c_
-    dd = p_d_ - P_T
-    c_c = E / (VC0 - A_C * x_)
-    c_d = E / (VD0 + A_D * x_)
-    r6 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k6
-    r7 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k7
 %end
-    %stribeck v_
-%if ant
-    fr = f_cs + f_visc
-    force = p_a_ * A_A - p_b_ * A_B - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
-%else
-    force = p_a_ * A_A - p_b_ * A_B - f_cs - f_visc - f_load
-%end
-%if stop
-    if x_ > x_s:
-        force -= c_stop * (x_ - x_s)
-%end
-    if x_ < 0.0:
-        force -= c_end * x_
-    elif x_ > L:
-        force -= c_end * (x_ - L)
+    %full_order_rhs _
     r0 = nud_ - 2.0 * k0
     r1 = w2 * (u - nu_) - tzw * nud_ - 2.0 * k1
+    r2 -= 2.0 * k2
+    r3 -= 2.0 * k3
     r4 = v_ - 2.0 * k4
     r5 = force * inv_m - 2.0 * k5
+%if ant
+    r6 -= 2.0 * k6
+    r7 -= 2.0 * k7
+%end
     dv = (r5 + ia * r2 + ib * r3[[ant:  + ic * r6 + id_ * r7]] + gjx * r4) / lhs
     if ve is not None:
         y = nu - u
@@ -838,144 +832,121 @@ def make_full_order_antagonist_fast(p: HydraulicParams, f_load: float = 0.0):
     return _full_order(p, 'antagonist', f_load)
 
 
-#: Reduced model (C.12)-(C.15), free (``stop`` off) or hard stop, ROS2.
+#: Right-hand side of the reduced (``pwa`` off, (C.12)-(C.15)) or PWA (``pwa``, (C.16)-(C.28),
+#: ``Q_L = C_q z``) model at the stage whose state names end in ``{s}``: the load pressure
+#: rate ``r2`` (``r3``, ``r4`` of the antagonist's chambers with ``ant``) and ``force``.
+REDUCED_RHS_SOURCE = """\
+%if pwa
+pt = sg * p_l{s}
+%cell pt i cb
+r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v{s} - C_L * p_l{s})
+%pwa_friction v{s} j
+%else
+arg = 0.5 * (P_S - sg * p_l{s})
+q2 = arg * arg + reg2
+r = sqrt(sqrt(q2))
+r2 = c4 * (zk * arg / r - A * v{s} - C_L * p_l{s})
+%stribeck v{s}
+%end
+%if ant
+fr = [[pwa: f_k + f_d]][[!pwa: f_cs + f_visc]]
+%antagonist x{s} v{s} p_c{s} p_d{s} r3 r4
+force = p_l{s} * A - 2.0 * fr - f_load - p_c{s} * A_C + p_d{s} * A_D
+%else
+force = p_l{s} * A - [[pwa: f_k - f_d]][[!pwa: f_cs - f_visc]] - f_load
+%end
+%contact_force x{s}
+"""
+
+#: Reduced family: the reduced model (``pwa`` off: ROS2) or the PWA model (``pwa``: away from
+#: the stops one linearly-implicit trapezoidal stage, exact trapezoid inside a cell; with a
+#: contact spring in J, ROS2 with the same Jacobian, since the trapezoid does not damp the
+#: under-resolved contact oscillation, its R(inf) = -1); flags ``stop`` (hard stop) and
+#: ``ant`` (the antagonist, state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``, both cylinders'
+#: friction).
 REDUCED_TEMPLATE = """\
 def substep(s, u, h):
-    x, v, p_l = s
+    x, v, p_l[[ant: , p_c, p_d, p_prv]] = s
     %deadzone u z
     zk = z * K
     sg = 1.0 if z > 0.0 else -1.0
-    g = g0 * h
+    az = z if z >= 0.0 else -z
     ah = 2.0 * h * (v if v >= 0.0 else -v)
-%if stop
-    k_x = c_stop if x - x_s + ah > 0.0 else 0.0
+    %contact_jacobian
+%if pwa
+    trap = not k_x
+    g = 0.5 * h if trap else g0 * h
 %else
-    k_x = 0.0
+    g = g0 * h
 %end
-    if x < ah or x > L - ah:
-        k_x += c_end
     j_vx = -k_x * inv_m
     # ---- stage one, at s
-    arg = 0.5 * (P_S - sg * p_l)
-    q2 = arg * arg + reg2
-    r = sqrt(sqrt(q2))
-    r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
-    %stribeck v
-    force = p_l * A - f_cs - f_visc - f_load
-%if stop
-    if x > x_s:
-        force -= c_stop * (x - x_s)
-%end
-    if x < 0.0:
-        force -= c_end * x
-    elif x > L:
-        force -= c_end * (x - L)
+    %reduced_rhs
     r1 = force * inv_m
+    # friction slope for J (make_pwa_jslope, make_jslope)
+    vp = v + 2.0 * h * r1
+%if pwa
+    j_pp = c4 * (az * ck[i] - C_L)
+    %pwa_slope v vp j
+%elif ant
+    j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
+    %stribeck_slope v vp
+%else
     azk = zk if zk >= 0.0 else -zk
     j_pp = -c4 * (0.5 * azk * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
-    # friction slope (make_jslope)
-    vp = v + 2.0 * h * r1
     %stribeck_slope v vp
-    j_vv = -sl * inv_m
+%end
+    j_vv = -[[ant: 2.0 * ]]sl * inv_m
+%if ant
+    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+    j_cv = c_c * A_C
+    j_dv = -c_d * A_D
+    dc_ = 1.0 - g * j_cc
+    dd_ = 1.0 - g * j_dd
+%end
     dp_ = 1.0 - g * j_pp
-    lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
-    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
+    lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx
+                                     [[ant: + j_vc * j_cv / dc_ + j_vd * j_dv / dd_]]))
+    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v
+                    [[ant: + j_vc * r3 / dc_ + j_vd * r4 / dd_]])) / lhs
     k0 = v + g * dv
     k1 = dv
     k2 = (r2 + g * j_pv * dv) / dp_
+%if ant
+    k3 = (r3 + g * j_cv * dv) / dc_
+    k4 = (r4 + g * j_dv * dv) / dd_
+%end
+%if pwa
+    if trap:
+        return [x + h * k0, v + h * k1, p_l + h * k2[[ant: , p_c + h * k3, p_d + h * k4, p_prv]]]
+%end
     # ---- stage two, at s + h k
     x_ = x + h * k0
     v_ = v + h * k1
-    p_ = p_l + h * k2
-    arg = 0.5 * (P_S - sg * p_)
-    r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
-    %stribeck v_
-    force = p_ * A - f_cs - f_visc - f_load
-%if stop
-    if x_ > x_s:
-        force -= c_stop * (x_ - x_s)
+    p_l_ = p_l + h * k2
+%if ant
+    p_c_ = p_c + h * k3
+    p_d_ = p_d + h * k4
 %end
-    if x_ < 0.0:
-        force -= c_end * x_
-    elif x_ > L:
-        force -= c_end * (x_ - L)
+    %reduced_rhs _
     r0 = v_ - 2.0 * k0
     r1 = force * inv_m - 2.0 * k1
-    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0)) / lhs
+    r2 -= 2.0 * k2
+%if ant
+    r3 -= 2.0 * k3
+    r4 -= 2.0 * k4
+%end
+    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0
+                    [[ant: + j_vc * r3 / dc_ + j_vd * r4 / dd_]])) / lhs
     return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
-            p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_))]
-"""
-
-#: PWA model (C.16)-(C.28), free or hard stop, ``Q_L = C_q z``: away from the stops one
-#: linearly-implicit trapezoidal stage; with a contact spring in J, ROS2 (same Jacobian).
-PWA_TEMPLATE = """\
-def rhs(x, v, p_l, z):
-    pt = p_l if z > 0.0 else -p_l
-    %cell pt i cb
-    f_p = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
-    %pwa_friction v j
-    force = p_l * A - f_k - f_d - f_load
-%if stop
-    if x > x_s:
-        force -= c_stop * (x - x_s)
+            p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_)),
+%if ant
+            p_c + h * (1.5 * k3 + 0.5 * ((r3 + g * j_cv * dv) / dc_)),
+            p_d + h * (1.5 * k4 + 0.5 * ((r4 + g * j_dv * dv) / dd_)), p_prv]
+%else
+            ]
 %end
-    if x < 0.0:
-        force -= c_end * x
-    elif x > L:
-        force -= c_end * (x - L)
-    return force * inv_m, f_p, i
-
-
-def substep(s, u, h):
-    x, v, p_l = s
-    %deadzone u z au
-    if z > 0.0:
-        pt = p_l
-        az = z
-    else:
-        pt = -p_l
-        az = -z
-    %cell pt i cb
-    r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
-    j_pp = c4 * (az * ck[i] - C_L)
-    %pwa_friction v j
-    force = p_l * A - f_k - f_d - f_load
-    ah = 2.0 * h * (v if v >= 0.0 else -v)
-    k_x = 0.0
-%if stop
-    if x > x_s:
-        force -= c_stop * (x - x_s)
-    if x - x_s + ah > 0.0:
-        k_x = c_stop
-%end
-    if x < 0.0:
-        force -= c_end * x
-    elif x > L:
-        force -= c_end * (x - L)
-    if x < ah or x > L - ah:
-        k_x += c_end
-    r1 = force * inv_m
-    # friction slope for J (make_pwa_jslope)
-    vp = v + 2.0 * h * r1
-    %pwa_slope v vp j
-    j_vv = -sl * inv_m
-    j_vx = -k_x * inv_m
-    g = g0 * h if k_x else 0.5 * h
-    dp_ = 1.0 - g * j_pp
-    lhs = 1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx)
-    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v)) / lhs
-    k0, k1_, k2 = v + g * dv, dv, (r2 + g * j_pv * dv) / dp_
-    if not k_x:
-        return [x + h * k0, v + h * k1_, p_l + h * k2]
-    # ROS2 second stage
-    a1, a2, _ = rhs(x + h * k0, v + h * k1_, p_l + h * k2, z)
-    q0 = v + h * k1_ - 2.0 * k0
-    q1 = a1 - 2.0 * k1_
-    q2 = a2 - 2.0 * k2
-    dv = (q1 + g * (j_vp * q2 / dp_ + j_vx * q0)) / lhs
-    m0, m1, m2 = q0 + g * dv, dv, (q2 + g * j_pv * dv) / dp_
-    return [x + h * (1.5 * k0 + 0.5 * m0), v + h * (1.5 * k1_ + 0.5 * m1),
-            p_l + h * (1.5 * k2 + 0.5 * m2)]
 """
 
 
@@ -1001,13 +972,13 @@ def _pwa_constants(p: HydraulicParams, pwa_flow, ant: bool, f_load: float) -> tu
 def make_reduced_fast(p: HydraulicParams, environment: str, f_load: float = 0.0):
     """Flat ROS2 substep of the reduced model, free or hard stop (stages written out, the
     friction slope of :func:`make_jslope` inlined), from :data:`REDUCED_TEMPLATE`."""
-    return _generate(REDUCED_TEMPLATE, {'stop': environment != 'free'},
-                     _reduced_constants(p, False, f_load))
+    return _generate(REDUCED_TEMPLATE, {'pwa': False, 'stop': environment != 'free',
+                                        'ant': False}, _reduced_constants(p, False, f_load))
 
 
 def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float = 0.0):
     """Flat substep of the PWA model, free or hard stop, ``Q_L = C_q z``
-    (:data:`PWA_TEMPLATE`).
+    (:data:`REDUCED_TEMPLATE`).
 
     Away from the stops one linearly-implicit trapezoidal stage (exact trapezoid inside a
     cell); while a contact spring is in the Jacobian, ROS2 with the same Jacobian, since the
@@ -1015,147 +986,25 @@ def make_pwa_fast(p: HydraulicParams, environment: str, pwa_flow, f_load: float 
     """
     _check_pwa_flow(pwa_flow, 'make_pwa_fast')
     consts, env = _pwa_constants(p, pwa_flow, False, f_load)
-    return _generate(PWA_TEMPLATE, {**env, 'stop': environment != 'free'}, consts)
-
-
-#: The reduced (``pwa`` off, ROS2) or PWA (trapezoid, ROS2 near a stop) model coupled to the
-#: antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``.
-REDUCED_ANTAGONIST_TEMPLATE = """\
-def substep(s, u, h):
-    x, v, p_l, p_c, p_d, p_prv = s
-    %deadzone u z
-    zk = z * K
-    sg = 1.0 if z > 0.0 else -1.0
-    az = z if z >= 0.0 else -z
-    ah = 2.0 * h * (v if v >= 0.0 else -v)
-    k_x = c_stop if x - x_s + ah > 0.0 else 0.0
-    if x < ah or x > L - ah:
-        k_x += c_end
-%if pwa
-    # PWA away from the stops: one trapezoidal stage; otherwise ROS2 (see make_pwa_fast)
-    trap = not k_x
-    g = 0.5 * h if trap else g0 * h
-%else
-    g = g0 * h
-%end
-    j_vx = -k_x * inv_m
-    # ---- stage one, at s
-%if pwa
-    pt = sg * p_l
-    %cell pt i cb
-    r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v - C_L * p_l)
-    %pwa_friction v j
-    fr = f_k + f_d
-%else
-    arg = 0.5 * (P_S - sg * p_l)
-    q2 = arg * arg + reg2
-    r = sqrt(sqrt(q2))
-    r2 = c4 * (zk * arg / r - A * v - C_L * p_l)
-    %stribeck v
-    fr = f_cs + f_visc
-%end
-    dc = p_prv - p_c
-    dd = p_d - P_T
-    qc2 = dc * dc + reg2
-    qd2 = dd * dd + reg2
-    rc = sqrt(sqrt(qc2))
-    rd = sqrt(sqrt(qd2))
-    c_c = E / (VC0 - A_C * x)
-    c_d = E / (VD0 + A_D * x)
-    r3 = c_c * (K_b * dc / rc + A_C * v)
-    r4 = c_d * (-K_b * dd / rd - A_D * v)
-    force = p_l * A - 2.0 * fr - f_load - p_c * A_C + p_d * A_D
-    if x > x_s:
-        force -= c_stop * (x - x_s)
-    if x < 0.0:
-        force -= c_end * x
-    elif x > L:
-        force -= c_end * (x - L)
-    r1 = force * inv_m
-    vp = v + 2.0 * h * r1
-%if pwa
-    j_pp = c4 * (az * ck[i] - C_L)
-    %pwa_slope v vp j
-%else
-    j_pp = -c4 * (0.5 * az * K * (0.5 * arg * arg + reg2) / (q2 * r) + C_L)
-    %stribeck_slope v vp
-%end
-    j_vv = -2.0 * sl * inv_m
-    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-    j_cv = c_c * A_C
-    j_dv = -c_d * A_D
-    dp_ = 1.0 - g * j_pp
-    dc_ = 1.0 - g * j_cc
-    dd_ = 1.0 - g * j_dd
-    lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx + j_vc * j_cv / dc_
-                                     + j_vd * j_dv / dd_))
-    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * v + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
-    k0 = v + g * dv
-    k1 = dv
-    k2 = (r2 + g * j_pv * dv) / dp_
-    k3 = (r3 + g * j_cv * dv) / dc_
-    k4 = (r4 + g * j_dv * dv) / dd_
-%if pwa
-    if trap:
-        return [x + h * k0, v + h * k1, p_l + h * k2, p_c + h * k3, p_d + h * k4, p_prv]
-%end
-    # ---- stage two, at s + h k
-    x_ = x + h * k0
-    v_ = v + h * k1
-    p_ = p_l + h * k2
-    p_c_ = p_c + h * k3
-    p_d_ = p_d + h * k4
-%if pwa
-    pt = sg * p_
-    %cell pt i cb
-    r2 = c4 * (z * (ck[i] * pt + cd[i]) - A * v_ - C_L * p_) - 2.0 * k2
-    %pwa_friction v_ j
-    fr = f_k + f_d
-%else
-    arg = 0.5 * (P_S - sg * p_)
-    r2 = c4 * (zk * arg / sqrt(sqrt(arg * arg + reg2)) - A * v_ - C_L * p_) - 2.0 * k2
-    %stribeck v_
-    fr = f_cs + f_visc
-%end
-    dc = p_prv - p_c_
-    dd = p_d_ - P_T
-    c_c = E / (VC0 - A_C * x_)
-    c_d = E / (VD0 + A_D * x_)
-    r3 = c_c * (K_b * dc / sqrt(sqrt(dc * dc + reg2)) + A_C * v_) - 2.0 * k3
-    r4 = c_d * (-K_b * dd / sqrt(sqrt(dd * dd + reg2)) - A_D * v_) - 2.0 * k4
-    force = p_ * A - 2.0 * fr - f_load - p_c_ * A_C + p_d_ * A_D
-    if x_ > x_s:
-        force -= c_stop * (x_ - x_s)
-    if x_ < 0.0:
-        force -= c_end * x_
-    elif x_ > L:
-        force -= c_end * (x_ - L)
-    r0 = v_ - 2.0 * k0
-    r1 = force * inv_m - 2.0 * k1
-    dv = (r1 + g * (j_vp * r2 / dp_ + j_vx * r0 + j_vc * r3 / dc_ + j_vd * r4 / dd_)) / lhs
-    return [x + h * (1.5 * k0 + 0.5 * (r0 + g * dv)), v + h * (1.5 * k1 + 0.5 * dv),
-            p_l + h * (1.5 * k2 + 0.5 * ((r2 + g * j_pv * dv) / dp_)),
-            p_c + h * (1.5 * k3 + 0.5 * ((r3 + g * j_cv * dv) / dc_)),
-            p_d + h * (1.5 * k4 + 0.5 * ((r4 + g * j_dv * dv) / dd_)), p_prv]
-"""
+    return _generate(REDUCED_TEMPLATE, {**env, 'pwa': True, 'stop': environment != 'free',
+                                        'ant': False}, consts)
 
 
 def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: float = 0.0):
     """Flat substep of the reduced (``pwa_flow=None``, ROS2) or PWA (trapezoid, ROS2 near a
     stop) model coupled to the antagonist; state ``(x, x_dot, P_L, P_C, P_D, P_PRV)``. Same
     equations and Jacobian as :func:`make_reduced` / :func:`make_pwa` (antagonist), from
-    :data:`REDUCED_ANTAGONIST_TEMPLATE`.
+    :data:`REDUCED_TEMPLATE`.
     """
     if pwa_flow is None:
-        return _generate(REDUCED_ANTAGONIST_TEMPLATE, {'pwa': False},
+        return _generate(REDUCED_TEMPLATE, {'pwa': False, 'stop': True, 'ant': True},
                          _reduced_constants(p, True, f_load))
     _check_pwa_flow(pwa_flow, 'make_reduced_antagonist_fast')
     consts, env = _pwa_constants(p, pwa_flow, True, f_load)
-    return _generate(REDUCED_ANTAGONIST_TEMPLATE, {**env, 'pwa': True}, consts)
+    return _generate(REDUCED_TEMPLATE, {**env, 'pwa': True, 'stop': True, 'ant': True}, consts)
 
 
-#: ``plant.step(u, dt)`` of the PWA model with :data:`PWA_TEMPLATE`'s trapezoid stage fused in
+#: ``plant.step(u, dt)`` of the PWA model with :data:`REDUCED_TEMPLATE`'s (PWA) trapezoid stage fused in
 #: (``stop``: hard stop; ``contact``: ``contact_substeps`` > ``substeps``).
 PWA_PLANT_STEP_TEMPLATE = """\
 def step(u: float, dt: float) -> None:
