@@ -13,8 +13,9 @@ ROS-free (numpy/scipy). The contract (docs/ARCHITECTURE.md)::
 Modules: :mod:`params` (parameter sets, :class:`DeadZone`), :mod:`friction` (C.11, Table
 C.5), :mod:`fit_stribeck` (the fit behind the YAML Stribeck values), :mod:`pwa_model`
 (C_q/C_qp cells, Tables C.6-C.9), :mod:`plant` (:class:`HydraulicPlant`), :mod:`kernels`
-(the integrators), :mod:`sensors`, :mod:`validation` (C.7), :mod:`identification` (C.6),
-:mod:`bench`, :mod:`studies` (reproduce entries).
+(the integrators, generated from one template per model family), :mod:`sensors`,
+:mod:`validation` (C.7), :mod:`identification` (C.6), :mod:`bench`, :mod:`studies`
+(reproduce entries).
 
 Sensors: ``sensors=None`` is ideal (true values); ``SensorConfig()`` is 16-bit quantised and
 noise-free; ``SensorConfig.rig()`` adds the force noise of D.3.4 (std 350 N).

@@ -4,33 +4,40 @@ Each ``make_*`` returns ``substep(s, u, h[, w0]) -> list`` advancing the state l
 ``h`` seconds under valve command ``u``. Physics and integrator are described in
 :mod:`pwa_plant.hydraulics.plant`.
 
-How the kernels are built. The closed-loop studies call a substep 10^5-10^6 times per run,
-where a Python call costs about as much as a dozen float operations, so the hot kernels are
+How the kernels are built. The closed-loop studies call a substep 10^5-10^6 times per run
+and a Python call costs about as much as a dozen float operations, so the hot kernels are
 flat: no calls but the math functions, the parameters bound as closure constants. They are
-*generated* from one definition each instead of being written out by hand:
+*generated* from single definitions instead of being written out by hand:
 
-- the pieces every model shares are source templates defined once: the valve's dead-zone
-  map is :data:`~pwa_plant.hydraulics.params.DEADZONE_SOURCE` (next to
-  :class:`~pwa_plant.hydraulics.params.DeadZone`, whose ``__call__`` is compiled from the
-  same text); the Stribeck friction (C.11) and its Jacobian slope are :data:`STRIBECK_SOURCE`
-  and :data:`STRIBECK_SLOPE_SOURCE`; the Table C.5 friction
-  (:attr:`HydraulicParams.stribeck_linearised`) and the ``C_q`` cells are a cell lookup
-  generated from the breaks (:func:`_cell_source`) with :data:`PWA_FRICTION_SOURCE` and
-  :data:`PWA_SLOPE_SOURCE`;
-- one template per model family writes the model's stages out: :data:`FULL_ORDER_TEMPLATE`
-  (free, hard stop, antagonist), :data:`REDUCED_TEMPLATE` (the reduced and the PWA model,
-  free, hard stop, antagonist) and :data:`PWA_PLANT_STEP_TEMPLATE` (the PWA ``plant.step``
-  with the trapezoid stage fused in), with ``%name args`` lines where a shared piece goes, ``%if flag`` /
-  ``%else`` / ``%end`` around what one environment adds and ``[[flag: text]]`` for a term;
-- :func:`_generate` expands a template for one configuration (:func:`expand`), compiles
-  it once per distinct source (cached) into a factory and calls that with the constants.
-  ``kernel.source`` is the generated text, to read what runs.
+- the pieces the models share are source templates, each defined once: the valve's
+  dead-zone map is :data:`~pwa_plant.hydraulics.params.DEADZONE_SOURCE`, next to
+  :class:`~pwa_plant.hydraulics.params.DeadZone` (whose ``__call__`` is compiled from the
+  same text); the Stribeck friction (C.11) and its Jacobian slope are
+  :data:`STRIBECK_SOURCE` and :data:`STRIBECK_SLOPE_SOURCE`; the Table C.5 friction
+  (:attr:`HydraulicParams.stribeck_linearised`) and its slope are
+  :data:`PWA_FRICTION_SOURCE` and :data:`PWA_SLOPE_SOURCE` over a cell lookup generated
+  from the breaks (:func:`_cell_source`, also for the ``C_q`` cells); the contact forces,
+  the antagonist's chambers and each family's right-hand side (:data:`FULL_ORDER_RHS_SOURCE`,
+  :data:`REDUCED_RHS_SOURCE`, used by both stages) likewise;
+- one template per model family writes the stages out: :data:`FULL_ORDER_TEMPLATE` (free,
+  hard stop, antagonist), :data:`REDUCED_TEMPLATE` (reduced or PWA model; free, hard stop,
+  antagonist) and :data:`PWA_PLANT_STEP_TEMPLATE` (the PWA ``plant.step`` with the
+  trapezoid stage fused in). A line ``%name args`` is where a shared piece goes; ``%if``
+  / ``%elif`` / ``%else`` / ``%end`` lines and ``[[flag: text]]`` keep what one
+  configuration adds (:func:`expand`);
+- :func:`_generate` expands a template for one configuration, compiles it once per distinct
+  source (cached: a second plant costs no compilation) into a factory and calls that with
+  the constants. ``kernel.source`` is the generated text: read it to see what runs.
 
-The expansion only pastes text, so the arithmetic is the hand-written kernels' expression for
-expression: ``test/test_kernels_golden.py`` holds their trajectories bit for bit, and the
-generic kernels below (:func:`make_full_order`, :func:`make_reduced`, :func:`make_pwa`:
-``rhs``/``solve`` functions, readable, slower) are the cross-check
-(``test_hydraulics_models``).
+The expansion pastes text, so the kernels compute what the hand-written ones before them did,
+expression for expression: ``test/test_kernels_golden.py`` holds every model's trajectories
+bit for bit against those (reference written at commit e74e07c) and
+``test_hydraulics_kernels`` checks the expansion and that no kernel has a dead-zone or
+friction of its own. The generic kernels :func:`make_full_order`, :func:`make_reduced` and
+:func:`make_pwa` (``rhs``/``solve`` functions, readable, slower; ``make_pwa`` also runs the
+``include_cqp`` / ``signed=False`` flows) are the independent cross-check
+(``test_hydraulics_models``); they call :meth:`DeadZone.__call__`, :func:`make_friction`
+and :func:`make_pwa_friction`, the same definitions.
 
 The valve (C.3) is linear with ``u`` and ``omega0`` held over a step, so its two states are
 advanced exactly (:func:`valve_exact`); the Rosenbrock stages still carry them to evaluate
@@ -51,7 +58,7 @@ import textwrap
 
 from .params import DeadZone, HydraulicParams
 
-__all__ = ['valve_exact', 'make_jslope', 'make_pwa_jslope', 'make_friction',
+__all__ = ['valve_exact', 'make_jslope', 'make_pwa_jslope', 'make_friction', 'make_pwa_friction',
            'make_full_order', 'make_full_order_fast', 'make_full_order_antagonist_fast',
            'make_reduced', 'make_reduced_fast', 'make_reduced_antagonist_fast', 'make_pwa',
            'make_pwa_fast', 'make_pwa_plant_step', 'expand', 'GAMMA', 'STRIBECK_SOURCE',
@@ -148,10 +155,11 @@ _INLINE = re.compile(r'\[\[(!?)(\w+): ([^\]]*)\]\]')
 def expand(template: str, env: dict) -> str:
     """The source of ``template`` for one configuration.
 
-    ``env`` maps flag names to bools and ``n_<prefix>`` to break counts (:func:`_cell_source`).
-    Lines ``%if flag`` (``%if !flag``) / ``%elif flag`` / ``%else`` / ``%end`` keep or drop
-    the lines between them; ``[[flag: text]]`` (``[[!flag: text]]``) inside a line is ``text`` when the flag
-    is set (not set); a line ``%name args`` is replaced by the shared piece ``name``
+    ``env`` maps flag names to bools and ``n_<prefix>`` to break counts
+    (:func:`_cell_source`). Lines ``%if flag`` (``%if !flag``) / ``%elif flag`` / ``%else``
+    / ``%end`` keep or drop the lines between them; ``[[flag: text]]`` (``[[!flag: text]]``)
+    inside a line is ``text`` (the one space after the colon dropped) when the flag is set
+    (not set); a line ``%name args`` is replaced by the shared piece ``name``
     (:data:`STRIBECK_SOURCE`, ``DEADZONE_SOURCE``, ...) at that line's indentation.
     """
     snippets = _snippets(env)
@@ -1004,8 +1012,8 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
     return _generate(REDUCED_TEMPLATE, {**env, 'pwa': True, 'stop': True, 'ant': True}, consts)
 
 
-#: ``plant.step(u, dt)`` of the PWA model with :data:`REDUCED_TEMPLATE`'s (PWA) trapezoid stage fused in
-#: (``stop``: hard stop; ``contact``: ``contact_substeps`` > ``substeps``).
+#: ``plant.step(u, dt)`` of the PWA model with :data:`REDUCED_TEMPLATE`'s (PWA) trapezoid
+#: stage fused in (``stop``: hard stop; ``contact``: ``contact_substeps`` > ``substeps``).
 PWA_PLANT_STEP_TEMPLATE = """\
 def step(u: float, dt: float) -> None:
     u = float(u)

@@ -37,9 +37,10 @@ second-order, L-stable Rosenbrock-W method ROS2 (Verwer et al., SIAM J. Sci. Com
 1999), which stays second-order for any approximate Jacobian. Our Jacobian keeps the stiff
 couplings (orifice flows on their own pressure, oil spring, friction slope, contact spring,
 valve) so the linear system has an arrow structure and is solved in closed form in scalar
-Python (:mod:`kernels`). The valve states are advanced exactly (linear, input held). The PWA
-model is affine inside a cell, so one linearly-implicit trapezoidal stage per substep is
-exact trapezoid (A-stable, second order) and much cheaper. Convergence: halving the step
+Python (:mod:`kernels`, generated from one template per model family with the dead-zone and
+the friction each defined once). The valve states are advanced exactly (linear, input
+held). The PWA model is affine inside a cell, so one linearly-implicit trapezoidal stage per
+substep is exact trapezoid (A-stable, second order) and much cheaper. Convergence: halving the step
 changes the hard-stop force by < 0.2 % from 10 ms after contact on (full order, default
 substeps; ``test_hydraulics_plant``).
 
@@ -58,7 +59,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from bisect import bisect_left, bisect_right
+from bisect import bisect_left
 from collections.abc import Mapping, Sequence
 
 import numpy as np
@@ -69,6 +70,7 @@ from .kernels import (
     make_full_order_fast,
     make_pwa,
     make_pwa_fast,
+    make_pwa_friction,
     make_pwa_plant_step,
     make_reduced_antagonist_fast,
     make_reduced_fast,
@@ -213,7 +215,7 @@ class HydraulicPlant:
             self.measure_values, self.measure = self._build_ideal_measure()
 
     # ------------------------------------------------------------------ pickling
-    _CLOSURES = ('_kernel', '_nl_friction', 'step', 'measure', 'measure_values')
+    _CLOSURES = ('_kernel', '_fric', 'step', 'measure', 'measure_values')
 
     def __getstate__(self) -> dict:
         """State without the closures (rebuilt on unpickling): plants can be pickled/copied."""
@@ -251,11 +253,8 @@ class HydraulicPlant:
         self._ix = 4 if self.model == 'full_order' else 0
         self._x_s = p.x_s
         self._c_stop = p.c_stop
-        self._nl_friction = make_friction(p)
-        lin = p.stribeck_linearised
-        self._fw_breaks = lin.breaks
-        self._fw_k = lin.slopes
-        self._fw_d = lin.offsets
+        # the model's friction: Table C.5 (PWA) or (C.11), from the kernels' one definition
+        self._fric = make_pwa_friction(p) if self.model == 'pwa' else make_friction(p)
 
     def default_state(self) -> list[float]:
         """The default initial state (see the class docstring)."""
@@ -524,26 +523,14 @@ class HydraulicPlant:
         m_left = p.m_left
         mass = p.m
         mass += p.m_left
-        pwa = self.model == 'pwa'
-        fw_breaks, fw_k, fw_d = self._fw_breaks, self._fw_k, self._fw_d
-        fc, fs, sigma, chi, delta, gamma = p.stribeck.as_tuple()
-        dfs = fs - fc
-        inv_chi = 1.0 / chi
-        tanh, exp = math.tanh, math.exp
+        fric = self._fric
 
         def force_output(s) -> float:
             x = s[ix]
             v = s[ix + 1]
             pen = x - x_s
             f_stop = c_stop * pen if pen > 0.0 else 0.0
-            if pwa:         # self._friction: Table C.5 cell (= _cell, the breaks increase)
-                i = bisect_right(fw_breaks, v)
-                fr = fw_k[i] * v + fw_d[i]
-            else:           # self._nl_friction (make_friction), inlined
-                a = v * inv_chi
-                if a < 0.0:
-                    a = -a
-                fr = tanh(gamma * v) * (fc + dfs * exp(-(a ** delta))) + sigma * v
+            fr = fric(v)
             f_lc = s[k] * A_C - s[k + 1] * A_D
             f_left = f_lc + f_stop + fr + load
             f_hyd = s[2] * A_A - s[3] * A_B if full else s[2] * A_bar
@@ -764,10 +751,7 @@ class HydraulicPlant:
         return f_left + p.m_left * acc
 
     def _friction(self, v: float) -> float:
-        if self.model == 'pwa':
-            i = _cell(self._fw_breaks, v)
-            return self._fw_k[i] * v + self._fw_d[i]
-        return self._nl_friction(v)
+        return self._fric(v)
 
     def _accel(self, s: Sequence[float]) -> float:
         """Acceleration of the (coupled) rod for state ``s``."""
@@ -845,13 +829,3 @@ class HydraulicPlant:
                 self._report('p_d', s[k + 1])
         if not x_lo <= x <= x_hi:
             self._report('x', x)
-
-
-def _cell(breaks: tuple[float, ...], v: float) -> int:
-    """Index of the cell holding ``v`` (linear scan: at most seven cells)."""
-    i = 0
-    for b in breaks:
-        if v < b:
-            return i
-        i += 1
-    return i
