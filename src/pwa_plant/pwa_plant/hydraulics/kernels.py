@@ -144,6 +144,7 @@ def _snippets(env: dict) -> dict:
         'contact_jacobian': lambda: CONTACT_JACOBIAN_SOURCE,
         'antagonist': lambda x, v, p_c, p_d, f_c, f_d: ANTAGONIST_SOURCE.format(
             x=x, v=v, p_c=p_c, p_d=p_d, f_c=f_c, f_d=f_d),
+        'antagonist_jacobian': lambda: ANTAGONIST_JACOBIAN_SOURCE,
         'full_order_rhs': lambda s='': FULL_ORDER_RHS_SOURCE.format(s=s),
         'reduced_rhs': lambda s='': REDUCED_RHS_SOURCE.format(s=s),
     }
@@ -657,6 +658,17 @@ c_d = E / (VD0 + A_D * {x})
 {f_d} = c_d * (-K_b * dd / rd - A_D * {v})
 """
 
+#: The antagonist chambers' part of J (after :data:`ANTAGONIST_SOURCE` at the stage-one state)
+#: and their diagonal of ``I - g J``.
+ANTAGONIST_JACOBIAN_SOURCE = """\
+j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
+j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
+j_cv = c_c * A_C
+j_dv = -c_d * A_D
+dc_ = 1.0 - g * j_cc
+dd_ = 1.0 - g * j_dd
+"""
+
 #: Right-hand side of the full-order model (C.1)-(C.11) at the stage whose state names end
 #: in ``{s}``: the pressure rates ``r2``, ``r3`` (``r6``, ``r7`` with ``ant``) and ``force``.
 FULL_ORDER_RHS_SOURCE = """\
@@ -715,12 +727,7 @@ def substep(s, u, h, w0):
     ia = g * j_va / da_
     ib = g * j_vb / db_
 %if ant
-    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-    j_cv = c_c * A_C
-    j_dv = -c_d * A_D
-    dc_ = 1.0 - g * j_cc
-    dd_ = 1.0 - g * j_dd
+    %antagonist_jacobian
     ic = g * j_vc / dc_
     id_ = g * j_vd / dd_
     gcv = g * j_cv
@@ -906,12 +913,7 @@ def substep(s, u, h):
 %end
     j_vv = -[[ant: 2.0 * ]]sl * inv_m
 %if ant
-    j_cc = -c_c * K_b * (0.5 * dc * dc + reg2) / (qc2 * rc)
-    j_dd = -c_d * K_b * (0.5 * dd * dd + reg2) / (qd2 * rd)
-    j_cv = c_c * A_C
-    j_dv = -c_d * A_D
-    dc_ = 1.0 - g * j_cc
-    dd_ = 1.0 - g * j_dd
+    %antagonist_jacobian
 %end
     dp_ = 1.0 - g * j_pp
     lhs = (1.0 - g * j_vv - g * g * (j_vp * j_pv / dp_ + j_vx
