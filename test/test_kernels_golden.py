@@ -4,16 +4,18 @@ kernels were generated from one definition (issue 13, Architecture).
 Every model (full order, reduced, PWA with its fast and its generic flow) in every
 environment (free, hard stop, antagonist), with and without a load force, runs the
 ``bench_hydraulics`` workload (open loop 40 % at 2 Hz from x = 0.1 m, 0.5 s) plus a few
-harder commands (a square wave into the stops, the end stop at 0, an overdamped valve);
+harder commands (a square wave into the stops, the end stop at 0, an overdamped valve, a
+sagging supply that rebuilds the kernels every few steps);
 the closed loops E.4.1 (hard stop) and E.4.2 (antagonist) run 5 s for each model; each
 ``make_*`` kernel is called on random states. Each case is reduced to the SHA-256 of its
 floats' bytes (``==`` on every float), with every 200th row and the last row kept as exact
 floats so a failure shows where the trajectory first moved.
 
 The reference file ``data/kernels_golden.json`` was written by
-``PYTHONPATH=... python test/test_kernels_golden.py --write`` at commit e74e07c (the
-hand-written kernels.py, before the change); it must never be rewritten to make this test
-pass, only when a change of the numbers is intended (and said so in the commit).
+``python test/test_kernels_golden.py --write e74e07c`` with the code of commit e74e07c (the
+hand-written kernels.py, before the change) first on PYTHONPATH (``git archive e74e07c src``);
+it must never be rewritten to make this test pass, only when a change of the numbers is
+intended (and said so in the commit).
 """
 
 from __future__ import annotations
@@ -78,6 +80,15 @@ def open_loop_cases():
         for env in ('free', 'hard_stop', 'antagonist'):
             cases[f'pwa_{name}/{env}'] = lambda e=env, kw=flow_kw: _open_loop(
                 'pwa', e, 200.0, _square, pwa_flow=PWAFlow.for_supply(P, **kw))
+    def sagging():
+        from pwa_plant.hydraulics.supply import LPM, Supply
+        from pwa_plant.hydraulics.validation import open_loop_run
+        run = open_loop_run(P, 'full_order', 0.8, 12.0, periods=6,
+                            supply=Supply(P.P_S, 20.0 * LPM))   # sags to 62 bar, 249 levels
+        return [list(r) for r in zip(run.t.tolist(), run.x.tolist(), run.x_dot.tolist(),
+                                     run.p_l.tolist(), run.p_s.tolist())]
+
+    cases['full_order/free/sagging_supply'] = sagging
     overdamped = dataclasses.replace(P, valve_zeta=1.3)
     for env in ('free', 'antagonist'):
         cases[f'full_order/{env}/zeta=1.3'] = lambda e=env: _open_loop(
@@ -195,13 +206,18 @@ def test_trajectory_is_bitwise_the_reference(name):
 
 
 if __name__ == '__main__':
-    if sys.argv[1:] != ['--write']:
-        sys.exit('usage: python test/test_kernels_golden.py --write')
+    # python test/test_kernels_golden.py --write [REV]: REV names the code that ran (default
+    # HEAD); to write the reference from older code, put that code first on PYTHONPATH
+    # (e.g. `git archive REV src | tar -x -C DIR`) and give REV
+    if sys.argv[1:2] != ['--write'] or len(sys.argv) > 3:
+        sys.exit('usage: python test/test_kernels_golden.py --write [REV]')
     import subprocess
-    commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], capture_output=True,
+    rev = sys.argv[2] if len(sys.argv) == 3 else 'HEAD'
+    commit = subprocess.run(['git', 'rev-parse', '--short', rev], capture_output=True,
                             text=True, check=True).stdout.strip()
     DATA.parent.mkdir(exist_ok=True)
-    doc = {'note': f'written by test/test_kernels_golden.py --write at commit {commit}',
+    doc = {'note': f'written by test/test_kernels_golden.py --write {rev} with the code of '
+                   f'commit {commit}',
            'cases': {k: _record(f()) for k, f in CASES.items()}}
     DATA.write_text(json.dumps(doc, indent=0, sort_keys=True) + '\n')
     print(f'{len(CASES)} cases -> {DATA}')

@@ -25,9 +25,10 @@ flat: no calls but the math functions, the parameters bound as closure constants
   trapezoid stage fused in). A line ``%name args`` is where a shared piece goes; ``%if``
   / ``%elif`` / ``%else`` / ``%end`` lines and ``[[flag: text]]`` keep what one
   configuration adds (:func:`expand`);
-- :func:`_generate` expands a template for one configuration, compiles it once per distinct
-  source (cached: a second plant costs no compilation) into a factory and calls that with
-  the constants. ``kernel.source`` is the generated text: read it to see what runs.
+- :func:`_generate` expands a template for one configuration and compiles it once (cached:
+  a second plant, or a rebuild by ``set_supply_pressure``, only binds new constants) into a
+  factory, and calls that with the constants. ``kernel.source`` is the generated text:
+  read it to see what runs.
 
 The expansion pastes text, so the kernels compute what the hand-written ones before them did,
 expression for expression: ``test/test_kernels_golden.py`` holds every model's trajectories
@@ -201,17 +202,21 @@ _FACTORIES: dict = {}
 
 
 def _generate(template: str, env: dict, consts: dict, name: str = 'substep'):
-    """Expand ``template`` for ``env``, compile it (once per distinct source) into a factory
-    of the closure ``name`` over ``consts``, and return that closure (``.source`` attached)."""
-    src = expand(template, env)
+    """Expand ``template`` for ``env``, compile it into a factory of the closure ``name`` over
+    ``consts`` and return that closure (``.source`` attached). Expansion and compilation
+    happen once per (template, configuration): a rebuild (``set_supply_pressure``) only
+    binds new constants."""
     names = tuple(sorted(consts))
-    factory = _FACTORIES.get((src, names))
-    if factory is None:
+    key = (template, tuple(sorted(env.items())), names, name)
+    hit = _FACTORIES.get(key)
+    if hit is None:
+        src = expand(template, env)
         text = (f'def _factory({", ".join(names)}):\n' + textwrap.indent(src, '    ')
                 + f'    return {name}\n')
         ns: dict = {}
         exec(compile(text, f'<kernels.{name}>', 'exec'), ns)    # noqa: S102 (our templates)
-        factory = _FACTORIES[(src, names)] = ns['_factory']
+        hit = _FACTORIES[key] = (ns['_factory'], src)
+    factory, src = hit
     fn = factory(**consts)
     fn.source = src
     return fn
