@@ -6,7 +6,7 @@
     command_timeout: 5.0
     dt: 0.0005
     environment: hard_stop
-    linger: 1.0
+    linger: 2.0
     min_subscribers: 2
     model: full_order
     noise: [0.0, 0.0, 0.0, 0.0, 0.0, 500.0, 0.0]

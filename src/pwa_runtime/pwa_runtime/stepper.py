@@ -61,8 +61,8 @@ STEPPER_PARAMS = (
     Param('clock_first', False, '', 'publish /clock k before measurement k (for `ros2 bag '
           'record --use-sim-time`, which stamps a message with the last /clock it heard); '
           'default after, off the lockstep chain (benchmarks/README.md)'),
-    Param('linger', 1.0, 's', 'at the end, wait at most this long for the other nodes to '
-          'leave or acknowledge the final status', range=(0.0, 60.0)),
+    Param('linger', 2.0, 's', 'at the end, wait at most this long for the other nodes to '
+          'leave', range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
     RUN_ID_PARAM,
@@ -79,7 +79,6 @@ STEPPER_PARAMS = (
 MODEL_ERRORS = (RuntimeError, ValueError, FloatingPointError, ArithmeticError)
 _GRAPH_CHECK_S = 0.5   # wall-clock period of the duplicate-stepper/-controller check
 _SETTLE_S = 0.25       # the start gate must hold this long (discovery of a second stepper)
-_ACK_WAIT_S = 0.005    # per linger tick and publisher: the wait for the readers' acknowledgements
 
 
 class StepperNode:
@@ -240,23 +239,6 @@ class StepperNode:
         local = {(p.node.get_namespace(), p.node.get_name()) for p in peers}
         subs = self.node.get_subscriptions_info_by_topic(self.pub_status.topic_name)
         return all((i.node_namespace, i.node_name) in local for i in subs)
-
-    def _all_acked(self) -> bool:
-        """Every matched reader has acknowledged the final status, the last measurement and
-        the last batch: nothing is lost if the stepper leaves now. A short blocking wait, not
-        a poll: Fast DDS answers a zero timeout from the acknowledgements it has (they come
-        with the periodic heartbeat, ~2 s later), a waiting writer asks the readers at once
-        (a live reader answers within ~0.2 ms). A reader that left before acknowledging
-        keeps this False until its removal is seen (~1 s): then the linger's bound ends it."""
-        from rclpy.duration import Duration
-
-        pubs = [self.pub_status, self.pub_meas]
-        if self.batcher is not None:
-            pubs.append(self.batcher.pub)
-        try:
-            return all(pb.wait_for_all_acked(Duration(seconds=_ACK_WAIT_S)) for pb in pubs)
-        except Exception:  # noqa: BLE001 - an rmw without the call: the linger bound decides
-            return False
 
     def timing(self) -> dict[str, Any]:
         """Where the run's wall-clock time went: the wait for the graph before step 0, the
@@ -482,8 +464,6 @@ class StepperNode:
                 why = 'no subscribers left'
             elif self._only_finished_peers_listen():
                 why = 'local peers finished'
-            elif self._all_acked():
-                why = 'all acknowledged'
             else:
                 return
             self.linger = {'s': now - self._t_linger0, 'ended_by': why}
