@@ -91,6 +91,38 @@ class TunnelDiode:
         out = np.where(v >= 0.0, di, self.slope0)
         return out if out.ndim else float(out)
 
+    def scalar(self):
+        """``(h, dh)``: :meth:`__call__` and :meth:`slope` as closures on one Python float
+        (``math``, no arrays), the same formulas term by term (the test compares them on a
+        grid). The rig's integrator evaluates them ~200 times per 0.5 ms step: the numpy
+        forms cost 17 us a call, these ~2 us."""
+        import math
+
+        ip, vp, iv, a, vv, i_s = self.ip, self.vp, self.iv, self.a, self.vv, self.i_s
+        nvt = self.n * self.vt
+        zc = V_CLIP / nvt
+        ezc = math.exp(zc)
+        e_av = math.exp(-a * vv)
+        s0 = self.slope0
+        exp = math.exp
+
+        def h(v: float) -> float:
+            if v < 0.0:
+                return s0 * v
+            z = v / nvt
+            ez = exp(z) if z < zc else ezc * (1.0 + z - zc)
+            return (ip * (v / vp) * exp(1.0 - v / vp) + iv * (exp(a * (v - vv)) - e_av)
+                    + i_s * (ez - 1.0))
+
+        def dh(v: float) -> float:
+            if v < 0.0:
+                return s0
+            z = v / nvt
+            return (ip / vp * (1.0 - v / vp) * exp(1.0 - v / vp) + iv * a * exp(a * (v - vv))
+                    + i_s / nvt * exp(z if z < zc else zc))
+
+        return h, dh
+
     @property
     def slope0(self) -> float:
         """``dh/dv`` at 0 [A/V], also the reverse-bias conductance."""

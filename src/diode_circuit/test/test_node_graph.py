@@ -10,7 +10,8 @@ from pwa_runtime.testing import isolated_ros_domain
 
 
 class _Listener:
-    """Collects measurements and leaves at the end of the run (a minimal recorder)."""
+    """Collects measurements and leaves at the end of the run once it has every step (a
+    minimal recorder: the stepper leaves as soon as its local peers have finished)."""
 
     def __init__(self, ctx):
         from std_msgs.msg import Float64MultiArray
@@ -26,10 +27,16 @@ class _Listener:
 
         def on_meas(msg):
             self.rows.append(from_msg(MEASUREMENT, msg))
+            if self._steps is not None:
+                self.finished = len(self.rows) >= self._steps
+
+        self._steps = None
 
         def on_status(msg):
-            if from_msg(RUN_STATUS, msg)[3] != RunState.RUNNING:
-                self.finished = True
+            status = from_msg(RUN_STATUS, msg)
+            if status[3] != RunState.RUNNING:
+                self._steps = int(status[4])   # leave once every step of the run is in
+                self.finished = len(self.rows) >= self._steps
 
         qos = lockstep_qos()
         s1 = self.node.create_subscription(Float64MultiArray, MEASUREMENT.name, on_meas, qos)

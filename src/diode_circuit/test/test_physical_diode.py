@@ -79,3 +79,34 @@ def test_rig_default_truth_is_the_physical_diode():
 def test_bad_parameter_is_named():
     with pytest.raises(ValueError, match='vp'):
         TunnelDiode(ip=4.7e-3, vp=-0.065, iv=1e-6, a=10.0)
+
+
+def test_the_float_fast_path_is_the_same_characteristic():
+    """TunnelDiode.scalar (the rig's integrator calls it ~200 times a step) against the numpy
+    forms on a grid through reverse bias, the peak, the valley and past V_CLIP."""
+    import math
+
+    from diode_circuit.physical_diode import V_CLIP, load_physical_diode
+
+    d = load_physical_diode()
+    h, dh = d.scalar()
+    for v in np.concatenate([np.linspace(-0.5, 1.6, 4201), [0.0, -0.0, V_CLIP, 1e-9]]):
+        ref, slope = float(d(v)), float(d.slope(v))
+        assert math.isclose(h(float(v)), ref, rel_tol=1e-13, abs_tol=1e-18), v
+        assert math.isclose(dh(float(v)), slope, rel_tol=1e-13, abs_tol=1e-18), v
+
+
+def test_the_rig_steps_agree_with_and_without_the_fast_path():
+    """CircuitPlant on the float path and on the numpy rhs()/jacobian() it unrolls: 100
+    steps of a varying input, the same LSODA: the states agree to rounding (3e-12)."""
+    from diode_circuit.circuit import CircuitPlant, load_circuit
+    from diode_circuit.physical_diode import load_physical_diode
+
+    p, d = load_circuit('V.3'), load_physical_diode()
+    fast, ref = CircuitPlant(p, d), CircuitPlant(p, d)
+    ref._scalar = None
+    assert fast._scalar is not None
+    for k in range(100):
+        u = 0.3 + 0.25 * np.sin(k / 7.0)
+        a, b = fast.step(u, 5e-4), ref.step(u, 5e-4)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-15)   # 3e-12 seen
