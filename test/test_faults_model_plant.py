@@ -8,6 +8,8 @@ workspace built and sourced.
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -15,20 +17,8 @@ from pwa_bringup.launcher import find_executable
 from pwa_runtime.graph_testing import NodeProcess, Peer, ros_context, run
 from pwa_runtime.topics import RunState, command_topic, encode_cdr
 
-# the cart of test_model_plant_graph.py: force F in [-3, 3] N (its input domain)
-CART = """\
-pwa_model: 1
-name: cart
-description: a cart with piecewise-linear friction
-states: [{name: x, unit: m}, {name: v, unit: m/s}]
-inputs: [{name: F, unit: N}]
-domain: {x: [-1.0, 1.0], v: [-2.0, 2.0], F: [-3.0, 3.0]}
-grid:
-  affine: {A: [[0.0, 1.0], [0.0, -0.5]], B: [[0.0], [1.0]], f: [0.0, 0.0]}
-  characteristics:
-    - {name: friction, of: v, enters: {v: -1.0}, breaks: [-0.1, 0.1],
-       slopes: [0.0, 5.0, 0.0], offsets: [-0.5, 0.0, 0.5]}
-"""
+# the cart of src/pwa_plant/test/data/cart.yaml: force F in [-3, 3] N (its input domain)
+CART = (Path(__file__).resolve().parents[1] / 'src/pwa_plant/test/data/cart.yaml').read_text()
 
 DT = 0.01
 K_OUT = 5          # the step whose command leaves the domain

@@ -5,25 +5,15 @@ same law as a feedback callable) to 1e-9, and the bag is complete."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 
 from pwa_runtime.graph_testing import ros_context, run
 
-# the cart of src/pwa_plant/test/test_model_plant.py: viscous and piecewise-linear Coulomb
+# the cart of src/pwa_plant/test/data/cart.yaml: viscous and piecewise-linear Coulomb
 # friction (3 cells along v), force F in [-3, 3] N
-CART = """\
-pwa_model: 1
-name: cart
-description: a cart with piecewise-linear friction
-states: [{name: x, unit: m}, {name: v, unit: m/s}]
-inputs: [{name: F, unit: N}]
-domain: {x: [-1.0, 1.0], v: [-2.0, 2.0], F: [-3.0, 3.0]}
-grid:
-  affine: {A: [[0.0, 1.0], [0.0, -0.5]], B: [[0.0], [1.0]], f: [0.0, 0.0]}
-  characteristics:
-    - {name: friction, of: v, enters: {v: -1.0}, breaks: [-0.1, 0.1],
-       slopes: [0.0, 5.0, 0.0], offsets: [-0.5, 0.0, 0.5]}
-"""
+CART = (Path(__file__).resolve().parents[1] / 'src/pwa_plant/test/data/cart.yaml').read_text()
 
 DT = 0.01
 N = 400

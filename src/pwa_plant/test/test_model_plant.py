@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,23 +12,8 @@ from pwa_plant.model_plant import ModelPlant, PlantStopped
 from pwa_plant.pwa import load_model, simulate_pwa
 
 # a cart with viscous friction and a piecewise-linear Coulomb friction (3 cells along v),
-# written as a user would write it (the grid form of pwa_plant.pwa.modelfile)
-CART = """\
-pwa_model: 1
-name: cart
-description: a cart with piecewise-linear friction
-states: [{name: x, unit: m}, {name: v, unit: m/s}]
-inputs: [{name: F, unit: N}]
-domain: {x: [-1.0, 1.0], v: [-2.0, 2.0], F: [-3.0, 3.0]}
-sources: {m: '1 kg, test choice'}
-grid:
-  affine: {A: [[0.0, 1.0], [0.0, -0.5]], B: [[0.0], [1.0]], f: [0.0, 0.0],
-           source: 'x_dot = v; viscous friction 0.5 N s/m'}
-  characteristics:
-    - {name: friction, of: v, enters: {v: -1.0}, breaks: [-0.1, 0.1],
-       slopes: [0.0, 5.0, 0.0], offsets: [-0.5, 0.0, 0.5],
-       source: 'Coulomb 0.5 N, linear within 0.1 m/s'}
-"""
+# written as a user would write it: the shared test model file (the root tests use it too)
+CART = (Path(__file__).with_name('data') / 'cart.yaml').read_text()
 
 # two inputs and a measured output with C != I: y = [x, 2 v + 1]
 TWO_INPUTS = """\
