@@ -109,7 +109,11 @@ def test_plant_aborts_after_watchdog_answers_in_a_row():
                           '-p', 'watchdog_timeout:=0.2')
         sup = NodeProcess(_exe('mode_switch', 'supervisor'), '--ros-args')
         with plant, ctl, sup:
-            spin_until(ctx, [peer], lambda: 'step 0' in plant.output(), timeout=180)
+            # the observer must hear the plant before the fault: the plant waits only for its
+            # measurement subscribers, and with quick start-ups the run can end before this
+            # process has discovered the plant's run_status writer
+            spin_until(ctx, [peer], lambda: 'step 0' in plant.output()
+                       and peer.node.count_publishers('/run_status') >= 1, timeout=180)
             time.sleep(0.5)
             sup.kill()
             spin_until(ctx, [peer], lambda: bool(peer.heard.get('run_status')), timeout=180)

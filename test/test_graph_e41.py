@@ -174,8 +174,14 @@ def test_sigkill_of_controller_or_supervisor_stops_the_plant_and_closes_the_bag(
     cmd = arrays['/command']
     k_cmd = np.asarray(cmd['k'])
     u, st = np.asarray(cmd['u']), np.asarray(cmd['status'])
-    np.testing.assert_array_equal(k_cmd[:steps], np.arange(steps))
-    late = k_cmd[steps:]
+    n_ok = steps
+    if victim == 'controller' and steps - 1 not in k_cmd:
+        # the same race the other way round: the command of the last integrated step reached
+        # the plant, and the controller was killed before DDS had handed it to the recorder
+        # (seen in 2 of 4 full-suite runs, never alone); the bag then lacks that one command
+        n_ok = steps - 1
+    np.testing.assert_array_equal(k_cmd[:n_ok], np.arange(n_ok))
+    late = k_cmd[n_ok:]
     assert len(late) <= 3 and set(late) <= {steps, -1}, late
     assert np.sum(late == steps) <= 1
     wd = np.flatnonzero(k_cmd == -1)
