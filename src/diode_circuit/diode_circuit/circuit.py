@@ -58,14 +58,25 @@ def load_circuit(name: str = 'V.3') -> CircuitParams:
     return CircuitParams(d['R'], d['C'], d['L'], name, d.get('source', ''))
 
 
+def _field(x1: float, x2: float, u: float, p: CircuitParams, h_x1: float) -> list[float]:
+    """(A.6)-(A.7) with the diode current ``h_x1 = h(x1)`` given: the one definition that
+    :func:`rhs` and the rig's float path (:class:`CircuitPlant`) share."""
+    return [(-h_x1 + x2) / p.C, (u - p.R * x2 - x1) / p.L]
+
+
+def _field_jacobian(p: CircuitParams, dh_x1: float) -> list[list[float]]:
+    """``d (A.6)-(A.7) / dx`` with the diode slope ``dh_x1 = h'(x1)`` given."""
+    return [[-dh_x1 / p.C, 1.0 / p.C], [-1.0 / p.L, -p.R / p.L]]
+
+
 def rhs(t: float, x: np.ndarray, u: float, p: CircuitParams, h) -> np.ndarray:
     """(A.6)-(A.7): ``dx/dt`` for input voltage ``u`` [V] and characteristic ``h``."""
-    return np.array([(-h(x[0]) + x[1]) / p.C, (u - p.R * x[1] - x[0]) / p.L])
+    return np.array(_field(x[0], x[1], u, p, h(x[0])))
 
 
 def jacobian(t: float, x: np.ndarray, u: float, p: CircuitParams, h) -> np.ndarray:
     """``d rhs / dx``."""
-    return np.array([[-h.slope(x[0]) / p.C, 1.0 / p.C], [-1.0 / p.L, -p.R / p.L]])
+    return np.array(_field_jacobian(p, h.slope(x[0])))
 
 
 def equilibria(p: CircuitParams, h, u: float, v_range: Sequence[float] = (-0.1, 1.0),
@@ -155,16 +166,15 @@ class CircuitPlant:
         if not dt > 0:
             raise ValueError(f'CircuitPlant.step: dt = {dt!r} s must be positive')
         p, h = self.params, self.diode
-        if self._scalar is not None:   # (A.6)-(A.7) on floats: rhs() and jacobian() unrolled
+        if self._scalar is not None:   # (A.6)-(A.7) on floats, no arrays per evaluation
             hs, dhs = self._scalar
-            c, ell, r = p.C, p.L, p.R
             u = float(u)
 
             def fun(t, y):
-                return [(-hs(y[0]) + y[1]) / c, (u - r * y[1] - y[0]) / ell]
+                return _field(y[0], y[1], u, p, hs(y[0]))
 
             def jac(t, y):
-                return [[-dhs(y[0]) / c, 1.0 / c], [-1.0 / ell, -r / ell]]
+                return _field_jacobian(p, dhs(y[0]))
         else:
             def fun(t, y):
                 return rhs(t, y, u, p, h)
