@@ -48,6 +48,8 @@ _NO_SIM_TIME = [a for n in ('hydraulic_plant', 'supervisor', 'controller', 'reco
 #: the lockstep chain of E.4.1 on CPU 0, the recorder on CPU 1
 _CHAIN = ('hydraulic_plant', 'supervisor', 'controller')
 _PIN_CHAIN = [*(a for n in _CHAIN for a in ('--cpus', f'{n}=0')), '--cpus', 'recorder=1']
+#: every node of E.4.1 on CPU 0
+_ONE_CORE = [a for n in (*_CHAIN, 'recorder') for a in ('--cpus', f'{n}=0')]
 #: a NAME=value argument of a setting is an environment variable (not a --set value); an
 #: argument '@CMD ...' is a command prefix of the launcher (e.g. '@chrt -f 10')
 _ENV_ARG = re.compile(r'[A-Z_][A-Z0-9_]*=.*')
@@ -79,13 +81,10 @@ SETTINGS = {   # id: launcher options
     'processes-batch50-nosimtime-fifo': ['@chrt -f 10', '--record-batch', '50', *_NO_SIM_TIME],
     'composed-executor': ['--composed', '--spin', 'executor'],
     # CPU placement (--cpus): every node on CPU 0 / the chain on CPU 0, the recorder on 1
-    'processes-onecore': [a for n in _CHAIN + ('recorder',) for a in ('--cpus', f'{n}=0')],
-    'processes-onecore-batch50-nosimtime': [a for n in _CHAIN + ('recorder',)
-                                            for a in ('--cpus', f'{n}=0')]
-    + ['--record-batch', '50', *_NO_SIM_TIME],
-    'processes-onecore-fast-batch50-nosimtime': [a for n in _CHAIN + ('recorder',)
-                                                 for a in ('--cpus', f'{n}=0')]
-    + ['--supervisor-lag', '1', '--record-batch', '50', *_NO_SIM_TIME],
+    'processes-onecore': _ONE_CORE,
+    'processes-onecore-batch50-nosimtime': [*_ONE_CORE, '--record-batch', '50', *_NO_SIM_TIME],
+    'processes-onecore-fast-batch50-nosimtime': [*_ONE_CORE, '--supervisor-lag', '1',
+                                                 '--record-batch', '50', *_NO_SIM_TIME],
     'processes-pinned': _PIN_CHAIN,
     'processes-pinned-batch50': [*_PIN_CHAIN, '--record-batch', '50'],
     'processes-fast-pinned': ['--supervisor-lag', '1', '--clock-every', '20', *_PIN_CHAIN],
