@@ -170,7 +170,11 @@ def test_absurd_run_status_and_huge_t_never_crash_the_recorder(tmp_path):
     assert c['pwa.complete'] == 'true', c       # every step of the run, its own DONE
     arrays = read_arrays(bag)
     assert len(arrays['/measurement']) == N
-    assert arrays['/measurement'].stamps_ns.max() == round((N // 2 - 1) * DT * 1e9)
+    # a huge t is kept with the last good stamp the recorder had taken: that of step N/2 - 1,
+    # or, when the run_status queue was drained first, the statuses' t = N dt (the order the
+    # queues are drained in; 2 of 5 full-suite runs of session 4 saw the second)
+    assert arrays['/measurement'].stamps_ns.max() in (round((N // 2 - 1) * DT * 1e9),
+                                                      round(N * DT * 1e9))
     assert analyze_main([str(bag)]) == 0
 
 
