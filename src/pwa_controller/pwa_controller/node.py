@@ -452,6 +452,16 @@ class ControllerNode:
             return
         self._serve(joined)
 
+    def waits(self) -> set | None:
+        """The subscriptions worth waking for (:func:`pwa_runtime.node.spin`): once the run
+        runs, the input of the next step that comes last (:meth:`StepJoin.awaited`) and
+        run_status; the other input is taken on every pass without waking the node (None:
+        wake for every input)."""
+        if not self._started or not self.p['with_setpoint'] or self.pub_cmd is None:
+            return None
+        late = self.sub_sp if self.join.awaited() == 'setpoint' else self.sub_meas
+        return {late, self.sub_status}
+
     def on_status(self, msg: Any) -> None:
         """End of run (its own stepper's run_status only): leave."""
         try:

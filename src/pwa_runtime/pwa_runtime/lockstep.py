@@ -275,6 +275,21 @@ class StepJoin:
         self._setpoints[k] = data
         return OK, self._ready()
 
+    def awaited(self) -> str:
+        """The input of the next step worth waking for: ``'setpoint'`` or ``'measurement'``.
+
+        The one still missing; if both are, the one that comes last in a lockstep loop
+        (lag 0: the setpoint, which the supervisor computes from measurement k; lag 1: the
+        measurement, setpoint ``k - 1`` came during step ``k - 1``). The other is taken
+        when it is there, without a wake-up of its own (:func:`pwa_runtime.node.spin`).
+        """
+        if not self.with_setpoint or (self._meas is None
+                                      and self._need(self.gate.expected) in self._setpoints):
+            return 'measurement'
+        if self._meas is not None:
+            return 'setpoint'
+        return 'setpoint' if self.lag == 0 else 'measurement'
+
     def pending(self) -> int | None:
         """Step of a measurement held but not answered yet (waiting for its setpoint)."""
         return None if self._meas is None else self._meas[0]

@@ -8,7 +8,9 @@ timeouts, and ``finished`` / ``exit_code``. :func:`spin` runs one or several par
 ``mode='fast'`` (default)
     waits on a wait set that holds only the lockstep subscriptions and takes their messages
     itself; the executor (parameter services, everything else) is serviced every
-    ``service_period`` seconds. This skips most of the executor's per-message cost.
+    ``service_period`` seconds. This skips most of the executor's per-message cost. A
+    participant with ``waits()`` (the controller) names the subscriptions worth waking for;
+    its others are taken on every pass without a wake-up of their own.
 ``mode='executor'``
     plain ``SingleThreadedExecutor.spin_once`` (for comparison; see benchmarks/bench_graph.py).
 
@@ -113,10 +115,12 @@ def lockstep_subscription(node: Any, msg_type: Any, topic: str, callback: Any,
                                     qos_overriding_options=qos_options())
 
 
-def create_node(name: str, context: Any = None, *, sim_time: bool = True,
+def create_node(name: str, context: Any = None, *, sim_time: bool = False,
                 parameter_services: bool = True, cli_args: Sequence[str] | None = None) -> Any:
     """An rclpy node; ``use_sim_time`` is an ordinary parameter whose default here is
-    ``sim_time`` (``-p use_sim_time:=false`` or a parameter file's value wins).
+    ``sim_time`` (``-p use_sim_time:=true`` or a parameter file's value wins). False for
+    the lockstep nodes: their logic never reads the ROS clock (every message carries its
+    step ``k`` and time ``t``), and a node on sim time takes every /clock sample.
 
     The node's ``--params-file`` files (its ``cli_args``, else the process's arguments) are
     checked for it (:func:`pwa_runtime.params.check_params_files`: broken YAML, a
@@ -254,9 +258,17 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
     def _handles():
         subs = [(sub, cb) for p in parts for sub, cb in p.fast]
         ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle) if subs else None
-        return ws, [(sub.handle, sub.msg_type, sub.raw, cb) for sub, cb in subs], len(subs)
+        # (rcl handle, its pointer, type, raw, callback, subscription): the pointer is what
+        # get_ready_entities returns, read once here (a pybind11 property call per pass)
+        return ws, [(sub.handle, sub.handle.pointer, sub.msg_type, sub.raw, cb, sub)
+                    for sub, cb in subs], len(subs)
 
     ws, handles, n_fast = _handles()
+    # a participant may name the subscriptions worth waking for now (``waits()`` -> a set of
+    # subscriptions, or None for all): the others are still taken on every pass, but their
+    # messages no longer wake the loop (the controller wakes for the input of a step that
+    # comes last, not for both: one wake-up per step fewer)
+    choosers = any(getattr(p, 'waits', None) is not None for p in parts)
     # a participant that need not answer within a step (the recorder) sets batch_period:
     # the loop then sleeps that long after each pass and drains every queue it finds ready,
     # instead of waking once per message (honoured only if every participant sets it)
@@ -289,17 +301,25 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                 st.executor += t2 - t1
                 t1 = t2
             ws.clear_entities()
-            for h, _t, _r, _cb in handles:
-                ws.add_subscription(h)
+            wanted = None
+            if choosers:
+                wanted = set()
+                for p in parts:
+                    w = p.waits() if getattr(p, 'waits', None) is not None else None
+                    wanted.update(w if w is not None else (sub for sub, _cb in p.fast))
+            for h, _ptr, _t, _r, _cb, sub in handles:
+                if wanted is None or sub in wanted:
+                    ws.add_subscription(h)
             ws.wait(_wait_ns(parts))
-            ready = ws.get_ready_entities('subscription')
+            ready = set(ws.get_ready_entities('subscription'))
             t2 = clock()
             st.wait += t2 - t1
-            if not ready:
+            if ready:
+                st.wakeups += 1
+            elif wanted is None:
                 continue
-            st.wakeups += 1
-            for h, msg_type, raw, cb in handles:
-                if h.pointer in ready:
+            for h, ptr, msg_type, raw, cb, sub in handles:
+                if ptr in ready or (wanted is not None and sub not in wanted):
                     while True:
                         t3 = clock()
                         got = h.take_message(msg_type, raw)

@@ -101,6 +101,28 @@ def test_join_with_lag_uses_the_previous_setpoint():
     assert joined.setpoint[2] == 11.0
 
 
+def test_join_awaits_the_input_that_is_missing_else_the_one_that_comes_last():
+    """The controller wakes only for awaited(): lag 0 the setpoint (computed from measurement
+    k, so it comes after it), lag 1 the measurement; whichever input is missing once the
+    other is there."""
+    m, sp = np.zeros(3), np.zeros(3)
+    j = StepJoin()
+    assert j.awaited() == 'setpoint'              # neither: the setpoint comes last
+    j.on_measurement(0, m)
+    assert j.awaited() == 'setpoint'
+    j.on_setpoint(0, sp)                          # step 0 answered
+    j.on_setpoint(1, sp)                          # setpoint 1 came first
+    assert j.awaited() == 'measurement'
+    assert j.on_measurement(1, m)[1].k == 1 and j.awaited() == 'setpoint'
+    lag = StepJoin(lag=1)
+    assert lag.awaited() == 'measurement'
+    lag.on_measurement(0, m)                      # needs setpoint 0
+    assert lag.awaited() == 'setpoint'
+    lag.on_setpoint(0, sp)
+    assert lag.awaited() == 'measurement'         # step 1 needs setpoint 0: there
+    assert StepJoin(with_setpoint=False).awaited() == 'measurement'
+
+
 def test_join_rejected_inputs_and_watchdog():
     j = StepJoin()
     j.on_measurement(0, np.zeros(3))
