@@ -12,17 +12,17 @@ with lag 0 and lag 1.
     source .venv/bin/activate && source install/setup.bash
     python benchmarks/bench_graph.py [--t-end 13] [--only processes,composed]
 
-Settings: processes (the default graph, recorder on), composed (one process, one loop),
-processes-clock20 (/clock every 20th step), processes-lag1 (supervisor one step behind),
-processes-lag1-clock20 (both), processes-nice10 (recorder at niceness 10), processes-fast
-(all three),
-processes-udp / processes-shm (Fast DDS builtin transports UDPv4 only / SHM only),
-processes-executor / composed-executor (rclpy's SingleThreadedExecutor instead of the
-wait-set loop), processes-batch50 / processes-fast-batch50 (batched recording,
-``--record-batch 50``: the recorder's per-step deliveries gone), processes-batch50-nosimtime
-(and ``use_sim_time: false`` on every node: no time source takes /clock). ``--repeat N``
-runs the chosen settings N times, interleaved, and prints the median RTF of each (the
-machine's load moves single figures by +-30 %).
+Settings: processes (the default graph: separate processes, strict lockstep, recorder on with
+batched recording, ``record_batch: 50``, and no node on sim time), composed (one process, one
+loop), processes-fast (supervisor one step behind, /clock every 20th step, recorder at
+niceness 10) and each of its options alone (processes-lag1, -clock20, -nice10); the defaults
+of session 4 one at a time (processes-permessage: ``--record-batch 0``; processes-simtime:
+``use_sim_time: true`` on every node) and together (processes-session4, processes-fast-session4,
+composed-session4); Fast DDS transports (processes-udp / -shm); rclpy's SingleThreadedExecutor
+instead of the wait-set loop (processes-executor, composed-executor); SCHED_FIFO
+(processes-fifo); CPU placement (processes-onecore, -pinned, and the fast setting so).
+``--repeat N`` runs the chosen settings N times, interleaved, and prints the median RTF of
+each (the machine's load moves single figures by +-30 %).
 
 Needs a built workspace. Numbers depend on the machine and its load: the measured figures,
 where the time goes and why RTF >= 1 across processes is out of reach on the project's 2-core
@@ -42,9 +42,13 @@ import tempfile
 import time
 from pathlib import Path
 
-#: --set use_sim_time:=false on every node of the hydraulic graph
-_NO_SIM_TIME = [a for n in ('hydraulic_plant', 'supervisor', 'controller', 'recorder')
-                for a in ('--set', f'{n}.use_sim_time=false')]
+#: --set use_sim_time=true on every node of the hydraulic graph (the default before session 5)
+_SIM_TIME = [a for n in ('hydraulic_plant', 'supervisor', 'controller', 'recorder')
+             for a in ('--set', f'{n}.use_sim_time=true')]
+#: the default graph of session 4: per-message recording, every node on /clock
+_SESSION4 = ['--record-batch', '0', *_SIM_TIME]
+#: the fast setting's options (supervisor one step behind, /clock every 20th, recorder nice 10)
+_FAST = ['--supervisor-lag', '1', '--clock-every', '20', '--recorder-nice', '10']
 #: the lockstep chain of E.4.1 on CPU 0, the recorder on CPU 1
 _CHAIN = ('hydraulic_plant', 'supervisor', 'controller')
 _PIN_CHAIN = [*(a for n in _CHAIN for a in ('--cpus', f'{n}=0')), '--cpus', 'recorder=1']
@@ -54,42 +58,30 @@ _ONE_CORE = [a for n in (*_CHAIN, 'recorder') for a in ('--cpus', f'{n}=0')]
 #: argument '@CMD ...' is a command prefix of the launcher (e.g. '@chrt -f 10')
 _ENV_ARG = re.compile(r'[A-Z_][A-Z0-9_]*=.*')
 
-SETTINGS = {   # id: launcher options
+SETTINGS = {   # id: launcher options; the default graph records batched, off sim time
     'processes': [],
     'composed': ['--composed'],
-    'processes-clock20': ['--clock-every', '20'],
+    'processes-fast': _FAST,
     'processes-lag1': ['--supervisor-lag', '1'],
-    'processes-lag1-clock20': ['--supervisor-lag', '1', '--clock-every', '20'],
-    'processes-fast': ['--supervisor-lag', '1', '--clock-every', '20', '--recorder-nice', '10'],
+    'processes-clock20': ['--clock-every', '20'],
     'processes-nice10': ['--recorder-nice', '10'],
+    # what the defaults of session 5 changed, one at a time and together
+    'processes-permessage': ['--record-batch', '0'],
+    'processes-simtime': _SIM_TIME,
+    'processes-session4': _SESSION4,
+    'processes-fast-session4': [*_FAST, *_SESSION4],
+    'composed-session4': ['--composed', *_SESSION4],
     'processes-udp': ['FASTDDS_BUILTIN_TRANSPORTS=UDPv4'],
     'processes-shm': ['FASTDDS_BUILTIN_TRANSPORTS=SHM'],
     'processes-executor': ['--spin', 'executor'],
-    # batched recording (pwa_runtime.batching): the recorder gets one record_batch message
-    # per node every 50 steps instead of 4 deliveries per step; the bag is the same
-    'processes-batch50': ['--record-batch', '50'],
-    'processes-fast-batch50': ['--supervisor-lag', '1', '--clock-every', '20',
-                               '--recorder-nice', '10', '--record-batch', '50'],
-    # and no node's time source subscribes to /clock (no lockstep logic reads the ROS clock)
-    'processes-batch50-nosimtime': ['--record-batch', '50', *_NO_SIM_TIME],
-    'processes-batch50-clock20': ['--record-batch', '50', '--clock-every', '20'],
-    'processes-fast-batch50-nosimtime': ['--supervisor-lag', '1', '--record-batch', '50',
-                                         *_NO_SIM_TIME],
-    'composed-batch50-nosimtime': ['--composed', '--record-batch', '50', *_NO_SIM_TIME],
+    'composed-executor': ['--composed', '--spin', 'executor'],
     # SCHED_FIFO priority 10 for the launcher and every node it starts (all their threads)
     'processes-fifo': ['@chrt -f 10'],
-    'processes-batch50-nosimtime-fifo': ['@chrt -f 10', '--record-batch', '50', *_NO_SIM_TIME],
-    'composed-executor': ['--composed', '--spin', 'executor'],
     # CPU placement (--cpus): every node on CPU 0 / the chain on CPU 0, the recorder on 1
     'processes-onecore': _ONE_CORE,
-    'processes-onecore-batch50-nosimtime': [*_ONE_CORE, '--record-batch', '50', *_NO_SIM_TIME],
-    'processes-onecore-fast-batch50-nosimtime': [*_ONE_CORE, '--supervisor-lag', '1',
-                                                 '--record-batch', '50', *_NO_SIM_TIME],
+    'processes-fast-onecore': [*_FAST, *_ONE_CORE],
     'processes-pinned': _PIN_CHAIN,
-    'processes-pinned-batch50': [*_PIN_CHAIN, '--record-batch', '50'],
-    'processes-fast-pinned': ['--supervisor-lag', '1', '--clock-every', '20', *_PIN_CHAIN],
-    'processes-fast-pinned-batch50': ['--supervisor-lag', '1', '--clock-every', '20',
-                                      *_PIN_CHAIN, '--record-batch', '50'],
+    'processes-fast-pinned': [*_FAST, *_PIN_CHAIN],
     # /clock k before measurement k (for ros2 bag record --use-sim-time): on the chain
     'processes-clockfirst': ['--set', 'hydraulic_plant.clock_first=true'],
 }

@@ -23,13 +23,14 @@ import numpy as np
 import pytest
 
 from pwa_bringup.analyze import analyze_bag, joined_series
-from pwa_bringup.bagio import needs_reindex, read_arrays
+from pwa_bringup.bagio import bag_metadata, needs_reindex, read_arrays
 from pwa_bringup.launcher import (
     find_executable,
     run_dir_of,
     scenario_parameters,
     write_params_file,
 )
+from pwa_runtime.batching import GRAPH_RECORD_BATCH
 from pwa_runtime.testing import isolated_ros_domain
 
 
@@ -122,13 +123,17 @@ def test_sigkill_of_plant_and_recorder_leaves_a_bag_that_opens(tmp_path):
     assert (wd[:, cmd.fields.index('status')] == 2).all()
 
 
-@pytest.mark.parametrize('victim', ['controller', 'supervisor'])
+@pytest.mark.parametrize('victim, batch', [('controller', 0), ('supervisor', 0),
+                                           ('controller', GRAPH_RECORD_BATCH)])
 def test_sigkill_of_controller_or_supervisor_stops_the_plant_and_closes_the_bag(tmp_path,
-                                                                               victim):
+                                                                               victim, batch):
     """Without commands (the controller killed, or the supervisor whose setpoint of step k
     the controller waits for), the plant stops after ``command_timeout`` with a clear
-    message, the other nodes leave on its ABORTED status, and the bag is closed cleanly."""
-    params = scenario_parameters('e41')
+    message, the other nodes leave on its ABORTED status, and the bag is closed cleanly.
+    Recorded per message (``batch`` 0) the bag holds every integrated step's command;
+    batched (the built-in graphs' default), a killed controller takes its open batch with
+    it, and the bag says it is incomplete."""
+    params = scenario_parameters('e41', record_batch=batch)
     params['hydraulic_plant']['command_timeout'] = 1.0
     pfile = write_params_file(params, tmp_path / 'params.yaml')
     bag = tmp_path / 'bag'
@@ -174,6 +179,12 @@ def test_sigkill_of_controller_or_supervisor_stops_the_plant_and_closes_the_bag(
     cmd = arrays['/command']
     k_cmd = np.asarray(cmd['k'])
     u, st = np.asarray(cmd['u']), np.asarray(cmd['status'])
+    if batch:   # the commands of the killed controller's open batch (or two, one in flight)
+        n_ok = len(k_cmd)
+        np.testing.assert_array_equal(k_cmd, np.arange(n_ok))
+        assert 0 <= steps - n_ok <= 2 * batch + 1, (steps, n_ok)
+        assert bag_metadata(bag)['custom_data']['pwa.complete'] == 'false'
+        return
     n_ok = steps
     if victim == 'controller' and steps - 1 not in k_cmd:
         # the same race the other way round: the command of the last integrated step reached

@@ -74,7 +74,8 @@ def _recorder_messages(run_dir: Path) -> int:
 def test_batched_bag_equals_the_per_message_bag(tmp_path):
     scenario = _exe('pwa_bringup', 'scenario')
     bags = {}
-    for mode, extra in (('per-message', []), ('batched', ['--record-batch', str(BATCH)]),
+    for mode, extra in (('per-message', ['--record-batch', '0']),
+                        ('batched', ['--record-batch', str(BATCH)]),
                         ('composed', ['--record-batch', str(BATCH), '--composed'])):
         bag = tmp_path / mode
         with isolated_ros_domain():

@@ -85,17 +85,24 @@ def scenario_nodes(name: str) -> tuple[tuple[str, str, str], ...]:
 def scenario_parameters(name: str, model: str = 'physical', seed: int | None = None,
                         t_end: float | None = None, real_time_factor: float = 0.0,
                         storage: str = 'mcap', spin: str = 'fast',
+                        record_batch: int | None = None,
                         **_ignored: Any) -> dict[str, dict[str, Any]]:
     """Per-node parameters of a diode scenario (checked by the nodes' parameter tables).
 
     ``model``: a :data:`diode_circuit.diode.DIODE_MODELS` name: ``'physical'`` (the rig's
     smooth true diode, default), ``'polynomial'`` (identified) or ``'pwa'``; the hydraulic
     model names the launcher may pass (``full_order``, ``reduced``) mean the true diode.
+    ``record_batch``: batched recording (default
+    :data:`pwa_runtime.batching.GRAPH_RECORD_BATCH`; 0 = per message).
     """
+    from pwa_runtime.batching import GRAPH_RECORD_BATCH
+
     s = _get(name)
+    batch = GRAPH_RECORD_BATCH if record_batch is None else int(record_batch)
     diode = model if model in DIODE_MODELS else 'physical'
     closed = s.source == 'command'
     rig = {'circuit': 'V.3', 'model': diode, 'source': s.source, 'dt': DT, 'spin': spin,
+           'record_batch': batch,
            't_end': float(s.t_end if t_end is None else t_end),
            'seed': int(0 if seed is None else seed),
            'real_time_factor': float(real_time_factor),
@@ -107,12 +114,13 @@ def scenario_parameters(name: str, model: str = 'physical', seed: int | None = N
         rig.update({'offset': 5.0, 'amplitude': 5.0, 'width': s.width,
                     'period': PULSE_PERIOD, 'frequency': s.frequency})
     out: dict[str, dict[str, Any]] = {'diode_rig': rig,
-                                      'recorder': {'storage': storage, 'spin': spin}}
+                                      'recorder': {'storage': storage, 'spin': spin,
+                                                   'record_batch': batch}}
     if closed:
         g = s.gains
         out['controller'] = {
             'law': 'state_feedback', 'state_fields': ['x1', 'x2'], 'output_field': 'x1',
             'reference_field': 'r', 'gains': [g.k1, g.k2], 'ki': g.ki, 'ff': 0.0,
             'u_min': -U_LIMIT, 'u_max': U_LIMIT, 'with_setpoint': False, 'dt': DT,
-            'spin': spin}
+            'spin': spin, 'record_batch': batch}
     return out

@@ -98,20 +98,25 @@ NODE_OPTIONS = ('supervisor_lag', 'storage', 'spin', 'record_batch')
 def scenario_parameters(name: str, model: str = 'full_order', seed: int | None = None,
                         t_end: float | None = None, supervisor_lag: int = 0,
                         real_time_factor: float = 0.0, storage: str = 'mcap',
-                        spin: str = 'fast', clock_every: int = 1) -> dict[str, dict[str, Any]]:
+                        spin: str = 'fast', clock_every: int = 1,
+                        record_batch: int | None = None) -> dict[str, dict[str, Any]]:
     """Per-node parameters of a hydraulic scenario, derived from its ``ScenarioSpec``.
 
     The plant, controller and supervisor built from these parameters are the ones
     ``mode_switch.scenarios.make_plant/make_controller/make_supervisor`` build, so the graph
     runs the same loop as ``run_scenario``. The shipped graph and parameter files of the
     hydraulic scenarios are generated from this function (``pwa_bringup.params``).
+    ``record_batch``: batched recording (default
+    :data:`~pwa_runtime.batching.GRAPH_RECORD_BATCH`; 0 = per message).
     """
     from mode_switch.scenarios import DT, get_spec, make_sensors
+    from pwa_runtime.batching import GRAPH_RECORD_BATCH
 
     spec = get_spec(name)
     sensors = make_sensors(spec)
     ff = {None: 'preset', True: 'on', False: 'off'}[spec.feed_forward]
-    common = {'dt': DT, 'spin': spin}
+    batch = GRAPH_RECORD_BATCH if record_batch is None else int(record_batch)
+    common = {'dt': DT, 'spin': spin, 'record_batch': batch}
     return {
         'hydraulic_plant': {
             **common, 'params_set': spec.params, 'model': model,
@@ -127,7 +132,7 @@ def scenario_parameters(name: str, model: str = 'full_order', seed: int | None =
             'feed_forward': ff, 'params_set': spec.params, 'compensator': True,
             'lpf_cutoff_hz': float(spec.lpf_cutoff_hz), 'u_max': float(spec.u_max),
             'with_setpoint': True, 'supervisor_lag': int(supervisor_lag)},
-        'recorder': {'storage': storage, 'spin': spin},
+        'recorder': {'storage': storage, 'spin': spin, 'record_batch': batch},
     }
 
 

@@ -122,12 +122,14 @@ HYDRAULIC_SCENARIOS = ('paper-d-003', 'paper-d-007', 'e41', 'e42')
 
 
 def _shared(params: dict[str, dict[str, Any]]) -> dict[str, Any]:
-    """The ``/**`` values: use_sim_time, and every parameter that every node of the graph
+    """The ``/**`` values: use_sim_time (false), and every parameter that every node of the graph
     declares (in its table) with the same value here."""
     tabs = tables()
     declared = [set(tabs[n].names) if n in tabs else set() for n in params]
     common = set.intersection(*declared) if declared else set()
-    shared: dict[str, Any] = {'use_sim_time': True}   # every lockstep node runs on /clock
+    # no lockstep logic reads the ROS clock (each message carries its k and t) and a node
+    # with use_sim_time takes every /clock sample: off, /clock is published for the tools
+    shared: dict[str, Any] = {'use_sim_time': False}
     for name in sorted(common):
         values = [v.get(name, _MISSING) for v in params.values()]
         if values[0] is not _MISSING and all(v == values[0] for v in values):

@@ -184,7 +184,7 @@ def test_shipped_hydraulic_graph_gives_the_scenario_parameters(name):
     t = tables()
     for node, values in want.items():
         got = dict(plan.params[node])
-        assert got.pop('use_sim_time') is True
+        assert got.pop('use_sim_time') is False
         assert got == {k: t[node].check(values)[k] for k in values}, node
 
 

@@ -26,8 +26,8 @@ from typing import Any
 from .batch import BATCH_MSG_TYPE, BatchBuffer
 from .params import Param
 
-__all__ = ['BATCH_DEPTH', 'BATCH_TOPIC', 'MAX_HOLD_S', 'RECORD_BATCH_PARAM', 'RecordBatcher',
-           'bag_stamp', 'wait_acked']
+__all__ = ['BATCH_DEPTH', 'BATCH_TOPIC', 'GRAPH_RECORD_BATCH', 'MAX_HOLD_S',
+           'RECORD_BATCH_PARAM', 'RecordBatcher', 'bag_stamp', 'wait_acked']
 
 #: The one topic every batching node publishes its batches on (the recorder subscribes).
 BATCH_TOPIC = 'record_batch'
@@ -37,6 +37,12 @@ BATCH_TOPIC = 'record_batch'
 BATCH_DEPTH = 1000
 #: Wall-clock seconds an entry waits at most before its batch is sent (paced, slow runs).
 MAX_HOLD_S = 1.0
+
+#: ``record_batch`` of the built-in graphs (every publisher and the recorder): the chain's
+#: deliveries per step to the recorder go (benchmarks/README.md, session 5); 50 steps of
+#: 0.5 ms are 25 ms of a real-time run. A node's own default stays 0 (per message), so a
+#: graph with a publisher of its own that does not batch is still recorded whole.
+GRAPH_RECORD_BATCH = 50
 
 RECORD_BATCH_PARAM = Param(
     'record_batch', 0, '1', 'hand the recorder the messages of this many steps in one '

@@ -114,9 +114,9 @@ def test_start_gate_counts_named_participants_not_any_subscriber():
 def test_use_sim_time_is_an_ordinary_parameter():
     with ros_context() as ctx:
         a = IntegratorNode(ctx, ['--ros-args'])
-        b = IntegratorNode(ctx, ['--ros-args', '-p', 'use_sim_time:=false'], name='b')
-        assert a.node.get_parameter('use_sim_time').value is True
-        assert b.node.get_parameter('use_sim_time').value is False
+        b = IntegratorNode(ctx, ['--ros-args', '-p', 'use_sim_time:=true'], name='b')
+        assert a.node.get_parameter('use_sim_time').value is False
+        assert b.node.get_parameter('use_sim_time').value is True
         a.node.destroy_node()
         b.node.destroy_node()
 
