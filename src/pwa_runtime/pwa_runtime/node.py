@@ -260,15 +260,19 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
         ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle) if subs else None
         # (rcl handle, its pointer, type, raw, callback, subscription): the pointer is what
         # get_ready_entities returns, read once here (a pybind11 property call per pass)
-        return ws, [(sub.handle, sub.handle.pointer, sub.msg_type, sub.raw, cb, sub)
-                    for sub, cb in subs], len(subs)
+        handles = [(sub.handle, sub.handle.pointer, sub.msg_type, sub.raw, cb, sub)
+                   for sub, cb in subs]
+        # a participant may name the subscriptions worth waking for now (``waits()`` -> a
+        # set of subscriptions, or None for all): its others are still taken on every pass,
+        # but their messages no longer wake the loop (the controller wakes for the input of
+        # a step that comes last, not for both: one wake-up per step fewer)
+        choosers = [(p.waits, frozenset(sub for sub, _cb in p.fast)) for p in parts
+                    if getattr(p, 'waits', None) is not None]
+        always = frozenset(sub for p in parts if getattr(p, 'waits', None) is None
+                           for sub, _cb in p.fast)
+        return ws, handles, len(subs), choosers, always
 
-    ws, handles, n_fast = _handles()
-    # a participant may name the subscriptions worth waking for now (``waits()`` -> a set of
-    # subscriptions, or None for all): the others are still taken on every pass, but their
-    # messages no longer wake the loop (the controller wakes for the input of a step that
-    # comes last, not for both: one wake-up per step fewer)
-    choosers = any(getattr(p, 'waits', None) is not None for p in parts)
+    ws, handles, n_fast, choosers, always = _handles()
     # a participant that need not answer within a step (the recorder) sets batch_period:
     # the loop then sleeps that long after each pass and drains every queue it finds ready,
     # instead of waking once per message (honoured only if every participant sets it)
@@ -289,7 +293,7 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             if all(p.finished for p in parts):
                 break
             if sum(len(p.fast) for p in parts) != n_fast:   # a participant subscribed late
-                ws, handles, n_fast = _handles()
+                ws, handles, n_fast, choosers, always = _handles()
             if mode == 'executor' or ws is None:
                 executor.spin_once(timeout_sec=_wait_ns(parts) * 1e-9)
                 st.executor += clock() - t1
@@ -303,10 +307,10 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             ws.clear_entities()
             wanted = None
             if choosers:
-                wanted = set()
-                for p in parts:
-                    w = p.waits() if getattr(p, 'waits', None) is not None else None
-                    wanted.update(w if w is not None else (sub for sub, _cb in p.fast))
+                wanted = set(always)
+                for waits, own in choosers:
+                    w = waits()
+                    wanted |= own if w is None else w
             for h, _ptr, _t, _r, _cb, sub in handles:
                 if wanted is None or sub in wanted:
                     ws.add_subscription(h)

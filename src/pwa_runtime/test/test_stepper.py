@@ -4,6 +4,8 @@ message (issue 12)."""
 
 from __future__ import annotations
 
+import time
+
 from pwa_runtime.graph_testing import Peer, ros_context, run
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.stepper import STEPPER_PARAMS, StepperNode
@@ -200,3 +202,38 @@ def test_clock_first_publishes_clock_k_before_measurement_k():
             n._publish_step()
             assert order == want
             n.node.destroy_node()
+
+
+def test_a_subscription_a_participant_does_not_wait_on_is_still_taken_every_pass():
+    """spin() with ``waits()``: the loop wakes only for the subscriptions named, and takes
+    the others on every pass (the controller's early input), none lost, in order."""
+    from pwa_runtime.node import SpinStats, spin
+
+    def send_all(p):
+        for i in range(5):
+            p.send('a', encode_cdr(MEAS, [float(i), i * DT, 1.0, 0.0]))
+        p.send('b', encode_cdr(MEAS, [0.0, 0.0, 1.0, 0.0]))
+
+    with ros_context() as ctx:
+        listener = Peer(ctx, listen=('a', 'b'), name='listener',
+                        until=lambda p: len(p.heard['a']) >= 5 and len(p.heard['b']) >= 1)
+        sub_b = listener.fast[1][0]
+        listener.waits = lambda: {sub_b}
+        t0 = time.monotonic()   # after the executor's one pass (service_period below)
+        sender = Peer(ctx, publish=('a', 'b'), start=send_all, name='sender',
+                      ready=lambda p: time.monotonic() > t0 + 0.2,
+                      until=lambda p: listener.finished)
+        st = SpinStats()
+        deadline = time.monotonic() + 30
+
+        class _Stop:
+            @property
+            def set(self):
+                return time.monotonic() > deadline
+
+        spin([listener, sender], stop=_Stop(), context=ctx, stats=st, service_period=3600)
+        heard = [int(m[0]) for m in listener.heard['a']]
+        listener.node.destroy_node()
+        sender.node.destroy_node()
+    assert heard == [0, 1, 2, 3, 4] and len(listener.heard['b']) == 1
+    assert st.messages == 6 and st.wakeups == 1   # woken by b alone; a taken on passes
