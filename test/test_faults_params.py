@@ -125,3 +125,32 @@ def test_atomic_parameter_set_applies_wholly_or_not_at_all():
                                               Parameter('u_max', value=0.8)])
         assert res.successful and ctl.p['watchdog_timeout'] == 2.0 and ctl.ctl.u_max == 0.8
         node.destroy_node()
+
+
+HELP = {'hydraulic_plant': ('pwa_plant', 'hydraulic_plant', 'pwa_plant.node'),
+        'pwa_model_plant': ('pwa_plant', 'pwa_model_plant', 'pwa_plant.model_node'),
+        'controller': ('pwa_controller', 'controller', 'pwa_controller.node'),
+        'supervisor': ('mode_switch', 'supervisor', 'mode_switch.node'),
+        'diode_rig': ('diode_circuit', 'diode_rig', 'diode_circuit.node'),
+        'recorder': ('pwa_bringup', 'recorder', 'pwa_bringup.recorder')}
+
+
+@pytest.mark.parametrize('node', sorted(HELP))
+def test_help_prints_every_parameter_and_starts_nothing(tmp_path, node):
+    """``NODE --help`` (as ``ros2 run PKG NODE --help`` passes it) prints the usage and every
+    parameter with its default, exits 0, and creates no node: the recorder used to record a
+    bag to ./bag."""
+    import importlib
+    import os
+    import subprocess
+
+    pkg, exe, module = HELP[node]
+    table = importlib.import_module(module).PARAMS
+    with isolated_ros_domain():
+        p = subprocess.run([find_executable(pkg, exe), '--help'], cwd=tmp_path, timeout=60,
+                           capture_output=True, text=True, env=os.environ.copy())
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.startswith(f'usage: {node} [--ros-args'), p.stdout[:200]
+    for name in table.names:
+        assert f'\n  {name} (default ' in p.stdout, name
+    assert list(tmp_path.iterdir()) == [] and 'Traceback' not in p.stderr

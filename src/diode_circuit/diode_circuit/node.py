@@ -170,7 +170,8 @@ def main(args: Sequence[str] | None = None) -> int:
     def build(ctx, _stop):
         return [DiodeRigNode(ctx)]
 
-    return main_wrapper(build, args, lambda parts: parts[0].p['spin'])
+    return main_wrapper(build, args, lambda parts: parts[0].p['spin'], table=PARAMS,
+                        about=__doc__)
 
 
 if __name__ == '__main__':

@@ -221,7 +221,7 @@ def main(args: Sequence[str] | None = None) -> int:
     from pwa_runtime.node import main_wrapper
 
     return main_wrapper(lambda ctx, _s: [SupervisorNode(ctx)], args,
-                        lambda parts: parts[0].p['spin'])
+                        lambda parts: parts[0].p['spin'], table=PARAMS, about=__doc__)
 
 
 if __name__ == '__main__':

@@ -645,7 +645,7 @@ def main(args: Sequence[str] | None = None) -> int:
 
     try:
         return main_wrapper(lambda ctx, stop: [RecorderNode(ctx, stop=stop)], args,
-                            lambda parts: parts[0].p['spin'])
+                            lambda parts: parts[0].p['spin'], table=PARAMS, about=__doc__)
     finally:
         for rec in _LIVE:
             if not rec.writer.closed:

@@ -351,12 +351,16 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
 
 
 def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence[str] | None,
-                 spin_mode: Callable[[Sequence[Any]], str] | None = None) -> int:
+                 spin_mode: Callable[[Sequence[Any]], str] | None = None, *,
+                 table: Any = None, about: str = '') -> int:
     """The ``main()`` of a lockstep executable: init, build participants, spin, clean up.
 
     ``build(context, stop) -> participants``; ``spin_mode(participants) -> 'fast'|'executor'``.
     Returns the process exit code: the largest ``exit_code`` of the participants, 130 after
     SIGINT/SIGTERM with a participant unfinished, 2 for a bad parameter (message printed).
+    ``-h``/``--help`` before ``--ros-args`` prints ``about`` (its first paragraph) and the
+    parameters of ``table`` (a :class:`~pwa_runtime.params.ParamTable`) and returns 0, with
+    no node created (the recorder would have opened a bag).
     """
     import rclpy
     from rclpy.exceptions import ParameterException
@@ -365,6 +369,14 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
     from .params import load_params_file, params_files
 
     argv = list(sys.argv if args is None else args)
+    own = argv[1:argv.index('--ros-args')] if '--ros-args' in argv else argv[1:]
+    if table is not None and ('-h' in own or '--help' in own):
+        first = (about.strip().split('\n\n')[0].replace('\n', ' ').replace('``', '')
+                 if about else '')
+        print(f'usage: {table.node} [--ros-args [-p NAME:=VALUE]... [--params-file FILE]'
+              f'... [-r __ns:=/NS] [-r __node:=NAME]]\n' + (f'\n{first}\n' if first else '')
+              + '\nparameters:\n' + table.help_text())
+        return 0
     try:
         for path in params_files(argv):
             load_params_file(path)   # rcl would fail on it with a traceback

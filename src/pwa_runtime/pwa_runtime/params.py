@@ -433,6 +433,18 @@ class ParamTable:
         node.add_on_set_parameters_callback(_on_set)
         return values
 
+    def help_text(self) -> str:
+        """The parameters as ``--help`` prints them: name, default, unit, range, description."""
+        rows = []
+        for p in self.params:
+            rng = (f' in [{p.range[0]:g}, {p.range[1]:g}]' if p.range is not None else
+                   f' in {{{", ".join(p.choices)}}}' if p.choices else '')
+            unit = f' {p.unit}' if p.unit and p.unit != '1' else ''
+            dyn = ', settable at run time' if p.dynamic else ''
+            rows.append(f'  {p.name} (default {p.default!r}{unit}{rng}{dyn})\n'
+                        f'      {p.description}')
+        return '\n'.join(rows) + '\n'
+
     def markdown(self) -> str:
         """Markdown table of the parameters (name, default, unit, range, description)."""
         rows = [f'**{self.node}**', '',
