@@ -52,6 +52,9 @@ _FAST = ['--supervisor-lag', '1', '--clock-every', '20', '--recorder-nice', '10'
 #: the lockstep chain of E.4.1 on CPU 0, the recorder on CPU 1
 _CHAIN = ('hydraulic_plant', 'supervisor', 'controller')
 _PIN_CHAIN = [*(a for n in _CHAIN for a in ('--cpus', f'{n}=0')), '--cpus', 'recorder=1']
+#: the fast setting's two-node chain (plant, controller) on CPU 0; supervisor, recorder on 1
+_SPLIT = ['--cpus', 'hydraulic_plant=0', '--cpus', 'controller=0', '--cpus', 'supervisor=1',
+          '--cpus', 'recorder=1']
 #: every node of E.4.1 on CPU 0
 _ONE_CORE = [a for n in (*_CHAIN, 'recorder') for a in ('--cpus', f'{n}=0')]
 #: a NAME=value argument of a setting is an environment variable (not a --set value); an
@@ -82,6 +85,7 @@ SETTINGS = {   # id: launcher options; the default graph records batched, off si
     'processes-fast-onecore': [*_FAST, *_ONE_CORE],
     'processes-pinned': _PIN_CHAIN,
     'processes-fast-pinned': [*_FAST, *_PIN_CHAIN],
+    'processes-fast-split': [*_FAST, *_SPLIT],
     # /clock k before measurement k (for ros2 bag record --use-sim-time): on the chain
     'processes-clockfirst': ['--set', 'hydraulic_plant.clock_first=true'],
 }
@@ -166,9 +170,10 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument('--repeat', type=int, default=1, help='runs per setting, interleaved')
     ap.add_argument('--json', type=Path, default=None)
     ap.add_argument('--cpu-latency', default='none', metavar='none|US|both',
-                    help='hold a PM QoS CPU latency request during the runs (scenario '
-                         '--cpu-latency US); both: every setting without and with 0 us, '
-                         'interleaved')
+                    help='the PM QoS CPU latency request of the runs (scenario --cpu-latency '
+                         'US); none (default): scenario --cpu-latency none, the host untuned '
+                         "(the launcher's own default, auto, holds 0 us where it may); both: "
+                         'every setting without and with 0 us, interleaved')
     a = ap.parse_args(argv)
     if a.repeat < 1:
         ap.error(f'--repeat must be >= 1, got {a.repeat}')
@@ -196,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
     args_of = {}
     for n in base:
         if lat in ('none', 'both'):
-            args_of[n] = SETTINGS[n]
+            args_of[n] = [*SETTINGS[n], '--cpu-latency', 'none']
         if lat != 'none':
             us = '0' if lat == 'both' else lat
             args_of[f'{n}+lat{us}'] = [*SETTINGS[n], '--cpu-latency', us]

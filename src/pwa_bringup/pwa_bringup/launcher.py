@@ -666,6 +666,31 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f'error: {message} (scenario --help)\n')
 
 
+def _cpu_latency(a: argparse.Namespace) -> CpuLatencyRequest | None:
+    """The PM QoS request of ``--cpu-latency`` (held until closed), or None; sets
+    ``a.cpu_latency_us`` (the value held) and ``a.cpu_latency_note`` (why auto holds none).
+    Like ``ros2_control_node``, which asks for SCHED_FIFO when it may and goes on without:
+    auto holds 0 us where the device may be written and says so, and nothing elsewhere."""
+    a.cpu_latency_us, a.cpu_latency_note = None, None
+    if a.cpu_latency == 'none':
+        return None
+    if a.cpu_latency == 'auto':
+        try:
+            req = CpuLatencyRequest(0).open()
+        except CpuLatencyError as exc:
+            a.cpu_latency_note = f'auto: none held ({exc})'
+            return None
+    else:
+        try:
+            us = int(a.cpu_latency)
+        except ValueError:
+            raise CpuLatencyError(f"--cpu-latency must be auto, none or microseconds, got "
+                                  f"{a.cpu_latency!r}") from None
+        req = CpuLatencyRequest(us).open()
+    a.cpu_latency_us = req.us
+    return req
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = _Parser(prog='scenario', description=__doc__.split('\n\n')[0])
     ap.add_argument('name', nargs='?', help='built-in scenario (scenario --list)')
@@ -713,11 +738,13 @@ def _parser() -> argparse.ArgumentParser:
                     help='CPU affinity of one node (every thread of its process), e.g. '
                          'recorder=1 or hydraulic_plant=0; repeatable (separate processes '
                          'only; benchmarks/README.md: the lockstep chain on one core)')
-    ap.add_argument('--cpu-latency', type=int, default=None, metavar='US',
+    ap.add_argument('--cpu-latency', default='auto', metavar='auto|none|US',
                     help='hold a PM QoS CPU wake-up latency request of US microseconds '
                          '(/dev/cpu_dma_latency; 0: idle cores poll instead of halting) for '
-                         'the run; needs write access to the device (root). '
-                         'benchmarks/README.md: what it does to the lockstep on a VM')
+                         'the run; needs write access to the device (root, or a udev rule). '
+                         'auto (default): 0 us if the device may be written, else nothing; '
+                         'none: leave the host alone. benchmarks/README.md: what it does to '
+                         'the lockstep on a VM')
     ap.add_argument('--timeout', type=float, default=3600.0, help='wall-clock limit [s]')
     ap.add_argument('--grace', type=float, default=5.0,
                     help='seconds each node gets to leave before the next signal')
@@ -768,7 +795,7 @@ def main(argv: list[str] | None = None) -> int:
         if not a.composed:
             for n in graph.nodes:
                 find_executable(n.package, n.executable)
-        latency = None if a.cpu_latency is None else CpuLatencyRequest(a.cpu_latency).open()
+        latency = _cpu_latency(a)
         domain, lock_fd = hold_domain(a.domain)
     except (GraphError, DomainBusy, FileNotFoundError, CpuLatencyError) as exc:
         if latency is not None:
@@ -797,6 +824,12 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
     where = 'composed' if a.composed else 'processes'
     print(f'scenario {graph.name}: {where}, run id {plan.run_id}, ROS_DOMAIN_ID={domain}, '
           f'bag {bag}, run files {rdir}', file=sys.stderr)
+    if a.cpu_latency_us is not None:
+        print(f'scenario: CPU wake-up latency request of {a.cpu_latency_us} us held for the run '
+              '(PM QoS; --cpu-latency none leaves the host alone)', file=sys.stderr)
+    elif a.cpu_latency_note:
+        print(f'scenario: no CPU wake-up latency request ({a.cpu_latency_note}); RTF on a VM '
+              'is lower (benchmarks/README.md)', file=sys.stderr)
     wall = time.monotonic()
     interrupt = _Interrupt().install()
     try:
@@ -834,7 +867,8 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
         'hosts': {h: shlex.join(p) for h, p in plan.hosts.items()},
         'recorder_nice': 0 if a.composed else a.recorder_nice,
         'cpus': {n: sorted(c) for n, c in a.cpu_map.items()},
-        'cpu_latency_us': a.cpu_latency, 'host_idle': idle_state(),
+        'cpu_latency': a.cpu_latency, 'cpu_latency_us': a.cpu_latency_us,
+        'cpu_latency_note': a.cpu_latency_note, 'host_idle': idle_state(),
         'model': plan.params[graph.stepper].get('model'),
         'seed': plan.params[graph.stepper].get('seed'),
         'interrupted': result.get('interrupted')}

@@ -342,7 +342,8 @@ def test_a_run_with_cpus_and_a_cpu_latency_request(tmp_path):
     doc = graph_doc(load_graph(shipped_graph('e41')))
     doc['nodes'][3]['host'] = 'plant'
     (tmp_path / 'g.yaml').write_text(yaml.safe_dump(doc))
-    latency = ['--cpu-latency', '0'] if os.access(PM_QOS_DEVICE, os.W_OK) else []
+    writable = os.access(PM_QOS_DEVICE, os.W_OK)
+    latency = ['--cpu-latency', '0'] if writable else []
     bag = tmp_path / 'bag'
     args = ['--graph', str(tmp_path / 'g.yaml'), '--bag', str(bag), '--t-end', '0.05',
             '--host', f'plant={sys.executable} {wrapper}', *latency]
@@ -355,7 +356,38 @@ def test_a_run_with_cpus_and_a_cpu_latency_request(tmp_path):
                                               'recorder')}
     assert seen.read_text() == f'[{one}]'
     if latency:
-        assert run['cpu_latency_us'] == 0
+        assert run['cpu_latency'] == '0' and run['cpu_latency_us'] == 0
         assert run['host_idle']['cpu_latency_request_us'] == 0
-    else:
-        assert run['cpu_latency_us'] is None
+    else:   # the default, auto, could not open the device: it says so and goes on
+        assert run['cpu_latency'] == 'auto' and run['cpu_latency_us'] is None
+        assert 'auto: none held' in run['cpu_latency_note']
+
+
+def test_cpu_latency_auto_holds_0_us_where_it_may_and_none_holds_nothing(tmp_path, capsys,
+                                                                        monkeypatch):
+    """The launcher's default (auto) holds 0 us when the device may be written (a stand-in
+    file here: what was written is read back), goes on without where it may not, and
+    ``none`` opens nothing; a bad value is one line, exit 2."""
+    import argparse
+    import struct
+
+    from pwa_bringup.launcher import _cpu_latency
+    from pwa_runtime import cpu_latency
+
+    dev = tmp_path / 'cpu_dma_latency'
+    dev.write_bytes(b'')
+    monkeypatch.setattr(cpu_latency, 'PM_QOS_DEVICE', dev)
+    a = argparse.Namespace(cpu_latency='auto')
+    req = _cpu_latency(a)
+    assert req is not None and req.held and a.cpu_latency_us == 0 and a.cpu_latency_note is None
+    req.close()
+    assert struct.unpack('=i', dev.read_bytes()) == (0,)
+    monkeypatch.setattr(cpu_latency, 'PM_QOS_DEVICE', tmp_path / 'no' / 'cpu_dma_latency')
+    a = argparse.Namespace(cpu_latency='auto')
+    assert _cpu_latency(a) is None and a.cpu_latency_us is None
+    assert 'auto: none held' in a.cpu_latency_note and 'No such file' in a.cpu_latency_note
+    a = argparse.Namespace(cpu_latency='none')
+    assert _cpu_latency(a) is None and a.cpu_latency_note is None
+    code = main(['e41', '--bag', str(tmp_path / 'bag'), '--cpu-latency', 'low'])
+    err = capsys.readouterr().err
+    assert code == 2 and "auto, none or microseconds, got 'low'" in err, err
