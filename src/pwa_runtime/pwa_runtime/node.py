@@ -10,7 +10,10 @@ timeouts, and ``finished`` / ``exit_code``. :func:`spin` runs one or several par
     itself; the executor (parameter services, everything else) is serviced every
     ``service_period`` seconds. This skips most of the executor's per-message cost. A
     participant with ``waits()`` (the controller) names the subscriptions worth waking for;
-    its others are taken on every pass without a wake-up of their own.
+    its others are taken on every pass without a wake-up of their own. With several
+    participants (composed), once a callback has run in a pass, every later subscription of
+    the pass is tried too: the chain's next input is usually there (published in that very
+    callback), and a step takes one pass instead of one per hop.
 ``mode='executor'``
     plain ``SingleThreadedExecutor.spin_once`` (for comparison; see benchmarks/bench_graph.py).
 
@@ -273,6 +276,7 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
         return ws, handles, len(subs), choosers, always
 
     ws, handles, n_fast, choosers, always = _handles()
+    local = len(parts) > 1
     # a participant that need not answer within a step (the recorder) sets batch_period:
     # the loop then sleeps that long after each pass and drains every queue it finds ready,
     # instead of waking once per message (honoured only if every participant sets it)
@@ -322,8 +326,9 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                 st.wakeups += 1
             elif wanted is None:
                 continue
+            sweep = False
             for h, ptr, msg_type, raw, cb, sub in handles:
-                if ptr in ready or (wanted is not None and sub not in wanted):
+                if ptr in ready or sweep or (wanted is not None and sub not in wanted):
                     while True:
                         t3 = clock()
                         got = h.take_message(msg_type, raw)
@@ -334,6 +339,10 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                         st.messages += 1
                         cb(got[0])
                         st.callbacks += clock() - t4
+                        # several participants (composed): what this callback published
+                        # may be the input of a later one; take it in this pass instead of
+                        # waiting again (one pass per step along the chain, not three)
+                        sweep = local
                         if not batch:
                             break
             if batch and not (stop is not None and stop.set):

@@ -237,3 +237,41 @@ def test_a_subscription_a_participant_does_not_wait_on_is_still_taken_every_pass
         sender.node.destroy_node()
     assert heard == [0, 1, 2, 3, 4] and len(listener.heard['b']) == 1
     assert st.messages == 6 and st.wakeups == 1   # woken by b alone; a taken on passes
+
+
+def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass():
+    """Two participants in one loop answering each other (a chain, as composed runs it): what
+    the first publishes in a pass is taken by the second in that pass, so a round trip costs
+    one wait, not two."""
+    from pwa_runtime.node import SpinStats, spin
+
+    n = 50
+
+    def answer(topic):
+        def react(p, _topic, _labels, data):
+            if int(data[0]) < n:
+                p.send(topic, encode_cdr(MEAS, [data[0] + (topic == 'b'), 0.0, 1.0, 0.0]))
+        return react
+
+    with ros_context() as ctx:
+        t0 = time.monotonic()   # after the executor's one pass (service_period below)
+        first = Peer(ctx, listen=('b',), publish=('a',), react=answer('a'), name='first',
+                     until=lambda p: len(p.heard['b']) > n)
+        second = Peer(ctx, listen=('a',), publish=('b',), react=answer('b'), name='second',
+                      ready=lambda p: time.monotonic() > t0 + 0.2,
+                      start=lambda p: p.send('b', encode_cdr(MEAS, [0.0, 0.0, 1.0, 0.0])),
+                      until=lambda p: first.finished)
+        st = SpinStats()
+        deadline = time.monotonic() + 30
+
+        class _Stop:
+            @property
+            def set(self):
+                return time.monotonic() > deadline
+
+        spin([first, second], stop=_Stop(), context=ctx, stats=st, service_period=3600)
+        got = [int(m[0]) for m in first.heard['b']]
+        first.node.destroy_node()
+        second.node.destroy_node()
+    assert got == list(range(n + 1))
+    assert st.messages == 2 * n + 1 and st.wakeups <= n + 2, (st.messages, st.wakeups)
