@@ -115,8 +115,10 @@ class Peer:
             self.finished = True
 
 
-def run(context: Any, parts: list, timeout: float = 30.0) -> None:
-    """Spin ``parts`` until all are finished; ``TimeoutError`` after ``timeout`` s."""
+def run(context: Any, parts: list, timeout: float = 30.0, **spin_kw: Any) -> None:
+    """Spin ``parts`` until all are finished; ``TimeoutError`` after ``timeout`` s.
+    ``spin_kw``: more arguments of :func:`pwa_runtime.node.spin` (``stats``,
+    ``service_period``)."""
     from .node import spin
 
     class _Deadline:
@@ -127,7 +129,7 @@ def run(context: Any, parts: list, timeout: float = 30.0) -> None:
         def set(self) -> bool:
             return time.monotonic() > self.t_end
 
-    spin(parts, stop=_Deadline(), context=context)
+    spin(parts, stop=_Deadline(), context=context, **spin_kw)
     left = [type(p).__name__ for p in parts if not p.finished]
     if left:
         raise TimeoutError(f'graph test did not finish within {timeout:g} s: unfinished {left}')

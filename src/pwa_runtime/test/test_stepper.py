@@ -204,10 +204,24 @@ def test_clock_first_publishes_clock_k_before_measurement_k():
             n.node.destroy_node()
 
 
+def _spin_counted(ctx, parts):
+    """Spin ``parts`` to their end with one executor pass only (at the start: it would take
+    messages the counts below expect the loop to take), destroy their nodes, return the
+    loop's SpinStats."""
+    from pwa_runtime.node import SpinStats
+
+    st = SpinStats()
+    try:
+        run(ctx, parts, timeout=30, stats=st, service_period=3600)
+    finally:
+        for p in parts:
+            p.node.destroy_node()
+    return st
+
+
 def test_a_subscription_a_participant_does_not_wait_on_is_still_taken_every_pass():
     """spin() with ``waits()``: the loop wakes only for the subscriptions named, and takes
     the others on every pass (the controller's early input), none lost, in order."""
-    from pwa_runtime.node import SpinStats, spin
 
     def send_all(p):
         for i in range(5):
@@ -223,18 +237,8 @@ def test_a_subscription_a_participant_does_not_wait_on_is_still_taken_every_pass
         sender = Peer(ctx, publish=('a', 'b'), start=send_all, name='sender',
                       ready=lambda p: time.monotonic() > t0 + 0.2,
                       until=lambda p: listener.finished)
-        st = SpinStats()
-        deadline = time.monotonic() + 30
-
-        class _Stop:
-            @property
-            def set(self):
-                return time.monotonic() > deadline
-
-        spin([listener, sender], stop=_Stop(), context=ctx, stats=st, service_period=3600)
-        heard = [int(m[0]) for m in listener.heard['a']]
-        listener.node.destroy_node()
-        sender.node.destroy_node()
+        st = _spin_counted(ctx, [listener, sender])
+    heard = [int(m[0]) for m in listener.heard['a']]
     assert heard == [0, 1, 2, 3, 4] and len(listener.heard['b']) == 1
     assert st.messages == 6 and st.wakeups == 1   # woken by b alone; a taken on passes
 
@@ -243,7 +247,6 @@ def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass():
     """Two participants in one loop answering each other (a chain, as composed runs it): what
     the first publishes in a pass is taken by the second in that pass, so a round trip costs
     one wait, not two."""
-    from pwa_runtime.node import SpinStats, spin
 
     n = 50
 
@@ -261,17 +264,7 @@ def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass():
                       ready=lambda p: time.monotonic() > t0 + 0.2,
                       start=lambda p: p.send('b', encode_cdr(MEAS, [0.0, 0.0, 1.0, 0.0])),
                       until=lambda p: first.finished)
-        st = SpinStats()
-        deadline = time.monotonic() + 30
-
-        class _Stop:
-            @property
-            def set(self):
-                return time.monotonic() > deadline
-
-        spin([first, second], stop=_Stop(), context=ctx, stats=st, service_period=3600)
-        got = [int(m[0]) for m in first.heard['b']]
-        first.node.destroy_node()
-        second.node.destroy_node()
+        st = _spin_counted(ctx, [first, second])
+    got = [int(m[0]) for m in first.heard['b']]
     assert got == list(range(n + 1))
     assert st.messages == 2 * n + 1 and st.wakeups <= n + 2, (st.messages, st.wakeups)
