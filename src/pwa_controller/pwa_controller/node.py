@@ -455,8 +455,9 @@ class ControllerNode:
     def waits(self) -> set | None:
         """The subscriptions worth waking for (:func:`pwa_runtime.node.spin`): once the run
         runs, the input of the next step that comes last (:meth:`StepJoin.awaited`) and
-        run_status; the other input is taken on every pass without waking the node (None:
-        wake for every input)."""
+        run_status; the other input is taken on every pass without waking the node, at
+        the latest after the loop's 20 ms wait bound, which is all it adds to the
+        watchdog's ``watchdog_timeout`` (None: wake for every input)."""
         if not self._started or not self.p['with_setpoint'] or self.pub_cmd is None:
             return None
         late = self.sub_sp if self.join.awaited() == 'setpoint' else self.sub_meas
