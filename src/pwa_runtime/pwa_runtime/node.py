@@ -23,6 +23,7 @@ returns within one wait period and the caller closes what it holds (the recorder
 
 from __future__ import annotations
 
+import faulthandler
 import json
 import signal
 import sys
@@ -35,7 +36,8 @@ from .topics import MAX_RUN_ID, RUN_INFO_TOPIC, RUN_STATUS, RunState, lockstep_q
 
 __all__ = ['FaultLog', 'LISTENER_PARAMS', 'RUN_ID_PARAM', 'SpinStats', 'StopFlag',
            'create_node', 'lockstep_publisher', 'lockstep_subscription', 'main_wrapper',
-           'publish_run_info', 'publish_status', 'qos_options', 'run_info_text', 'spin']
+           'publish_run_info', 'publish_status', 'qos_options', 'run_info_text', 'spin',
+           'teardown']
 
 #: the run id of every lockstep node (stepper, controller, supervisor, recorder)
 RUN_ID_PARAM = Param(
@@ -419,19 +421,62 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
                 '{:.2f} s)'.format(
                     mode, d['total'], d['wait'], d['take'], d['callbacks'], d['executor'],
                     d['messages'], d['wakeups'], d['cpu'], d['cpu_main']))
-        for p in parts:
-            close = getattr(p, 'close', None)
-            if close is not None:
-                close()
+        # close() waits are bounded (acknowledgements, the recorder's bag): if it still
+        # hangs, the node's log gets every thread's stack (the launcher then escalates)
+        faulthandler.dump_traceback_later(CLOSE_DIAGNOSE_S, exit=False)
+        try:
+            for p in parts:
+                close = getattr(p, 'close', None)
+                if close is not None:
+                    close()
+        finally:
+            faulthandler.cancel_dump_traceback_later()
         codes = [int(getattr(p, 'exit_code', 0)) for p in parts]
         code = max(codes) if codes else 0
         if stop.set and not all(p.finished for p in parts):
             code = max(code, 130)
     finally:
+        teardown(parts, ctx, code)
+    return code
+
+
+#: seconds close() may take before the node's log gets every thread's stack
+CLOSE_DIAGNOSE_S = 10.0
+#: seconds the DDS teardown (destroy_node, shutdown) may take before the process leaves
+TEARDOWN_S = 3.0
+
+
+def teardown(parts: Sequence[Any], ctx: Any, code: int, timeout: float = TEARDOWN_S) -> None:
+    """Destroy the participants' nodes and shut ``ctx`` down; if that takes longer than
+    ``timeout`` s, print where every thread is and leave the process with ``code``.
+
+    By then the node's work is done (its close() has run: batches acknowledged, the bag
+    closed), and a DDS teardown that hangs (seen once in a full CI run: a supervisor that
+    had logged its end of run still ran 15 s later, until the launcher's SIGKILL) must not
+    turn a finished run into a killed node."""
+    import os
+    import threading
+
+    def _leave() -> None:
+        print(f'error: the DDS teardown (destroy_node, shutdown) took more than {timeout:g} '
+              f's; leaving with exit code {code}. Where every thread was:', file=sys.stderr,
+              flush=True)
+        faulthandler.dump_traceback(file=sys.stderr, all_threads=True)
+        sys.stderr.flush()
+        os._exit(code)
+
+    guard = threading.Timer(timeout, _leave)
+    guard.daemon = True
+    guard.start()
+    try:
         for p in parts:
             try:
                 p.node.destroy_node()
             except Exception:  # noqa: BLE001 - best effort at exit
                 pass
-        rclpy.try_shutdown(context=ctx)
-    return code
+        if ctx is not None:
+            import rclpy
+
+            rclpy.try_shutdown(context=ctx)
+    finally:
+        guard.cancel()

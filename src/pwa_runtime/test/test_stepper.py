@@ -268,3 +268,27 @@ def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass():
     got = [int(m[0]) for m in first.heard['b']]
     assert got == list(range(n + 1))
     assert st.messages == 2 * n + 1 and st.wakeups <= n + 2, (st.messages, st.wakeups)
+
+
+def test_a_teardown_that_hangs_leaves_with_the_exit_code_and_the_stacks():
+    """pwa_runtime.node.teardown in a real process whose destroy_node never returns: the
+    process leaves after the timeout with the run's exit code (not a launcher SIGKILL) and
+    says where its threads were; a teardown that returns leaves nothing behind."""
+    import subprocess
+    import sys
+
+    script = ('import time, types\n'
+              'from pwa_runtime.node import teardown\n'
+              'node = types.SimpleNamespace(destroy_node=lambda: time.sleep({s}))\n'
+              'teardown([types.SimpleNamespace(node=node)], None, 3, timeout=0.5)\n'
+              'print("returned")\n')
+    t0 = time.monotonic()
+    hung = subprocess.run([sys.executable, '-c', script.format(s=60)], capture_output=True,
+                          text=True, timeout=30)
+    took = time.monotonic() - t0
+    assert hung.returncode == 3 and 'returned' not in hung.stdout and took < 20
+    assert 'the DDS teardown (destroy_node, shutdown) took more than 0.5 s' in hung.stderr
+    assert 'in <lambda>' in hung.stderr   # the stack of the hanging call
+    quick = subprocess.run([sys.executable, '-c', script.format(s=0)], capture_output=True,
+                           text=True, timeout=30)
+    assert quick.returncode == 0 and quick.stdout.strip() == 'returned', quick.stderr
