@@ -62,8 +62,8 @@ from .params import DeadZone, HydraulicParams
 __all__ = ['valve_exact', 'make_jslope', 'make_pwa_jslope', 'make_friction', 'make_pwa_friction',
            'make_full_order', 'make_full_order_fast', 'make_full_order_antagonist_fast',
            'make_reduced', 'make_reduced_fast', 'make_reduced_antagonist_fast', 'make_pwa',
-           'make_pwa_fast', 'make_pwa_plant_step', 'expand', 'GAMMA', 'STRIBECK_SOURCE',
-           'STRIBECK_SLOPE_SOURCE', 'PWA_FRICTION_SOURCE', 'PWA_SLOPE_SOURCE']
+           'make_pwa_fast', 'make_pwa_plant_step', 'checked_command', 'expand', 'GAMMA',
+           'STRIBECK_SOURCE', 'STRIBECK_SLOPE_SOURCE', 'PWA_FRICTION_SOURCE', 'PWA_SLOPE_SOURCE']
 
 GAMMA = 1.0 + 1.0 / math.sqrt(2.0)   # ROS2 (Verwer et al. 1999)
 
@@ -223,6 +223,19 @@ def _generate(template: str, env: dict, consts: dict, name: str = 'substep'):
 
 
 _MATH = {'sqrt': math.sqrt, 'tanh': math.tanh, 'exp': math.exp}
+
+
+def checked_command(u: float, dt: float) -> float:
+    """``float(u)`` if the valve command ``u`` and the period ``dt`` may be applied, else
+    ``ValueError`` naming them: ``u`` in [-1, 1] (a normalised opening; 1e-9 of rounding
+    allowed, NaN refused), ``0 < dt < 1e3`` s. Every ``HydraulicPlant.step`` (the method
+    and each fast closure) calls this one check."""
+    u = float(u)
+    if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
+        raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
+    if not 0.0 < dt < 1e3:
+        raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+    return u
 
 
 def _deadzone_constants(p: HydraulicParams) -> dict:
@@ -1023,11 +1036,7 @@ def make_reduced_antagonist_fast(p: HydraulicParams, pwa_flow=None, f_load: floa
 #: stage fused in (``stop``: hard stop; ``contact``: ``contact_substeps`` > ``substeps``).
 PWA_PLANT_STEP_TEMPLATE = """\
 def step(u: float, dt: float) -> None:
-    u = float(u)
-    if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
-        raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
-    if not 0.0 < dt < 1e3:
-        raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+    u = checked_command(u, dt)
     plant._u = u
     s = plant._s
     x, v, p_l = s
@@ -1103,7 +1112,8 @@ def make_pwa_plant_step(p: HydraulicParams, environment: str, pwa_flow, f_load: 
     _check_pwa_flow(pwa_flow, 'make_pwa_plant_step')
     consts, env = _pwa_constants(p, pwa_flow, False, f_load)
     consts.update(plant=plant, substep=substep, n0=n0, nc=nc, v_impact=v_impact,
-                  check_range=check_range, pl_max=plant._pl_max, x_lo=-p.x_tol_report,
+                  check_range=check_range, checked_command=checked_command,
+                  pl_max=plant._pl_max, x_lo=-p.x_tol_report,
                   x_hi=p.stroke + p.x_tol_report, load=plant.load_force)
     return _generate(PWA_PLANT_STEP_TEMPLATE,
                      {**env, 'stop': environment != 'free', 'contact': nc > n0}, consts,

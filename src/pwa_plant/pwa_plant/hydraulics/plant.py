@@ -65,6 +65,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from .kernels import (
+    checked_command,
     make_friction,
     make_full_order_antagonist_fast,
     make_full_order_fast,
@@ -331,11 +332,7 @@ class HydraulicPlant:
 
     def step(self, u: float, dt: float) -> None:
         """Hold the valve command ``u`` (normalised, in [-1, 1]) for ``dt`` seconds."""
-        u = float(u)
-        if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
-            raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], got {u}')
-        if not 0.0 < dt < 1e3:
-            raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+        u = checked_command(u, dt)
         self._u = u
         if self._antagonist:
             self._advance_prv(dt)
@@ -412,12 +409,7 @@ class HydraulicPlant:
                                        n0, nc, v_imp, check_range)
         if self.model != 'full_order':
             def step(u: float, dt: float) -> None:
-                u = float(u)
-                if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
-                    raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], '
-                                     f'got {u}')
-                if not 0.0 < dt < 1e3:
-                    raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+                u = checked_command(u, dt)
                 plant._u = u
                 s = plant._s
                 n = n0
@@ -458,12 +450,7 @@ class HydraulicPlant:
 
         def step(u: float, dt: float) -> None:
             nonlocal c_dt, c_decay, c_env, c_w0
-            u = float(u)
-            if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
-                raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], '
-                                 f'got {u}')
-            if not 0.0 < dt < 1e3:
-                raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+            u = checked_command(u, dt)
             plant._u = u
             s = plant._s
             n = n0
@@ -574,12 +561,7 @@ class HydraulicPlant:
 
         def step(u: float, dt: float) -> None:
             nonlocal c_dt, c_decay, c_env, c_w0, c_prv_dt, c_prv
-            u = float(u)
-            if not -1.000000001 <= u <= 1.000000001:      # also refuses NaN
-                raise ValueError(f'HydraulicPlant.step: u must be finite and in [-1, 1], '
-                                 f'got {u}')
-            if not 0.0 < dt < 1e3:
-                raise ValueError(f'HydraulicPlant.step: dt must be > 0, got {dt}')
+            u = checked_command(u, dt)
             plant._u = u
             s = plant._s
             t = plant.t
