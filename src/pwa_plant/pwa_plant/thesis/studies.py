@@ -40,6 +40,13 @@ from .examples import (
 __all__ = ['ENTRIES', 'run_fig_1_5', 'run_fig_2_9', 'run_fig_1_6']
 
 
+def _save(fig, out_dir, name: str) -> str:
+    """Lay out ``fig``, write it as ``out_dir/name`` (PNG, 120 dpi), close it; ``name``."""
+    fig.tight_layout()
+    fig.savefig(Path(out_dir) / name, dpi=120)
+    _plt().close(fig)
+    return name
+
 def _plt():
     import matplotlib
     matplotlib.use('Agg')
@@ -92,20 +99,14 @@ def run_fig_1_5(out_dir: Path, quick: bool = False) -> StudyResult:
         ax.axhline(0, color='0.7', lw=0.5)
         ax.axvline(0, color='0.7', lw=0.5)
     axes[0].set_ylabel('x2 / max|x|')
-    fig.tight_layout()
-    name = 'fig-1.5_trajectories.png'
-    fig.savefig(Path(out_dir) / name, dpi=120)
-    plt.close(fig)
+    name = _save(fig, out_dir, 'fig-1.5_trajectories.png')
     fig, ax = plt.subplots(figsize=(6, 3.6))
     for k, r in runs.items():
         ax.semilogy(r.t, np.linalg.norm(r.x, axis=1), label=titles[k])
     ax.set_xlabel('t [s]')
     ax.set_ylabel('|x|')
     ax.legend(fontsize=8)
-    fig.tight_layout()
-    name2 = 'fig-1.5_norms.png'
-    fig.savefig(Path(out_dir) / name2, dpi=120)
-    plt.close(fig)
+    name2 = _save(fig, out_dir, 'fig-1.5_norms.png')
     return StudyResult(
         ours=ours, thesis={'eig_real': -1.0, 'eig_imag': 31.62},
         notes=('Exact per-cell simulation (four quadrant cells, dt 1e-4 s; 5e-4 quick) '
@@ -167,10 +168,7 @@ def run_fig_2_9(out_dir: Path, quick: bool = False) -> StudyResult:
     a2.set_xlabel('t [s]')
     a2.set_ylabel('position [m]')
     a2.legend(fontsize=8)
-    fig.tight_layout()
-    name = 'fig-2.9_damper.png'
-    fig.savefig(Path(out_dir) / name, dpi=120)
-    plt.close(fig)
+    name = _save(fig, out_dir, 'fig-2.9_damper.png')
     return StudyResult(
         ours=ours, thesis={'n_cells': 3},
         notes=('The thesis prints no parameters for the mass-spring-damper: ours are m = 1 kg, '
@@ -207,10 +205,7 @@ def run_fig_1_6(out_dir: Path, quick: bool = False) -> StudyResult:
     a2.set_ylabel('velocity x2 [m/s]')
     a2.set_xlabel('t [s]')
     a1.set_title(f'{r.n_jumps} jumps, stopped at {r.t_end:.6f} s: {r.outcome}', fontsize=9)
-    fig.tight_layout()
-    name = 'fig-1.6_ball.png'
-    fig.savefig(Path(out_dir) / name, dpi=120)
-    plt.close(fig)
+    name = _save(fig, out_dir, 'fig-1.6_ball.png')
     return StudyResult(
         ours=ours, thesis={'zeno': 1},
         notes=(f'Restitution a = {e} (the thesis: 0 < a < 1, no value), h0 = {h0} m, g = 9.81. '
