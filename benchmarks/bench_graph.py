@@ -14,7 +14,8 @@ with lag 0 and lag 1.
 
 Settings: processes (the default graph: separate processes, strict lockstep, recorder on with
 batched recording, ``record_batch: 50``, and no node on sim time), composed (one process, one
-loop), processes-fast (supervisor one step behind, /clock every 20th step, recorder at
+loop, intra-process delivery), composed-dds (the same with every message through DDS, as
+before session 6), processes-fast (supervisor one step behind, /clock every 20th step, recorder at
 niceness 10) and each of its options alone (processes-lag1, -clock20, -nice10); the defaults
 of session 4 one at a time (processes-permessage: ``--record-batch 0``; processes-simtime:
 ``use_sim_time: true`` on every node) and together (processes-session4, processes-fast-session4,
@@ -64,6 +65,7 @@ _ENV_ARG = re.compile(r'[A-Z_][A-Z0-9_]*=.*')
 SETTINGS = {   # id: launcher options; the default graph records batched, off sim time
     'processes': [],
     'composed': ['--composed'],
+    'composed-dds': ['--composed', '--intra-process', 'off'],
     'processes-fast': _FAST,
     'processes-lag1': ['--supervisor-lag', '1'],
     'processes-clock20': ['--clock-every', '20'],

@@ -2,7 +2,8 @@
 messages in batches, the recorder writes back the bag per-message recording writes.
 
 * E.4.1 (0.5 s, same seed and run id) recorded per message, batched, and batched in one
-  process (--composed): the bags hold the same messages byte for byte, with the same
+  process (--composed, with intra-process delivery and with every message through DDS):
+  the bags hold the same messages byte for byte, with the same
   stamps, in the same order (rosbags' Reader iteration order); the batched recorder took a
   few dozen messages instead of ~4 per step.
 * The controller SIGKILLed mid-run of a batched graph: the bag is closed, says complete:
@@ -76,7 +77,9 @@ def test_batched_bag_equals_the_per_message_bag(tmp_path):
     bags = {}
     for mode, extra in (('per-message', ['--record-batch', '0']),
                         ('batched', ['--record-batch', str(BATCH)]),
-                        ('composed', ['--record-batch', str(BATCH), '--composed'])):
+                        ('composed', ['--record-batch', str(BATCH), '--composed']),
+                        ('composed-dds', ['--record-batch', str(BATCH), '--composed',
+                                          '--intra-process', 'off'])):
         bag = tmp_path / mode
         with isolated_ros_domain():
             p = subprocess.run([scenario, 'e41', '--bag', str(bag), '--t-end', '0.5',
@@ -90,7 +93,8 @@ def test_batched_bag_equals_the_per_message_bag(tmp_path):
         assert c['pwa.complete'] == 'true' and c['pwa.batch_unreadable'] == '0', c
         bags[mode] = bag
     a = _messages(bags['per-message'])
-    for other in ('batched', 'composed'):   # one process: the last batches before leaving
+    # one process: the last batches before leaving; intra-process delivery or DDS alike
+    for other in ('batched', 'composed', 'composed-dds'):
         b = _messages(bags[other])
         assert [(t, s) for t, s, _ in a] == [(t, s) for t, s, _ in b], other   # and order
         for (topic, _s, ra), (_t, _s2, rb) in zip(a, b):

@@ -486,8 +486,10 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
     return {'nodes': statuses, 'stepper': graph.stepper}
 
 
-def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int) -> dict[str, Any]:
-    """All nodes in this process, one spin loop (``--composed``)."""
+def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int,
+                 intra_process: bool = True) -> dict[str, Any]:
+    """All nodes in this process, one spin loop (``--composed``); ``intra_process``:
+    see :func:`pwa_runtime.node.spin`."""
     import importlib
 
     import rclpy
@@ -517,7 +519,8 @@ def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int) -> di
             parts.append(factory(ctx, cli, bag=str(bag)) if n.name == plan.graph.recorder
                          else factory(ctx, cli))
         mode = plan.params[plan.graph.stepper].get('spin', 'fast')
-        spin_stats = spin(parts, mode=mode, stop=stop, context=ctx).as_dict()
+        spin_stats = spin(parts, mode=mode, stop=stop, context=ctx,
+                          intra_process=intra_process).as_dict()
         for p in parts:
             close = getattr(p, 'close', None)
             if close is not None:
@@ -702,6 +705,11 @@ def _parser() -> argparse.ArgumentParser:
                          'diode: polynomial | pwa)')
     ap.add_argument('--seed', type=int, default=None, help="noise seed (default: the graph's)")
     ap.add_argument('--composed', action='store_true', help='all nodes in one process')
+    ap.add_argument('--intra-process', default='on', choices=('on', 'off'),
+                    help='with --composed: hand the lockstep messages between the nodes '
+                         'inside the process, as rclcpp intra-process communication does '
+                         '(DDS still carries them to any reader outside it); off: every '
+                         'message through DDS (pwa_runtime.intra)')
     ap.add_argument('--t-end', type=float, default=None, help='shorter run [s]')
     ap.add_argument('--storage', default=None, choices=('mcap', 'sqlite3'))
     ap.add_argument('--supervisor-lag', type=int, default=None, choices=(0, 1),
@@ -716,8 +724,8 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--record-batch', type=int, default=None, metavar='N',
                     help='batched recording: the stepper, supervisor and controller hand the '
                          'recorder their messages of N steps in one record_batch message '
-                         '(0: per message, the default; pwa_runtime.batching); the bag is '
-                         'the same')
+                         '(0: per message; default: the graph\'s, 50 for the built-in '
+                         'graphs; pwa_runtime.batching); the bag is the same')
     ap.add_argument('--set', action='append', default=[], metavar='NODE.PARAM=VALUE',
                     help='set one parameter of one node (YAML value); repeatable')
     ap.add_argument('--params-file', action='append', default=[], type=Path,
@@ -839,7 +847,8 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
             os.environ.update({k: env[k] for k in saved if k in env})
             try:
                 interrupt.restore()   # the composed spin loop has its own stop flag
-                result = run_composed(plan, params_file, bag, domain)
+                result = run_composed(plan, params_file, bag, domain,
+                                      intra_process=a.intra_process == 'on')
             except GraphError as exc:
                 print(f'error: {exc}', file=sys.stderr)
                 return 2
@@ -864,6 +873,7 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
     report: dict[str, Any] = {
         'scenario': graph.name, 'graph': str(graph.path) if graph.path else None,
         'run_id': plan.run_id, 'ros_domain_id': domain, 'composed': a.composed,
+        'intra_process': a.intra_process == 'on' if a.composed else None,
         'hosts': {h: shlex.join(p) for h, p in plan.hosts.items()},
         'recorder_nice': 0 if a.composed else a.recorder_nice,
         'cpus': {n: sorted(c) for n, c in a.cpu_map.items()},

@@ -11,9 +11,13 @@ timeouts, and ``finished`` / ``exit_code``. :func:`spin` runs one or several par
     ``service_period`` seconds. This skips most of the executor's per-message cost. A
     participant with ``waits()`` (the controller) names the subscriptions worth waking for;
     its others are taken on every pass without a wake-up of their own. With several
-    participants (composed), once a callback has run in a pass, every later subscription of
-    the pass is tried too: the chain's next input is usually there (published in that very
-    callback), and a step takes one pass instead of one per hop.
+    participants (composed), a serialised message one of them publishes on a topic another
+    subscribes to is handed over in the process (:mod:`pwa_runtime.intra`, as rclcpp's
+    intra-process communication does; DDS still carries it to readers outside the loop),
+    and its callback runs in the same pass: a step of the chain takes one pass and no DDS
+    hop. Without that (``intra_process=False``), once a callback has run in a pass, every
+    later subscription of the pass is tried too: the chain's next input is usually there
+    (published in that very callback).
 ``mode='executor'``
     plain ``SingleThreadedExecutor.spin_once`` (for comparison; see benchmarks/bench_graph.py).
 
@@ -57,6 +61,12 @@ LISTENER_PARAMS = (
 )
 
 _WAIT_NS = 20_000_000   # 20 ms: bound of signal and timeout latency
+#: while intra-process messages are queued, DDS is polled this often (s): what comes from
+#: outside the process (a foreign sender, run_status) waits at most this long
+_DDS_POLL_S = 0.005
+#: ... and the loop runs the callbacks of local messages for at most this long (s) before
+#: it runs the participants' ticks (timeouts, flushes) again
+_LOCAL_S = 0.001
 
 
 class StopFlag:
@@ -198,9 +208,11 @@ class SpinStats:
         self.ticks = 0.0       # timeouts, watchdogs, flushes
         self.wakeups = 0
         self.messages = 0
+        self.passes = 0        # loop passes (participants' ticks)
         self.total = 0.0
         self.cpu = 0.0         # CPU time of the whole process (every thread, DDS's too)
         self.cpu_main = 0.0    # CPU time of the spinning (Python) thread
+        self.intra_process: dict[str, int] | None = None   # IntraProcess.counts() (composed)
 
     def as_dict(self) -> dict[str, float]:
         """All figures, plus per-message microseconds."""
@@ -226,7 +238,7 @@ def _wait_ns(parts: Sequence[Any]) -> int:
 
 def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None = None,
          service_period: float = 0.05, context: Any = None,
-         stats: SpinStats | None = None) -> SpinStats:
+         stats: SpinStats | None = None, intra_process: bool = True) -> SpinStats:
     """Run participants until every one is ``finished``, ``stop`` is set or ROS shuts down.
 
     Parameters
@@ -244,6 +256,10 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
         The context the nodes live in (default: the global one).
     stats : SpinStats, optional
         Accumulates where the time goes (returned).
+    intra_process : bool
+        With several participants in fast mode: hand serialised messages between them
+        without DDS (:class:`pwa_runtime.intra.IntraProcess`); False sends every message
+        through DDS.
     """
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
@@ -260,12 +276,22 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
     executor = SingleThreadedExecutor(context=ctx)
     for p in parts:
         executor.add_node(p.node)
+    local = len(parts) > 1
+    bus = None
+
     def _handles():
+        nonlocal bus
         subs = [(sub, cb) for p in parts for sub, cb in p.fast]
         ws = _rclpy.WaitSet(len(subs), 0, 0, 0, 0, 0, ctx.handle) if subs else None
-        # (rcl handle, its pointer, type, raw, callback, subscription): the pointer is what
-        # get_ready_entities returns, read once here (a pybind11 property call per pass)
-        handles = [(sub.handle, sub.handle.pointer, sub.msg_type, sub.raw, cb, sub)
+        if local and intra_process and mode == 'fast' and subs:
+            from .intra import IntraProcess
+
+            bus = IntraProcess([p.node for p in parts], subs, bus)
+        # (rcl handle, its pointer, type, raw, callback, subscription, local reader): the
+        # pointer is what get_ready_entities returns, read once here (a pybind11 property
+        # call per pass)
+        handles = [(sub.handle, sub.handle.pointer, sub.msg_type, sub.raw, cb, sub,
+                    bus.reader(sub) if bus is not None else None)
                    for sub, cb in subs]
         # a participant may name the subscriptions worth waking for now (``waits()`` -> a
         # set of subscriptions, or None for all): its others are still taken on every pass,
@@ -278,12 +304,11 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
         return ws, handles, len(subs), choosers, always
 
     ws, handles, n_fast, choosers, always = _handles()
-    local = len(parts) > 1
     # a participant that need not answer within a step (the recorder) sets batch_period:
     # the loop then sleeps that long after each pass and drains every queue it finds ready,
     # instead of waking once per message (honoured only if every participant sets it)
     batch = min(float(getattr(p, 'batch_period', 0.0) or 0.0) for p in parts) if parts else 0.0
-    last_service = 0.0
+    last_service = last_poll = 0.0
     st = stats if stats is not None else SpinStats()
     clock = time.perf_counter
     t_start = clock()
@@ -292,6 +317,7 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
         while ctx.ok() and not (stop is not None and stop.set):
             t0 = clock()
             now = time.monotonic()
+            st.passes += 1
             for p in parts:
                 p.tick(now)
             t1 = clock()
@@ -310,27 +336,38 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                 t2 = clock()
                 st.executor += t2 - t1
                 t1 = t2
-            ws.clear_entities()
+            # local messages waiting (intra-process): their callbacks run now, and DDS is
+            # polled only every _DDS_POLL_S (a wait set with nothing ready costs ~100 us
+            # here even with a zero timeout: a step's worth of the chain)
+            pending = bus is not None and bus.pending()
+            polled = not pending or now - last_poll >= _DDS_POLL_S
             wanted = None
-            if choosers:
-                wanted = set(always)
-                for waits, own in choosers:
-                    w = waits()
-                    wanted |= own if w is None else w
-            for h, _ptr, _t, _r, _cb, sub in handles:
-                if wanted is None or sub in wanted:
-                    ws.add_subscription(h)
-            ws.wait(_wait_ns(parts))
-            ready = set(ws.get_ready_entities('subscription'))
-            t2 = clock()
-            st.wait += t2 - t1
-            if ready:
-                st.wakeups += 1
-            elif wanted is None:
-                continue
+            ready: set = set()
+            if polled:
+                ws.clear_entities()
+                if choosers:
+                    wanted = set(always)
+                    for waits, own in choosers:
+                        w = waits()
+                        wanted |= own if w is None else w
+                for h, _ptr, _t, _r, _cb, sub, _rd in handles:
+                    if wanted is None or sub in wanted:
+                        ws.add_subscription(h)
+                ws.wait(0 if pending else _wait_ns(parts))
+                ready = set(ws.get_ready_entities('subscription'))
+                last_poll = now
+                if bus is not None:
+                    bus.outside()
+                t2 = clock()
+                st.wait += t2 - t1
+                if ready or pending:
+                    st.wakeups += 1
+                elif wanted is None:
+                    continue
             sweep = False
-            for h, ptr, msg_type, raw, cb, sub in handles:
-                if ptr in ready or sweep or (wanted is not None and sub not in wanted):
+            for h, ptr, msg_type, raw, cb, sub, reader in handles:
+                if polled and (ptr in ready or sweep or (wanted is not None
+                                                         and sub not in wanted)):
                     while True:
                         t3 = clock()
                         got = h.take_message(msg_type, raw)
@@ -338,15 +375,26 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                         st.take += t4 - t3
                         if got is None:
                             break
+                        if reader is not None and reader.is_copy(got[0]):
+                            continue    # the DDS copy of a message delivered locally
                         st.messages += 1
                         cb(got[0])
                         st.callbacks += clock() - t4
-                        # several participants (composed): what this callback published
-                        # may be the input of a later one; take it in this pass instead of
-                        # waiting again (one pass per step along the chain, not three)
-                        sweep = local
+                        # several participants (composed, no intra-process delivery): what
+                        # this callback published may be the input of a later one; take it
+                        # in this pass instead of waiting again (one pass per step along
+                        # the chain, not three)
+                        sweep = local and bus is None
                         if not batch:
                             break
+            if bus is not None:
+                # handed over in this process (pwa_runtime.intra): the chain runs on its
+                # own messages for up to _LOCAL_S before the ticks and DDS come round again
+                t4 = clock()
+                n = bus.run(t4 + _LOCAL_S, clock)
+                if n:
+                    st.messages += n
+                    st.callbacks += clock() - t4
             if batch and not (stop is not None and stop.set):
                 t5 = clock()
                 time.sleep(batch)
@@ -354,8 +402,12 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
         st.total = clock() - t_start
         st.cpu = time.process_time() - cpu_start
         st.cpu_main = time.thread_time() - main_start
+        if bus is not None:
+            st.intra_process = bus.counts()
         return st
     finally:
+        if bus is not None:
+            bus.close()
         for p in parts:
             executor.remove_node(p.node)
         executor.shutdown(timeout_sec=0.0)

@@ -195,10 +195,13 @@ class StepperNode:
             ns = int(round(s.t * 1e9))
             sec, nsec = divmod(ns, 1_000_000_000)
             clock = _CDR_HEADER + _CLOCK.pack(sec, nsec)
-        if clock is not None and self.p['clock_first']:
+        # /clock is volatile: a sample no reader is matched to (no node on sim time, no
+        # `ros2 bag record /clock`; the recorder gets it in the batches) is not written
+        to_dds = clock is not None and self.pub_clock.get_subscription_count() > 0
+        if to_dds and self.p['clock_first']:
             self.pub_clock.publish(clock)
         self.pub_meas.publish(raw)
-        if clock is not None and not self.p['clock_first']:
+        if to_dds and not self.p['clock_first']:
             self.pub_clock.publish(clock)
         if b is not None:   # the recorder writes them in the bag's order, whatever the order here
             b.add(0, bag_stamp(y[1]), raw)

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import time
 
+import pytest
+
 from pwa_runtime.graph_testing import Peer, ros_context, run
 from pwa_runtime.params import Param, ParamTable
 from pwa_runtime.stepper import STEPPER_PARAMS, StepperNode
@@ -184,27 +186,34 @@ def test_a_paced_run_keeps_to_the_factor_and_reports_its_lateness():
 
 def test_clock_first_publishes_clock_k_before_measurement_k():
     """``clock_first`` (for ``ros2 bag record --use-sim-time``): /clock k goes out before
-    measurement k; by default after it, off the lockstep chain."""
+    measurement k; by default after it, off the lockstep chain; not at all while no reader
+    is matched to /clock (volatile: nobody would ever get that sample)."""
     order = []
 
     class Spy:
-        def __init__(self, name):
+        def __init__(self, name, readers=1):
             self.name = name
+            self.readers = readers
 
         def publish(self, raw):
             order.append(self.name)
 
+        def get_subscription_count(self):
+            return self.readers
+
     with ros_context() as ctx:
-        for first, want in ((False, ['measurement', 'clock']), (True, ['clock', 'measurement'])):
+        for first, readers, want in ((False, 1, ['measurement', 'clock']),
+                                     (True, 1, ['clock', 'measurement']),
+                                     (False, 0, ['measurement']), (True, 0, ['measurement'])):
             n = IntegratorNode(ctx, ['--ros-args', '-p', f'clock_first:={str(first).lower()}'])
-            n.pub_meas, n.pub_clock = Spy('measurement'), Spy('clock')
+            n.pub_meas, n.pub_clock = Spy('measurement'), Spy('clock', readers)
             order.clear()
             n._publish_step()
-            assert order == want
+            assert order == want, (first, readers)
             n.node.destroy_node()
 
 
-def _spin_counted(ctx, parts):
+def _spin_counted(ctx, parts, **spin_kw):
     """Spin ``parts`` to their end with one executor pass only (at the start: it would take
     messages the counts below expect the loop to take), destroy their nodes, return the
     loop's SpinStats."""
@@ -212,7 +221,7 @@ def _spin_counted(ctx, parts):
 
     st = SpinStats()
     try:
-        run(ctx, parts, timeout=30, stats=st, service_period=3600)
+        run(ctx, parts, timeout=30, stats=st, service_period=3600, **spin_kw)
     finally:
         for p in parts:
             p.node.destroy_node()
@@ -243,10 +252,13 @@ def test_a_subscription_a_participant_does_not_wait_on_is_still_taken_every_pass
     assert st.messages == 6 and st.wakeups == 1   # woken by b alone; a taken on passes
 
 
-def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass():
-    """Two participants in one loop answering each other (a chain, as composed runs it): what
-    the first publishes in a pass is taken by the second in that pass, so a round trip costs
-    one wait, not two."""
+@pytest.mark.parametrize('intra_process', [False, True])
+def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass(intra_process):
+    """Two participants in one loop answering each other (a chain, as composed runs it).
+    Through DDS: what the first publishes in a pass is taken by the second in that pass, so
+    a round trip costs one wait, not two. Intra-process (pwa_runtime.intra): the chain runs
+    on its own messages, no DDS write at all, and the loop waits only every few ms (every
+    message still heard once, in order)."""
 
     n = 50
 
@@ -264,10 +276,17 @@ def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass():
                       ready=lambda p: time.monotonic() > t0 + 0.2,
                       start=lambda p: p.send('b', encode_cdr(MEAS, [0.0, 0.0, 1.0, 0.0])),
                       until=lambda p: first.finished)
-        st = _spin_counted(ctx, [first, second])
+        st = _spin_counted(ctx, [first, second], intra_process=intra_process)
     got = [int(m[0]) for m in first.heard['b']]
     assert got == list(range(n + 1))
-    assert st.messages == 2 * n + 1 and st.wakeups <= n + 2, (st.messages, st.wakeups)
+    assert [int(m[0]) for m in second.heard['a']] == list(range(n))
+    assert st.messages == 2 * n + 1, st.messages
+    if intra_process:
+        assert st.intra_process == {'local_messages': 2 * n + 1, 'dds_copies_sent': 0,
+                                    'dds_copies_dropped': 0}, st.intra_process
+        assert st.wakeups <= 3, st.wakeups
+    else:
+        assert st.intra_process is None and st.wakeups <= n + 2, st.wakeups
 
 
 def test_a_teardown_that_hangs_leaves_with_the_exit_code_and_the_stacks():
