@@ -15,7 +15,9 @@ with lag 0 and lag 1.
 Settings: processes (the default graph: separate processes, strict lockstep, recorder on with
 batched recording, ``record_batch: 50``, and no node on sim time), composed (one process, one
 loop, intra-process delivery), composed-dds (the same with every message through DDS, as
-before session 6), processes-fast (supervisor one step behind, /clock every 20th step, recorder at
+before session 6), container (the lockstep chain in one process, a container, the recorder
+in its own: ``--container hydraulic_plant,supervisor,controller``) and container-dds,
+processes-fast (supervisor one step behind, /clock every 20th step, recorder at
 niceness 10) and each of its options alone (processes-lag1, -clock20, -nice10); the defaults
 of session 4 one at a time (processes-permessage: ``--record-batch 0``; processes-simtime:
 ``use_sim_time: true`` on every node) and together (processes-session4, processes-fast-session4,
@@ -66,6 +68,9 @@ SETTINGS = {   # id: launcher options; the default graph records batched, off si
     'processes': [],
     'composed': ['--composed'],
     'composed-dds': ['--composed', '--intra-process', 'off'],
+    'container': ['--container', 'hydraulic_plant,supervisor,controller'],
+    'container-dds': ['--container', 'hydraulic_plant,supervisor,controller',
+                      '--intra-process', 'off'],
     'processes-fast': _FAST,
     'processes-lag1': ['--supervisor-lag', '1'],
     'processes-clock20': ['--clock-every', '20'],
@@ -119,6 +124,9 @@ def _run(scenario: str, args: list[str], t_end: float, out: Path) -> dict:
     for log in run_dir_of(bag).glob('*.log'):
         for m in _SPIN.finditer(log.read_text()):
             node, _mode, total, wait, take, cbs, exe, msgs, cpu, cpu_main = m.groups()
+            if log.stem.startswith('container-'):   # one loop for the container's nodes
+                node = f'{log.stem} (' + '+'.join(
+                    run['containers'][int(log.stem.split('-')[1])]) + ')'
             nodes[node] = dict(total=float(total), wait=float(wait), take=float(take),
                                callbacks=float(cbs), executor=float(exe), messages=int(msgs),
                                cpu=float(cpu or 'nan'), cpu_main=float(cpu_main or 'nan'))

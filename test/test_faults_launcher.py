@@ -96,17 +96,21 @@ def test_a_second_run_pinned_to_a_held_domain_refuses(tmp_path):
     assert not (tmp_path / 'b').exists() and not (tmp_path / 'b.run').exists()
 
 
-@pytest.mark.parametrize('sig', [signal.SIGTERM, signal.SIGINT])
-def test_a_signal_to_scenario_stops_every_node_and_writes_run_json(tmp_path, sig):
+@pytest.mark.parametrize('sig, container', [(signal.SIGTERM, False), (signal.SIGINT, False),
+                                            (signal.SIGINT, True)])
+def test_a_signal_to_scenario_stops_every_node_and_writes_run_json(tmp_path, sig, container):
+    """Also with the lockstep chain in one container process (the stepper inside it: the
+    signal reaches the container, whose loop ends the run ABORTED on the stepper's behalf)."""
     scenario = _scenario()
     bag = tmp_path / 'bag'
     rdir = run_dir_of(bag)
     log = tmp_path / 'scenario.log'
+    extra = ['--container', 'hydraulic_plant,supervisor,controller'] if container else []
     with log.open('w') as fh:
-        proc = subprocess.Popen([scenario, 'e41', '--bag', str(bag), '--grace', '5'],
+        proc = subprocess.Popen([scenario, 'e41', '--bag', str(bag), '--grace', '5', *extra],
                                 stdout=fh, stderr=subprocess.STDOUT, env=_env())
     try:
-        plant_log = rdir / 'hydraulic_plant.log'
+        plant_log = rdir / ('container-0.log' if container else 'hydraulic_plant.log')
         t_end = time.monotonic() + 120
         while time.monotonic() < t_end and not (
                 plant_log.is_file() and 'step 0' in plant_log.read_text()):
@@ -130,6 +134,10 @@ def test_a_signal_to_scenario_stops_every_node_and_writes_run_json(tmp_path, sig
     assert run['state'] == 'ABORTED' and 0 < run['steps'] < 26000   # the stepper's own word
     nodes = run['nodes']
     assert nodes['hydraulic_plant']['signals'] == [name]      # forwarded to the stepper
+    if container:
+        for node in ('hydraulic_plant', 'supervisor', 'controller'):
+            assert nodes[node]['container'] == 'container-0', nodes
+        assert 'container' not in nodes['recorder']
     for node, st in nodes.items():                            # the others left on ABORTED
         assert st['exit_code'] is not None, node
         assert st['signals'][:1] in ([], [name]), (node, st)

@@ -31,6 +31,7 @@ setup(
         'console_scripts': [
             # EXECUTABLES (pwa_bringup) -- keep one per line, sorted
             'analyze = pwa_bringup.analyze:main',
+            'container = pwa_bringup.container:main',
             'recorder = pwa_bringup.recorder:main',
             'replay = pwa_bringup.replay:main',
             'reproduce = pwa_bringup.reproduce:main',

@@ -43,6 +43,7 @@ import signal
 import subprocess
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -64,9 +65,9 @@ from .graph import (
 )
 
 __all__ = ['DOMAIN_LOCKS', 'NODES', 'PARTICIPANTS', 'RUN_ID_MAX', 'check_parameters',
-           'draw_run_id', 'find_executable', 'hold_domain', 'main', 'node_command',
-           'plan_run', 'recorder_expect', 'run_composed', 'run_dir_of', 'run_processes',
-           'scenario_parameters', 'write_params_file']
+           'container_command', 'draw_run_id', 'find_executable', 'hold_domain', 'main',
+           'node_command', 'parse_container', 'plan_run', 'recorder_expect', 'run_composed',
+           'run_dir_of', 'run_processes', 'scenario_parameters', 'write_params_file']
 
 RUN_ID_MAX = MAX_RUN_ID   # contract item 1: the largest integer a float64 holds exactly
 DOMAIN_LOCKS = Path('/tmp/pwa_hybrid_domains')   # shared with scripts/ws.sh, pwa_runtime.testing
@@ -419,12 +420,55 @@ def parse_cpus(text: str, graph: Graph) -> tuple[str, frozenset[int]]:
     return name, frozenset(cpus)
 
 
+def parse_container(text: str, graph: Graph) -> tuple[str, ...]:
+    """``NODE,NODE,...`` of ``--container``: nodes of ``graph`` that can share a process."""
+    names = tuple(x.strip() for x in text.split(',') if x.strip())
+    if not names:
+        raise GraphError(f'--container {text!r}: expected NODE,NODE,...')
+    for name in names:
+        try:
+            n = graph.node(name)
+        except (KeyError, GraphError):
+            raise GraphError(f'--container {text!r}: graph {graph.name!r} has no node '
+                             f'{name!r} (its nodes: {", ".join(x.name for x in graph.nodes)})'
+                             ) from None
+        if n.executable not in PARTICIPANTS:
+            raise GraphError(f'--container: node {name!r} ({n.package}/{n.executable}) cannot '
+                             f'share a process (known: {", ".join(sorted(PARTICIPANTS))})')
+        if n.host is not None:
+            raise GraphError(f'--container: node {name!r} runs on host {n.host!r}; a '
+                             'container runs on this machine')
+    if len(set(names)) != len(names):
+        raise GraphError(f'--container {text!r}: a node named twice')
+    return names
+
+
+def container_command(plan: RunPlan, names: Sequence[str], params_file: Path, bag: Path,
+                      intra_process: bool = True) -> list[str]:
+    """The command line of a container process holding the nodes ``names``."""
+    cmd = [find_executable('pwa_bringup', 'container'), '--params-file', str(params_file),
+           '--run-id', str(plan.run_id), '--intra-process', 'on' if intra_process else 'off']
+    for name in names:
+        n = plan.graph.node(name)
+        if n.name == plan.graph.recorder:
+            cmd += ['--bag', str(bag)]
+        for src, dst in n.remaps:
+            cmd += ['--remap', f'{n.name}:{src}:={dst}']
+    return cmd + [f'{name}={plan.graph.node(name).executable}' for name in names]
+
+
 def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeout: float,
                   grace: float = 5.0, echo: bool = False, recorder_nice: int = 0,
                   env: dict[str, str] | None = None,
                   cpus: dict[str, frozenset[int]] | None = None,
-                  interrupt: _Interrupt | None = None) -> dict[str, Any]:
+                  interrupt: _Interrupt | None = None,
+                  containers: Sequence[Sequence[str]] = (),
+                  intra_process: bool = True) -> dict[str, Any]:
     """Start every node as its own process, wait for the stepper, stop the rest.
+
+    ``containers``: groups of nodes that share a process each (:mod:`pwa_bringup.container`,
+    intra-process delivery between them unless ``intra_process`` is False); their log is
+    ``container-<i>.log`` and each node's status is the container's.
 
     ``recorder_nice`` > 0 starts the recorder (all its threads, DDS's too) at that
     niceness, so that on a machine with fewer cores than processes the lockstep chain
@@ -439,12 +483,19 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
     env = dict(os.environ if env is None else env)
     procs: list[_Proc] = []
     graph = plan.graph
+    grouped = {name for g in containers for name in g}
+    # (label, command, niceness, CPUs, nodes): one per process, the stepper's last
+    entries = [(n.name, node_command(plan, n.name, params_file, bag, env),
+                int(recorder_nice) if n.name == graph.recorder else 0,
+                (cpus or {}).get(n.name), (n.name,))
+               for n in graph.nodes if n.name not in grouped]
+    entries += [(f'container-{i}', container_command(plan, g, params_file, bag, intra_process),
+                 0, None, tuple(g)) for i, g in enumerate(containers)]
+    entries.sort(key=lambda e: graph.stepper in e[4])
+    members = {label: nodes for label, _c, _n, _p, nodes in entries}
     try:
-        for n in graph.nodes:
-            cmd = node_command(plan, n.name, params_file, bag, env)
-            log = out / f'{n.name}.log'
-            nice = int(recorder_nice) if n.name == graph.recorder else 0
-            pin = (cpus or {}).get(n.name)
+        for label, cmd, nice, pin, _nodes in entries:
+            log = out / f'{label}.log'
             with log.open('w') as fh:
                 fh.write('# ' + shlex.join(cmd) + '\n')
                 fh.flush()
@@ -452,7 +503,7 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
                                          stdin=subprocess.DEVNULL, env=env,
                                          start_new_session=True,
                                          preexec_fn=_preexec(nice, pin))
-            procs.append(_Proc(n.name, popen, log))
+            procs.append(_Proc(label, popen, log))
         t_end = time.monotonic() + timeout
         stepper = procs[-1]
         while time.monotonic() < t_end:
@@ -479,8 +530,11 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
     statuses = {}
     for p in procs:
         p.returncode = p.popen.wait()
-        statuses[p.node] = {'exit_code': p.returncode, 'signals': p.signals,
-                            'log': p.log.name}
+        for name in members[p.node]:
+            statuses[name] = {'exit_code': p.returncode, 'signals': p.signals,
+                              'log': p.log.name}
+            if p.node != name:
+                statuses[name]['container'] = p.node
         if echo:
             sys.stderr.write(p.log.read_text())
     return {'nodes': statuses, 'stepper': graph.stepper}
@@ -490,12 +544,12 @@ def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int,
                  intra_process: bool = True) -> dict[str, Any]:
     """All nodes in this process, one spin loop (``--composed``); ``intra_process``:
     see :func:`pwa_runtime.node.spin`."""
-    import importlib
-
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
     from pwa_runtime.node import StopFlag, spin
+
+    from .container import node_cli, participant_factory
 
     factories = []
     for n in plan.graph.nodes:
@@ -503,8 +557,7 @@ def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int,
             raise GraphError(f'node {n.name!r}: {n.package}/{n.executable} cannot run '
                              f'--composed (known: {", ".join(sorted(PARTICIPANTS))}; '
                              'no host)')
-        mod, cls = PARTICIPANTS[n.executable]
-        factories.append((n, getattr(importlib.import_module(mod), cls)))
+        factories.append((n, participant_factory(n.executable)))
     ctx = rclpy.Context()
     rclpy.init(args=[], context=ctx, domain_id=domain,
                signal_handler_options=SignalHandlerOptions.NO)
@@ -512,10 +565,7 @@ def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int,
     parts: list = []
     try:
         for n, factory in factories:
-            cli = ['--ros-args', '-r', f'__node:={n.name}', '--params-file', str(params_file),
-                   '-p', f'run_id:={plan.run_id}']
-            for src, dst in n.remaps:
-                cli += ['-r', f'{src}:={dst}']
+            cli = node_cli(n.name, params_file, plan.run_id, n.remaps)
             parts.append(factory(ctx, cli, bag=str(bag)) if n.name == plan.graph.recorder
                          else factory(ctx, cli))
         mode = plan.params[plan.graph.stepper].get('spin', 'fast')
@@ -705,9 +755,14 @@ def _parser() -> argparse.ArgumentParser:
                          'diode: polynomial | pwa)')
     ap.add_argument('--seed', type=int, default=None, help="noise seed (default: the graph's)")
     ap.add_argument('--composed', action='store_true', help='all nodes in one process')
+    ap.add_argument('--container', action='append', default=[], metavar='NODE,NODE,...',
+                    help='run these nodes in one process (a container; repeatable), the '
+                         'others each in its own: --container hydraulic_plant,supervisor,'
+                         'controller composes the lockstep chain and records apart')
     ap.add_argument('--intra-process', default='on', choices=('on', 'off'),
-                    help='with --composed: hand the lockstep messages between the nodes '
-                         'inside the process, as rclcpp intra-process communication does '
+                    help='with --composed or --container: hand the lockstep messages '
+                         'between the nodes inside the process, as rclcpp intra-process '
+                         'communication does '
                          '(DDS still carries them to any reader outside it); off: every '
                          'message through DDS (pwa_runtime.intra)')
     ap.add_argument('--t-end', type=float, default=None, help='shorter run [s]')
@@ -798,6 +853,19 @@ def main(argv: list[str] | None = None) -> int:
             raise GraphError('--composed runs every node in this process: no --cpus '
                              '(taskset -c LIST scenario ... pins the whole process)')
         a.cpu_map = cpus
+        a.containers = [parse_container(c, graph) for c in a.container]
+        if a.composed and a.containers:
+            raise GraphError('--composed runs every node in this process: no --container')
+        seen: set[str] = set()
+        for group in a.containers:
+            twice = seen.intersection(group)
+            if twice:
+                raise GraphError(f'--container: node {sorted(twice)[0]!r} is in two containers')
+            seen.update(group)
+            pinned = [n for n in group if n in cpus]
+            if pinned:
+                raise GraphError(f'--container: node {pinned[0]!r} has --cpus; pin the '
+                                 'container with taskset, or leave the node out')
         plan = plan_run(graph, options, [_parse_set(s) for s in a.set], a.params_file,
                         a.run_id, hosts)
         if not a.composed:
@@ -829,7 +897,8 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     if not plan.hosts:
         env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    where = 'composed' if a.composed else 'processes'
+    where = ('composed' if a.composed else 'processes' + ''.join(
+        f', container-{i} ({"+".join(g)})' for i, g in enumerate(a.containers)))
     print(f'scenario {graph.name}: {where}, run id {plan.run_id}, ROS_DOMAIN_ID={domain}, '
           f'bag {bag}, run files {rdir}', file=sys.stderr)
     if a.cpu_latency_us is not None:
@@ -861,7 +930,9 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
         else:
             result = run_processes(plan, params_file, bag, rdir, a.timeout, grace=a.grace,
                                    echo=a.echo_logs, recorder_nice=a.recorder_nice,
-                                   env=env, interrupt=interrupt, cpus=a.cpu_map)
+                                   env=env, interrupt=interrupt, cpus=a.cpu_map,
+                                   containers=a.containers,
+                                   intra_process=a.intra_process == 'on')
             if interrupt.name:
                 result['interrupted'] = interrupt.name
     except FileNotFoundError as exc:
@@ -873,7 +944,8 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
     report: dict[str, Any] = {
         'scenario': graph.name, 'graph': str(graph.path) if graph.path else None,
         'run_id': plan.run_id, 'ros_domain_id': domain, 'composed': a.composed,
-        'intra_process': a.intra_process == 'on' if a.composed else None,
+        'containers': [list(g) for g in a.containers],
+        'intra_process': a.intra_process == 'on' if a.composed or a.containers else None,
         'hosts': {h: shlex.join(p) for h, p in plan.hosts.items()},
         'recorder_nice': 0 if a.composed else a.recorder_nice,
         'cpus': {n: sorted(c) for n, c in a.cpu_map.items()},

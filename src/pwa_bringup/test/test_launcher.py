@@ -391,3 +391,65 @@ def test_cpu_latency_auto_holds_0_us_where_it_may_and_none_holds_nothing(tmp_pat
     code = main(['e41', '--bag', str(tmp_path / 'bag'), '--cpu-latency', 'low'])
     err = capsys.readouterr().err
     assert code == 2 and "auto, none or microseconds, got 'low'" in err, err
+
+
+def test_a_container_runs_the_chain_in_one_process_and_records_apart(tmp_path):
+    """``--container``: the lockstep chain in one process (pwa_bringup.container, its
+    messages handed over inside it), the recorder in its own; the bag is complete."""
+    import re
+
+    from pwa_bringup.launcher import run_dir_of
+
+    bag = tmp_path / 'bag'
+    chain = ['hydraulic_plant', 'supervisor', 'controller']
+    code = main(['e41', '--bag', str(bag), '--t-end', '0.05', '--cpu-latency', 'none',
+                 '--container', ','.join(chain)])
+    assert code == 0
+    run = _run_json(bag)
+    assert run['complete'], run['reason']
+    assert run['steps'] == 100 and run['messages']['/command'] == 100
+    assert run['containers'] == [chain] and run['intra_process'] is True
+    assert {n: s.get('container') for n, s in run['nodes'].items()} == {
+        'recorder': None, **{n: 'container-0' for n in chain}}
+    assert all(s['exit_code'] == 0 for s in run['nodes'].values())
+    rdir = run_dir_of(bag)
+    assert sorted(p.name for p in rdir.glob('*.log')) == ['container-0.log', 'recorder.log']
+    log = (rdir / 'container-0.log').read_text()
+    assert log.startswith('# ') and 'hydraulic_plant=hydraulic_plant' in log.splitlines()[0]
+    # one loop for the three: measurement to 2 readers, setpoint and command to 1 each
+    m = re.search(r'spin \(fast\): .*?, (\d+) messages', log)
+    assert m and int(m.group(1)) >= 4 * 100, log[-2000:]
+
+
+@pytest.mark.parametrize('args, words', [
+    (['--container', 'hydraulic_plant,nowhere'], "has no node 'nowhere'"),
+    (['--container', 'supervisor,controller', '--container', 'controller,recorder'],
+     "'controller' is in two containers"),
+    (['--container', 'supervisor,supervisor'], 'a node named twice'),
+    (['--container', ','], 'expected NODE,NODE'),
+    (['--composed', '--container', 'supervisor,controller'], 'no --container'),
+    (['--container', 'supervisor,controller', '--cpus', 'controller=0'],
+     "'controller' has --cpus"),
+])
+def test_a_bad_container_is_refused_with_one_line(tmp_path, capsys, args, words):
+    code = main(['e41', '--bag', str(tmp_path / 'bag'), *args])
+    err = capsys.readouterr().err
+    assert code == 2 and words in err, err
+    assert not (tmp_path / 'bag').exists()
+
+
+def test_the_container_executable_refuses_what_it_cannot_run(tmp_path, capsys):
+    from pwa_bringup import container
+
+    with pytest.raises(SystemExit) as exc:
+        container.main(['container', '--help'])
+    assert exc.value.code == 0 and 'NODE=EXECUTABLE' in capsys.readouterr().out
+    for bad, words in ((['x=nope'], "'nope' cannot run in a container"),
+                       (['x'], 'expected NODE=EXECUTABLE'),
+                       (['x=recorder', 'x=controller'], "node 'x' given twice"),
+                       (['x=recorder', '--remap', 'y:a:=b'], "--remap 'y:a:=b'")):
+        with pytest.raises(SystemExit) as exc:
+            container.main(['container', '--params-file', str(tmp_path / 'p.yaml'),
+                            '--run-id', '1', *bad])
+        err = capsys.readouterr().err
+        assert exc.value.code == 2 and words in err, (bad, err)

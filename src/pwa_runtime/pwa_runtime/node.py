@@ -415,7 +415,7 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
 
 def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence[str] | None,
                  spin_mode: Callable[[Sequence[Any]], str] | None = None, *,
-                 table: Any = None, about: str = '') -> int:
+                 table: Any = None, about: str = '', intra_process: bool = True) -> int:
     """The ``main()`` of a lockstep executable: init, build participants, spin, clean up.
 
     ``build(context, stop) -> participants``; ``spin_mode(participants) -> 'fast'|'executor'``.
@@ -423,7 +423,8 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
     SIGINT/SIGTERM with a participant unfinished, 2 for a bad parameter (message printed).
     ``-h``/``--help`` before ``--ros-args`` prints ``about`` (its first paragraph) and the
     parameters of ``table`` (a :class:`~pwa_runtime.params.ParamTable`) and returns 0, with
-    no node created (the recorder would have opened a bag).
+    no node created (the recorder would have opened a bag). ``intra_process``: see
+    :func:`spin` (several participants: a container).
     """
     import rclpy
     from rclpy.exceptions import ParameterException
@@ -464,7 +465,7 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
                   file=sys.stderr)
             return 2
         mode = spin_mode(parts) if spin_mode is not None else 'fast'
-        st = spin(parts, mode=mode, stop=stop, context=ctx)
+        st = spin(parts, mode=mode, stop=stop, context=ctx, intra_process=intra_process)
         if parts:
             d = st.as_dict()
             parts[0].node.get_logger().info(
