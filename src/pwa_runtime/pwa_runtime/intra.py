@@ -85,7 +85,10 @@ class IntraProcess:
         The rclpy nodes of the loop (their ``publishers`` are looked at).
     subscriptions : sequence
         The loop's ``(subscription, callback)`` pairs (each subscription with
-        ``topic_name`` and ``msg_type``), in the order the loop serves them.
+        ``topic_name`` and ``msg_type``), in the order the loop serves them. Only raw
+        subscriptions (``raw=True``: callbacks that take the serialised bytes, as every
+        lockstep node's) get messages handed over; one that wants message objects is a
+        reader like any outside the loop, served by DDS.
     previous : IntraProcess, optional
         The loop's deliveries before a participant subscribed late: closed here, what its
         readers hold (queued messages, DDS copies to drop) carries over.
@@ -102,6 +105,8 @@ class IntraProcess:
         self._serve: list[tuple[deque, Any]] = []
         self._subs: list[tuple[Any, Any]] = []    # (subscription, its own callback)
         for sub, cb in subscriptions:
+            if not getattr(sub, 'raw', True):
+                continue    # wants message objects: DDS delivers to it (counted as outside)
             r = self.readers[sub] = old.get(sub) or Reader()
             self._by_topic.setdefault((sub.topic_name, sub.msg_type), []).append(r)
             self._serve.append((r.queue, cb))

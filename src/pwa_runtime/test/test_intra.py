@@ -229,3 +229,17 @@ def test_the_executor_path_drops_the_copies_too():
     assert got == [b'm0', b'foreign']
     bus.close()
     assert sub.callback == got.append
+
+
+def test_a_subscription_that_wants_message_objects_is_served_by_dds():
+    """A non-raw subscription of the loop (a test peer's, rclpy-style callbacks) counts as a
+    reader outside: DDS writes the message, and the raw readers drop their copies."""
+    pub = Pub('/m', readers=2)
+    raw_sub, obj_sub = Sub('/m'), Sub('/m')
+    obj_sub.raw = False
+    bus, _node, got = _loop([pub], [raw_sub, obj_sub])
+    assert bus.reader(obj_sub) is None and bus.reader(raw_sub) is not None
+    pub.publish(b'm0')
+    bus.run(float('inf'))
+    assert got == [(0, b'm0')] and pub.dds == [b'm0']
+    assert bus.reader(raw_sub).is_copy(b'm0')
