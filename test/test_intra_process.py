@@ -25,8 +25,6 @@ import subprocess
 import sys
 import time
 
-import pytest
-
 from pwa_bringup.bagio import bag_counts, bag_metadata, read_arrays
 from pwa_bringup.launcher import find_executable, run_dir_of
 
@@ -76,14 +74,6 @@ print(json.dumps({'heard': heard, 'sent': sent, 'done': bool(done)}), flush=True
 '''
 
 
-def _exe(pkg, name):
-    try:
-        return find_executable(pkg, name)
-    except FileNotFoundError as exc:
-        pytest.fail(f'workspace not built/sourced (scripts/ws.sh build; source '
-                    f'install/setup.bash): {exc}')
-
-
 def test_a_composed_run_serves_a_reader_outside_and_hears_a_sender_outside(tmp_path):
     bag = tmp_path / 'bag'
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST')
@@ -92,7 +82,7 @@ def test_a_composed_run_serves_a_reader_outside_and_hears_a_sender_outside(tmp_p
     outsider = None
     with log_path.open('w') as log_file:
         run = subprocess.Popen(
-            [_exe('pwa_bringup', 'scenario'), 'e41', '--composed', '--bag', str(bag),
+            [find_executable('pwa_bringup', 'scenario'), 'e41', '--composed', '--bag', str(bag),
              '--t-end', str(STEPS * 5e-4), '--seed', '5', '--cpu-latency', 'none',
              '--set', 'hydraulic_plant.min_subscribers=4'],
             stdout=log_file, stderr=subprocess.STDOUT, env=env)
@@ -145,7 +135,7 @@ def test_intra_process_off_sends_everything_through_dds(tmp_path):
     """``--intra-process off``: the composed loop as before (every message a DDS write),
     recorded in run.json; the bag is complete."""
     bag = tmp_path / 'bag'
-    p = subprocess.run([_exe('pwa_bringup', 'scenario'), 'e41', '--composed', '--bag',
+    p = subprocess.run([find_executable('pwa_bringup', 'scenario'), 'e41', '--composed', '--bag',
                         str(bag), '--t-end', '0.05', '--intra-process', 'off',
                         '--cpu-latency', 'none'],
                        capture_output=True, text=True, timeout=120,
