@@ -23,6 +23,8 @@ starts it and ``scenario NAME`` starts the shipped file ``share/pwa_bringup/grap
         parameters: {t_end: 2.0}      # optional, applied after the files
         remaps: {measurement: /rig1/measurement}   # optional, -r from:=to
         host: plant_host              # optional: run with `scenario --host plant_host=PREFIX`
+        container: chain              # optional: the nodes of one container share a process
+                                      # (pwa_bringup.container; as `scenario --container`)
 
 A parameter file path is absolute, relative to the graph file's directory, or starts with
 ``$(find-pkg-share PKG)`` (as in ROS launch files). Parameter files are ROS parameter files;
@@ -59,7 +61,7 @@ _FIND_SHARE = re.compile(r'^\$\(find-pkg-share ([A-Za-z_][A-Za-z0-9_]*)\)/?(.*)$
 _GRAPH_KEYS = ('format', 'name', 'description', 'source', 'stepper', 'recorder', 'expect',
                'parameter_files', 'nodes')
 _NODE_KEYS = ('name', 'package', 'executable', 'parameters', 'parameter_files', 'remaps',
-              'host')
+              'host', 'container')
 
 
 class GraphError(ValueError):
@@ -77,6 +79,7 @@ class GraphNode:
     parameter_files: tuple[str, ...] = ()
     remaps: tuple[tuple[str, str], ...] = ()
     host: str | None = None
+    container: str | None = None
 
     @property
     def namespace(self) -> str:
@@ -115,6 +118,15 @@ class Graph:
     def hosts(self) -> set[str]:
         """Host names the graph's nodes ask for."""
         return {n.host for n in self.nodes if n.host is not None}
+
+    @property
+    def containers(self) -> dict[str, tuple[str, ...]]:
+        """Container name -> its nodes, in the graph's order."""
+        out: dict[str, tuple[str, ...]] = {}
+        for n in self.nodes:
+            if n.container is not None:
+                out[n.container] = (*out.get(n.container, ()), n.name)
+        return out
 
 
 def _nearest(word: str, choices: Iterable[str]) -> str:
@@ -163,12 +175,13 @@ def _node(doc: Any, i: int, where: str) -> GraphNode:
                          f'got {remaps!r}')
     if '__node' in remaps:
         raise GraphError(f'{at}: remaps: use the node\'s \'name\' instead of __node')
-    host = doc.get('host')
+    host, container = doc.get('host'), doc.get('container')
     return GraphNode(name, _str(at, 'package', doc['package'], _NAME),
                      _str(at, 'executable', doc['executable']), dict(params),
                      _str_list(at, 'parameter_files', doc.get('parameter_files')),
                      tuple(remaps.items()),
-                     None if host is None else _str(at, 'host', host, _NAME))
+                     None if host is None else _str(at, 'host', host, _NAME),
+                     None if container is None else _str(at, 'container', container, _NAME))
 
 
 def graph_from_doc(doc: Any, where: str, path: Path | None = None) -> Graph:

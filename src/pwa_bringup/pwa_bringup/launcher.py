@@ -853,9 +853,12 @@ def main(argv: list[str] | None = None) -> int:
             raise GraphError('--composed runs every node in this process: no --cpus '
                              '(taskset -c LIST scenario ... pins the whole process)')
         a.cpu_map = cpus
-        a.containers = [parse_container(c, graph) for c in a.container]
-        if a.composed and a.containers:
+        if a.composed and a.container:
             raise GraphError('--composed runs every node in this process: no --container')
+        # the graph file's containers (nodes with `container: NAME`), then --container's
+        a.containers = [] if a.composed else [
+            parse_container(','.join(names), graph) for names in graph.containers.values()]
+        a.containers += [parse_container(c, graph) for c in a.container]
         seen: set[str] = set()
         for group in a.containers:
             twice = seen.intersection(group)

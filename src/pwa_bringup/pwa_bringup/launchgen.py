@@ -6,7 +6,8 @@ the node's parameter files, its inline parameters, its remaps), a run id drawn p
 and given to every node as ``run_id`` (launch argument ``run_id`` to pin it), the recorder's
 ``bag`` as launch argument ``bag``, and the run shut down when the stepper exits
 (``OnProcessExit`` -> ``Shutdown``). ``host`` is not expressed (``ros2 launch`` runs every
-node on this machine; use ``scenario --host`` for that). The ``launch`` package is not on
+node on this machine; use ``scenario --host`` for that), nor is ``container`` (each node its
+own process; ``scenario`` runs the containers). The ``launch`` package is not on
 PyPI, so the test suite parses the generated files with :mod:`ast` and compares them with the
 graph files (``test_launch_files.py``).
 

@@ -45,7 +45,9 @@ def _node(**over):
     (_doc(nodes=[]), "'nodes' must be a non-empty list"),
     (_doc(nodes=[_node(paramters={'u_max': 1.0}), _node(name='rig')]),
      "node 'ctl': unknown key 'paramters' (known: name, package, executable, parameters, "
-     "parameter_files, remaps, host); did you mean 'parameters'?"),
+     "parameter_files, remaps, host, container); did you mean 'parameters'?"),
+    (_doc(nodes=[_node(container='a b'), _node(name='rig')]),
+     "'container' = 'a b' is not a valid ROS name"),
     (_doc(nodes=[{'name': 'ctl', 'executable': 'controller'}, _node(name='rig')]),
      "node 'ctl': missing key 'package'"),
     (_doc(nodes=[_node(), _node()]), 'node names must be unique; repeated: ctl'),

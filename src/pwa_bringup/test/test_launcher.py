@@ -204,9 +204,9 @@ def test_short_composed_run_writes_a_complete_bag_and_run_json(tmp_path):
     assert main(['e41', '--bag', str(bag), '--composed']) == 2   # refuses a non-empty DIR
 
 
-def test_a_user_graph_with_renamed_nodes_runs_composed(tmp_path):
-    """Any graph: the diode loop with its nodes renamed, its own parameter file, the
-    recorder's expected topics from the graph."""
+def _diode_graph(tmp_path, container=None):
+    """The diode loop with its nodes renamed (rec, ctl, rig), its own parameter file; with
+    ``container``: ctl and rig carry ``container: <it>``."""
     import yaml
 
     (tmp_path / 'p.yaml').write_text(yaml.safe_dump({
@@ -217,18 +217,42 @@ def test_a_user_graph_with_renamed_nodes_runs_composed(tmp_path):
             'law': 'state_feedback', 'state_fields': ['x1', 'x2'], 'output_field': 'x1',
             'reference_field': 'r', 'gains': [10.0, 5.0], 'ki': 30000.0, 'ff': 0.0,
             'u_min': -1000.0, 'u_max': 1000.0, 'with_setpoint': False}}}))
+    box = {} if container is None else {'container': container}
     (tmp_path / 'g.yaml').write_text(yaml.safe_dump({
         'format': 1, 'name': 'mine', 'stepper': 'rig', 'expect': ['measurement', 'command'],
         'parameter_files': ['p.yaml'],
         'nodes': [{'name': 'rec', 'package': 'pwa_bringup', 'executable': 'recorder'},
-                  {'name': 'ctl', 'package': 'pwa_controller', 'executable': 'controller'},
-                  {'name': 'rig', 'package': 'diode_circuit', 'executable': 'diode_rig'}]}))
+                  {'name': 'ctl', 'package': 'pwa_controller', 'executable': 'controller',
+                   **box},
+                  {'name': 'rig', 'package': 'diode_circuit', 'executable': 'diode_rig',
+                   **box}]}))
+    return tmp_path / 'g.yaml'
+
+
+def test_a_user_graph_with_renamed_nodes_runs_composed(tmp_path):
+    """Any graph: the diode loop with its nodes renamed, its own parameter file, the
+    recorder's expected topics from the graph."""
     bag = tmp_path / 'bag'
-    assert main(['--graph', str(tmp_path / 'g.yaml'), '--bag', str(bag), '--composed']) == 0
+    assert main(['--graph', str(_diode_graph(tmp_path)), '--bag', str(bag), '--composed']) == 0
     run = _run_json(bag)
     assert run['scenario'] == 'mine' and run['steps'] == 40 and run['complete'], run['reason']
     assert set(run['nodes']) == {'rec', 'ctl', 'rig'}
     assert run['messages']['/command'] == 40
+
+
+def test_a_graph_file_names_its_containers(tmp_path, capsys):
+    """``container: loop`` on two nodes of a graph file: they share a process, the recorder
+    keeps its own; a --container naming one of them again is refused."""
+    graph = _diode_graph(tmp_path, container='loop')
+    bag = tmp_path / 'bag'
+    assert main(['--graph', str(graph), '--bag', str(bag), '--cpu-latency', 'none']) == 0
+    run = _run_json(bag)
+    assert run['complete'], run['reason']
+    assert run['containers'] == [['ctl', 'rig']] and run['messages']['/command'] == 40
+    assert {n: s.get('container') for n, s in run['nodes'].items()} == {
+        'rec': None, 'ctl': 'container-0', 'rig': 'container-0'}
+    code = main(['--graph', str(graph), '--bag', str(tmp_path / 'b2'), '--container', 'rig'])
+    assert code == 2 and "'rig' is in two containers" in capsys.readouterr().err
 
 
 def test_recorder_niceness_out_of_range_is_refused(tmp_path, capsys):
