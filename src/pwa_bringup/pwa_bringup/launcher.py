@@ -81,12 +81,13 @@ NODES = (('pwa_bringup', 'recorder', 'recorder'),
          ('pwa_controller', 'controller', 'controller'),
          ('pwa_plant', 'hydraulic_plant', 'hydraulic_plant'))
 
-#: executable -> (module, class) of its participant, for --composed
+#: executable -> (module, class) of its participant, for --composed and containers
 PARTICIPANTS = {
     'recorder': ('pwa_bringup.recorder', 'RecorderNode'),
     'supervisor': ('mode_switch.node', 'SupervisorNode'),
     'controller': ('pwa_controller.node', 'ControllerNode'),
     'hydraulic_plant': ('pwa_plant.node', 'PlantNode'),
+    'pwa_model_plant': ('pwa_plant.model_node', 'ModelPlantNode'),
     'diode_rig': ('diode_circuit.node', 'DiodeRigNode'),
 }
 

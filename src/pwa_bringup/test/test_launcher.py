@@ -477,3 +477,20 @@ def test_the_container_executable_refuses_what_it_cannot_run(tmp_path, capsys):
                             '--run-id', '1', *bad])
         err = capsys.readouterr().err
         assert exc.value.code == 2 and words in err, (bad, err)
+
+
+def test_every_lockstep_executable_can_share_a_process():
+    """--composed and containers build the participants of these executables (a user's
+    model file through pwa_model_plant included); anything else is refused by name."""
+    from pwa_bringup.container import participant_factory
+    from pwa_bringup.launcher import find_executable
+
+    for exe, cls in (('recorder', 'RecorderNode'), ('supervisor', 'SupervisorNode'),
+                     ('controller', 'ControllerNode'), ('hydraulic_plant', 'PlantNode'),
+                     ('pwa_model_plant', 'ModelPlantNode'), ('diode_rig', 'DiodeRigNode')):
+        factory = participant_factory(exe)
+        assert factory.__name__ == cls and callable(getattr(factory, 'tick', None)), exe
+        pkg = factory.__module__.split('.')[0]
+        assert find_executable(pkg, exe)          # the same node as its own executable
+    with pytest.raises(KeyError, match="'design' cannot run in a container"):
+        participant_factory('design')
