@@ -96,8 +96,10 @@ class IntraProcess:
 
     def __init__(self, nodes: Iterable[Any], subscriptions: Sequence[Any],
                  previous: IntraProcess | None = None) -> None:
-        old = {}
+        old: dict[Any, Reader] = {}
+        self._old_hand_overs: dict[int, _HandOver] = {}
         if previous is not None:
+            self._old_hand_overs = {id(p): p.intra_process for p in previous.publishers}
             previous.close()
             old = previous.readers
         self.readers: dict[Any, Reader] = {}
@@ -131,11 +133,12 @@ class IntraProcess:
 
             node.create_publisher = create_publisher
         self._queues = [r.queue for r in self.readers.values()]
+        self._old_hand_overs = {}
 
     def _adopt(self, pub: Any) -> Any:
         readers = self._by_topic.get((pub.topic_name, pub.msg_type))
         if readers:
-            _hand_over(pub, readers)
+            _hand_over(pub, readers, self._old_hand_overs.get(id(pub)))
             self.publishers.append(pub)
         return pub
 
@@ -203,7 +206,9 @@ def _dropping_copies(reader: Reader, callback: Any) -> Any:
 class _HandOver:
     """``publish`` of one publisher of the loop (see :class:`IntraProcess`)."""
 
-    def __init__(self, pub: Any, readers: list[Reader]) -> None:
+    def __init__(self, pub: Any, readers: list[Reader], previous: _HandOver | None = None
+                 ) -> None:
+        self.readers = list(readers)
         self.dds_publish = type(pub).publish.__get__(pub)
         self.count = pub.get_subscription_count
         self.n_local = len(readers)
@@ -219,6 +224,15 @@ class _HandOver:
         depth = int(getattr(qos, 'depth', 0) or 0)
         self.held: deque[bytes] | None = (deque(maxlen=depth) if durability ==
                                           'TRANSIENT_LOCAL' and depth > 0 else None)
+        if previous is not None:    # the loop rebuilt its deliveries (a late subscription)
+            self.dds = previous.dds
+            if self.held is not None and previous.held is not None:
+                self.held.extend(previous.held)
+                # a reader of the loop that joined late gets, as DDS would give it, the
+                # history DDS never had (what DDS had, DDS delivers to it)
+                for r in self.readers:
+                    if r not in previous.readers:
+                        r.queue.extend(previous.held)
 
     def __call__(self, msg: Any) -> None:
         if type(msg) is not bytes:
@@ -253,10 +267,13 @@ class _HandOver:
         return False
 
 
-def _hand_over(pub: Any, readers: list[Reader]) -> _HandOver:
+def _hand_over(pub: Any, readers: list[Reader], previous: _HandOver | None = None
+               ) -> _HandOver:
     """Make ``pub.publish(bytes)`` deliver to ``readers`` (and to DDS if someone outside
-    the loop listens); message objects still go through DDS alone."""
-    h = _HandOver(pub, readers)
+    the loop listens); message objects still go through DDS alone. ``previous``: the
+    publisher's hand-over before the loop rebuilt its deliveries (its history and counts
+    carry over)."""
+    h = _HandOver(pub, readers, previous)
     pub.publish = h
     pub.intra_process = h
     return h

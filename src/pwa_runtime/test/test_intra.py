@@ -171,6 +171,31 @@ def test_a_rebuilt_bus_keeps_what_the_old_one_held():
     assert bus.counts()['local_messages'] == 3
 
 
+def test_a_rebuilt_bus_keeps_the_history_and_gives_it_to_a_late_reader_of_the_loop():
+    """A transient-local topic: what DDS never got stays held across a rebuild, and a
+    subscription of the loop that joins late gets it first, as DDS gives a late
+    transient-local reader the writer's history."""
+    pub = Pub('/m', readers=1, durability='TRANSIENT_LOCAL', depth=2)
+    s0, s1 = Sub('/m'), Sub('/m')
+    got = []
+    node = Node(pub)
+    bus = IntraProcess([node], [(s0, lambda m: got.append(('s0', m)))])
+    for i in range(3):
+        pub.publish(b'm%d' % i)
+    bus.run(float('inf'))
+    pub.readers = 2                      # the late reader's DDS subscription is matched
+    bus = IntraProcess([node], [(s0, lambda m: got.append(('s0', m))),
+                                (s1, lambda m: got.append(('s1', m)))], bus)
+    pub.publish(b'm3')
+    bus.run(float('inf'))
+    assert [m for r, m in got if r == 's0'] == [b'm0', b'm1', b'm2', b'm3']
+    assert [m for r, m in got if r == 's1'] == [b'm1', b'm2', b'm3']   # depth 2, then new
+    assert pub.dds == [] and bus.counts()['dds_copies_sent'] == 0
+    pub.readers = 3                      # and a reader outside: the held history goes out
+    bus.outside()
+    assert pub.dds == [b'm2', b'm3']
+
+
 @pytest.mark.parametrize('raw', [b'', bytearray(b'x')])
 def test_only_bytes_are_handed_over(raw):
     """A bytearray (or anything not ``bytes``) takes rclpy's own path."""
