@@ -21,7 +21,8 @@ processes-fast (supervisor one step behind, /clock every 20th step, recorder at
 niceness 10) and each of its options alone (processes-lag1, -clock20, -nice10); the defaults
 of session 4 one at a time (processes-permessage: ``--record-batch 0``; processes-simtime:
 ``use_sim_time: true`` on every node) and together (processes-session4, processes-fast-session4,
-composed-session4); Fast DDS transports (processes-udp / -shm); rclpy's SingleThreadedExecutor
+composed-session4); Fast DDS transports (processes-udp / -shm) and publication modes
+(processes-sync / -async: ``RMW_FASTRTPS_PUBLICATION_MODE``); rclpy's SingleThreadedExecutor
 instead of the wait-set loop (processes-executor, composed-executor); SCHED_FIFO
 (processes-fifo); CPU placement (processes-onecore, -pinned, and the fast setting so).
 ``--repeat N`` runs the chosen settings N times, interleaved, and prints the median RTF of
@@ -83,6 +84,10 @@ SETTINGS = {   # id: launcher options; the default graph records batched, off si
     'composed-session4': ['--composed', *_SESSION4],
     'processes-udp': ['FASTDDS_BUILTIN_TRANSPORTS=UDPv4'],
     'processes-shm': ['FASTDDS_BUILTIN_TRANSPORTS=SHM'],
+    # SYNCHRONOUS is rmw_fastrtps' default since Humble (ros2/rmw_fastrtps#571, #804): the
+    # default graph spelled out, a control of the machine's noise
+    'processes-sync': ['RMW_FASTRTPS_PUBLICATION_MODE=SYNCHRONOUS'],
+    'processes-async': ['RMW_FASTRTPS_PUBLICATION_MODE=ASYNCHRONOUS'],
     'processes-executor': ['--spin', 'executor'],
     'composed-executor': ['--composed', '--spin', 'executor'],
     # SCHED_FIFO priority 10 for the launcher and every node it starts (all their threads)
