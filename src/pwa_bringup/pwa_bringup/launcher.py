@@ -870,6 +870,9 @@ def main(argv: list[str] | None = None) -> int:
             if pinned:
                 raise GraphError(f'--container: node {pinned[0]!r} has --cpus; pin the '
                                  'container with taskset, or leave the node out')
+            if a.recorder_nice and graph.recorder in group and len(group) > 1:
+                raise GraphError(f'--recorder-nice: the recorder {graph.recorder!r} shares a '
+                                 'container; the niceness would slow its other nodes too')
         plan = plan_run(graph, options, [_parse_set(s) for s in a.set], a.params_file,
                         a.run_id, hosts)
         if not a.composed:

@@ -454,6 +454,8 @@ def test_a_container_runs_the_chain_in_one_process_and_records_apart(tmp_path):
     (['--composed', '--container', 'supervisor,controller'], 'no --container'),
     (['--container', 'supervisor,controller', '--cpus', 'controller=0'],
      "'controller' has --cpus"),
+    (['--container', 'recorder,supervisor', '--recorder-nice', '10'],
+     "the recorder 'recorder' shares a container"),
 ])
 def test_a_bad_container_is_refused_with_one_line(tmp_path, capsys, args, words):
     code = main(['e41', '--bag', str(tmp_path / 'bag'), *args])
