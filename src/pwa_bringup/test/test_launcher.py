@@ -204,14 +204,14 @@ def test_short_composed_run_writes_a_complete_bag_and_run_json(tmp_path):
     assert main(['e41', '--bag', str(bag), '--composed']) == 2   # refuses a non-empty DIR
 
 
-def _diode_graph(tmp_path, container=None):
+def _diode_graph(tmp_path, container=None, t_end=0.02):
     """The diode loop with its nodes renamed (rec, ctl, rig), its own parameter file; with
-    ``container``: ctl and rig carry ``container: <it>``."""
+    ``container``: ctl and rig carry ``container: <it>``. 0.5 ms steps."""
     import yaml
 
     (tmp_path / 'p.yaml').write_text(yaml.safe_dump({
         '/**': {'ros__parameters': {'use_sim_time': True}},
-        '/**/rig': {'ros__parameters': {'circuit': 'V.3', 'source': 'command', 't_end': 0.02,
+        '/**/rig': {'ros__parameters': {'circuit': 'V.3', 'source': 'command', 't_end': t_end,
                                         'min_subscribers': 2, 'reference': 0.2}},
         '/**/ctl': {'ros__parameters': {
             'law': 'state_feedback', 'state_fields': ['x1', 'x2'], 'output_field': 'x1',
@@ -242,13 +242,14 @@ def test_a_user_graph_with_renamed_nodes_runs_composed(tmp_path):
 
 def test_a_graph_file_names_its_containers(tmp_path, capsys):
     """``container: loop`` on two nodes of a graph file: they share a process, the recorder
-    keeps its own; a --container naming one of them again is refused."""
-    graph = _diode_graph(tmp_path, container='loop')
+    keeps its own (recording every message from outside the container, 2000 steps at many
+    times real time); a --container naming one of them again is refused."""
+    graph = _diode_graph(tmp_path, container='loop', t_end=1.0)
     bag = tmp_path / 'bag'
     assert main(['--graph', str(graph), '--bag', str(bag), '--cpu-latency', 'none']) == 0
     run = _run_json(bag)
     assert run['complete'], run['reason']
-    assert run['containers'] == [['ctl', 'rig']] and run['messages']['/command'] == 40
+    assert run['containers'] == [['ctl', 'rig']] and run['messages']['/command'] == 2000
     assert {n: s.get('container') for n, s in run['nodes'].items()} == {
         'rec': None, 'ctl': 'container-0', 'rig': 'container-0'}
     code = main(['--graph', str(graph), '--bag', str(tmp_path / 'b2'), '--container', 'rig'])

@@ -133,6 +133,7 @@ class IntraProcess:
 
             node.create_publisher = create_publisher
         self._queues = [r.queue for r in self.readers.values()]
+        self._readers = list(self.readers.values())
         self._old_hand_overs = {}
 
     def _adopt(self, pub: Any) -> Any:
@@ -150,6 +151,15 @@ class IntraProcess:
         """Is a message waiting in a local queue?"""
         for q in self._queues:
             if q:
+                return True
+        return False
+
+    def copies_due(self) -> bool:
+        """Has DDS copies on their way to the loop's readers (a reader outside listens)?
+        The loop then takes from DDS on every pass, as it would without intra-process
+        delivery: its readers' DDS queues never fill behind the run."""
+        for r in self._readers:
+            if r.copies:
                 return True
         return False
 

@@ -340,7 +340,8 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             # polled only every _DDS_POLL_S (a wait set with nothing ready costs ~100 us
             # here even with a zero timeout: a step's worth of the chain)
             pending = bus is not None and bus.pending()
-            polled = not pending or now - last_poll >= _DDS_POLL_S
+            polled = (not pending or now - last_poll >= _DDS_POLL_S
+                      or bus.copies_due())
             wanted = None
             ready: set = set()
             if polled:
@@ -471,9 +472,13 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
             parts[0].node.get_logger().info(
                 'spin ({}): {:.2f} s total, wait {:.2f} s, take {:.2f} s, callbacks {:.2f} s, '
                 'executor {:.2f} s, {} messages, {} wakeups, cpu {:.2f} s (main thread '
-                '{:.2f} s)'.format(
+                '{:.2f} s){}'.format(
                     mode, d['total'], d['wait'], d['take'], d['callbacks'], d['executor'],
-                    d['messages'], d['wakeups'], d['cpu'], d['cpu_main']))
+                    d['messages'], d['wakeups'], d['cpu'], d['cpu_main'],
+                    '' if not d.get('intra_process') else
+                    '; intra-process: {local_messages} local messages, {dds_copies_sent} '
+                    'also written to DDS, {dds_copies_dropped} DDS copies dropped'.format(
+                        **d['intra_process'])))
         # close() waits are bounded (acknowledgements, the recorder's bag): if it still
         # hangs, the node's log gets every thread's stack (the launcher then escalates)
         faulthandler.dump_traceback_later(CLOSE_DIAGNOSE_S, exit=False)

@@ -93,6 +93,10 @@ def test_a_reader_outside_the_loop_gets_the_dds_copy_and_the_loop_drops_its_own(
     for i in range(3):
         meas.publish(b'm%d' % i)
     assert meas.dds == [b'm0', b'm1', b'm2']
+    # copies on their way: the loop takes from DDS on every pass until they are in, so its
+    # readers' DDS queues never fill behind the run (a recorder outside lost samples of
+    # a fast run when they did)
+    assert bus.copies_due()
     bus.run(float('inf'))
     assert [m for i, m in got if i == 0] == [b'm0', b'm1', b'm2']
     r = bus.reader(subs[0])
@@ -102,6 +106,10 @@ def test_a_reader_outside_the_loop_gets_the_dds_copy_and_the_loop_drops_its_own(
     assert not r.is_copy(b'foreign')
     assert r.is_copy(b'm2') and not r.is_copy(b'm2')   # once only
     assert bus.counts()['dds_copies_sent'] == 3 and bus.counts()['dds_copies_dropped'] == 3
+    assert bus.copies_due()               # the second reader's copies are still due
+    r1 = bus.reader(subs[1])
+    assert all(r1.is_copy(b'm%d' % i) for i in range(3))
+    assert not bus.copies_due()           # every copy came: no DDS take on every pass
     meas.readers = 2                      # the outside reader left: DDS is skipped again
     meas.publish(b'm3')
     assert meas.dds[-1] == b'm2'
