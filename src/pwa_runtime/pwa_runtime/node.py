@@ -502,18 +502,31 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
 CLOSE_DIAGNOSE_S = 10.0
 #: seconds the DDS teardown (destroy_node, shutdown) may take before the process leaves
 TEARDOWN_S = 3.0
+#: seconds after that before faulthandler's watchdog (no GIL needed) ends a process whose
+#: teardown or finalisation hangs in a C call that holds the GIL
+LAST_RESORT_S = 2.0
 
 
-def teardown(parts: Sequence[Any], ctx: Any, code: int, timeout: float = TEARDOWN_S) -> None:
+def teardown(parts: Sequence[Any], ctx: Any, code: int, timeout: float = TEARDOWN_S,
+             last_resort: bool = True) -> None:
     """Destroy the participants' nodes and shut ``ctx`` down; if that takes longer than
     ``timeout`` s, print where every thread is and leave the process with ``code``.
 
     By then the node's work is done (its close() has run: batches acknowledged, the bag
     closed), and a DDS teardown that hangs (seen once in a full CI run: a supervisor that
     had logged its end of run still ran 15 s later, until the launcher's SIGKILL) must not
-    turn a finished run into a killed node."""
+    turn a finished run into a killed node.
+
+    The guard is a Python thread: it cannot run while a hung C call holds the GIL (seen
+    again in session 6, with nothing in the log). So the process also arms faulthandler's
+    own watchdog thread, which needs no GIL: if it is still alive ``LAST_RESORT_S`` after
+    the guard's deadline (the teardown, or the interpreter's finalisation after it, hung),
+    every thread's stack goes to stderr and the process leaves with exit code 1."""
     import os
     import threading
+
+    if last_resort:
+        faulthandler.dump_traceback_later(timeout + LAST_RESORT_S, exit=True)
 
     def _leave() -> None:
         print(f'error: the DDS teardown (destroy_node, shutdown) took more than {timeout:g} '

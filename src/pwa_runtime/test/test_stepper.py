@@ -289,6 +289,29 @@ def test_a_composed_loop_takes_an_output_of_one_participant_in_the_same_pass(int
         assert st.intra_process is None and st.wakeups <= n + 2, st.wakeups
 
 
+def test_a_teardown_that_hangs_holding_the_gil_still_ends_with_the_stacks():
+    """A destroy_node that blocks in a C call holding the GIL (libc sleep through
+    ctypes.PyDLL): the Python guard cannot run, faulthandler's watchdog can; the process
+    leaves with exit code 1 soon after, its stack in stderr, instead of waiting for the
+    launcher's SIGKILL."""
+    import subprocess
+    import sys
+
+    script = ('import ctypes, types\n'
+              'from pwa_runtime.node import teardown\n'
+              'libc = ctypes.PyDLL(None)\n'
+              'node = types.SimpleNamespace(destroy_node=lambda: libc.sleep(60))\n'
+              'teardown([types.SimpleNamespace(node=node)], None, 0, timeout=0.5)\n'
+              'print("returned")\n')
+    t0 = time.monotonic()
+    hung = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                          timeout=30)
+    took = time.monotonic() - t0
+    assert hung.returncode == 1 and 'returned' not in hung.stdout, hung
+    assert 0.5 < took < 15, took
+    assert 'Timeout' in hung.stderr and 'in <lambda>' in hung.stderr, hung.stderr
+
+
 def test_a_teardown_that_hangs_leaves_with_the_exit_code_and_the_stacks():
     """pwa_runtime.node.teardown in a real process whose destroy_node never returns: the
     process leaves after the timeout with the run's exit code (not a launcher SIGKILL) and
