@@ -338,7 +338,9 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                 t1 = t2
             # local messages waiting (intra-process): their callbacks run now, and DDS is
             # polled only every _DDS_POLL_S (a wait set with nothing ready costs ~100 us
-            # here even with a zero timeout: a step's worth of the chain)
+            # here even with a zero timeout: a step's worth of the chain), or on every pass
+            # while DDS copies of them are due (a reader outside listens: the loop's own
+            # DDS queues are drained as they would be without intra-process delivery)
             pending = bus is not None and bus.pending()
             polled = (not pending or now - last_poll >= _DDS_POLL_S
                       or bus.copies_due())
