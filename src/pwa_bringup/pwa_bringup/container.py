@@ -109,11 +109,9 @@ def main(args: Sequence[str] | None = None) -> int:
         return main_wrapper(build, argv[:1], spin_mode, intra_process=a.intra_process == 'on')
     finally:
         if any(exe == 'recorder' for _n, exe in specs):
-            from .recorder import _LIVE
+            from .recorder import close_open_bags
 
-            for rec in _LIVE:
-                if not rec.writer.closed:
-                    rec.close()
+            close_open_bags()
 
 
 if __name__ == '__main__':

@@ -69,7 +69,7 @@ from pwa_runtime.topics import (
 )
 
 __all__ = ['DEFAULT_TOPICS', 'LOCKSTEP_TOPICS', 'PARAMS', 'RecordBook', 'RecorderNode',
-           'f64_head', 'main']
+           'close_open_bags', 'f64_head', 'main']
 
 #: Topics counted against the step counter at the end of a run.
 LOCKSTEP_TOPICS = ('measurement', 'setpoint', 'command')
@@ -639,6 +639,14 @@ class RecorderNode:
 _LIVE: list[RecorderNode] = []
 
 
+def close_open_bags() -> None:
+    """Close the bag of every recorder of this process still open (an entry point's last
+    word, whatever happened: ``recorder`` and ``container``)."""
+    for rec in _LIVE:
+        if not rec.writer.closed:
+            rec.close()
+
+
 def main(args: Sequence[str] | None = None) -> int:
     """Entry point of ``recorder``."""
     from pwa_runtime.node import main_wrapper
@@ -647,9 +655,7 @@ def main(args: Sequence[str] | None = None) -> int:
         return main_wrapper(lambda ctx, stop: [RecorderNode(ctx, stop=stop)], args,
                             lambda parts: parts[0].p['spin'], table=PARAMS, about=__doc__)
     finally:
-        for rec in _LIVE:
-            if not rec.writer.closed:
-                rec.close()
+        close_open_bags()
 
 
 if __name__ == '__main__':
