@@ -18,7 +18,8 @@ loop, intra-process delivery), composed-dds (the same with every message through
 before session 6), container (the lockstep chain in one process, a container, the recorder
 in its own: ``--container hydraulic_plant,supervisor,controller``) and container-dds,
 processes-fast (supervisor one step behind, /clock every 20th step, recorder at
-niceness 10) and each of its options alone (processes-lag1, -clock20, -nice10); the defaults
+niceness 10) and each of its options alone (processes-lag1, -clock20, -nice10); the plant
+busy-waiting 1.5 ms for each command (processes-spin, processes-fast-spin); the defaults
 of session 4 one at a time (processes-permessage: ``--record-batch 0``; processes-simtime:
 ``use_sim_time: true`` on every node) and together (processes-session4, processes-fast-session4,
 composed-session4); Fast DDS transports (processes-udp / -shm) and publication modes
@@ -59,6 +60,8 @@ _PIN_CHAIN = [*(a for n in _CHAIN for a in ('--cpus', f'{n}=0')), '--cpus', 'rec
 #: the fast setting's two-node chain (plant, controller) on CPU 0; supervisor, recorder on 1
 _SPLIT = ['--cpus', 'hydraulic_plant=0', '--cpus', 'controller=0', '--cpus', 'supervisor=1',
           '--cpus', 'recorder=1']
+#: the plant polls for its command 1.5 ms before it sleeps (the stepper's spin_wait)
+_SPIN = ['--spin-wait', '0.0015']
 #: every node of E.4.1 on CPU 0
 _ONE_CORE = [a for n in (*_CHAIN, 'recorder') for a in ('--cpus', f'{n}=0')]
 #: a NAME=value argument of a setting is an environment variable (not a --set value); an
@@ -73,6 +76,9 @@ SETTINGS = {   # id: launcher options; the default graph records batched, off si
     'container-dds': ['--container', 'hydraulic_plant,supervisor,controller',
                       '--intra-process', 'off'],
     'processes-fast': _FAST,
+    # the plant busy-waits 1.5 ms for each command before it sleeps (stepper spin_wait)
+    'processes-spin': _SPIN,
+    'processes-fast-spin': [*_FAST, *_SPIN],
     'processes-lag1': ['--supervisor-lag', '1'],
     'processes-clock20': ['--clock-every', '20'],
     'processes-nice10': ['--recorder-nice', '10'],

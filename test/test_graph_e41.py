@@ -72,6 +72,34 @@ def test_e41_through_the_graph_equals_the_in_process_run(tmp_path):
     np.testing.assert_array_equal(s['f_l'], ref.loop['f_l'])
 
 
+def test_a_busy_waiting_stepper_runs_the_same_loop_and_catches_its_commands(tmp_path):
+    """``spin_wait``: the plant polls for each command before it sleeps; the loop is the
+    in-process loop still, sample for sample, and the polling caught the commands."""
+    import re
+
+    from mode_switch.scenarios import run_scenario
+
+    scenario = _exe('pwa_bringup', 'scenario')
+    bag = tmp_path / 'e41'
+    with isolated_ros_domain():
+        proc = subprocess.run([scenario, 'e41', '--bag', str(bag), '--t-end', '1',
+                               '--spin-wait', '0.005'],
+                              capture_output=True, text=True, timeout=600,
+                              env=os.environ.copy())
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    run = json.loads((run_dir_of(bag) / 'run.json').read_text())
+    steps = 2000
+    assert run['steps'] == steps and run['state'] == 'DONE' and run['complete']
+    log = (run_dir_of(bag) / 'hydraulic_plant.log').read_text()
+    caught = re.search(r'busy wait: (\d+) messages caught', log)
+    assert caught is not None, log[-2000:]
+    assert int(caught.group(1)) >= steps // 2, caught.group(0)
+    s = joined_series(read_arrays(bag))
+    ref = run_scenario('e41', t_end=1.0)
+    np.testing.assert_array_equal(s['u'], ref.loop.u)
+    np.testing.assert_array_equal(s['f_l'], ref.loop['f_l'])
+
+
 def test_sigkill_of_plant_and_recorder_leaves_a_bag_that_opens(tmp_path):
     params = scenario_parameters('e41')
     params['controller']['watchdog_timeout'] = 0.3

@@ -92,7 +92,7 @@ PARTICIPANTS = {
 }
 
 #: launcher option -> parameter, set on the stepper
-STEPPER_OPTIONS = ('model', 'seed', 't_end', 'real_time_factor', 'clock_every')
+STEPPER_OPTIONS = ('model', 'seed', 't_end', 'real_time_factor', 'clock_every', 'spin_wait')
 #: launcher option -> parameter, set on every node whose table declares it
 NODE_OPTIONS = ('supervisor_lag', 'storage', 'spin', 'record_batch')
 
@@ -777,6 +777,10 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument('--spin', default=None, choices=('fast', 'executor'))
     ap.add_argument('--clock-every', type=int, default=None,
                     help='publish /clock every n-th step (1: every step)')
+    ap.add_argument('--spin-wait', type=float, default=None, metavar='S',
+                    help="the stepper polls for each command S seconds before it sleeps "
+                         "(a busy wait that keeps one core; for hosts where the PM QoS "
+                         "request of --cpu-latency cannot be held: benchmarks/README.md)")
     ap.add_argument('--record-batch', type=int, default=None, metavar='N',
                     help='batched recording: the stepper, supervisor and controller hand the '
                          'recorder their messages of N steps in one record_batch message '
@@ -844,7 +848,8 @@ def main(argv: list[str] | None = None) -> int:
                 raise GraphError(f'{what} {d} exists and is not empty')
         options = {'model': a.model, 'seed': a.seed, 't_end': a.t_end,
                    'real_time_factor': a.real_time_factor, 'clock_every': a.clock_every,
-                   'supervisor_lag': a.supervisor_lag, 'storage': a.storage, 'spin': a.spin,
+                   'spin_wait': a.spin_wait, 'supervisor_lag': a.supervisor_lag,
+                   'storage': a.storage, 'spin': a.spin,
                    'record_batch': a.record_batch}
         hosts = dict(_parse_host(h) for h in a.host)
         if a.composed and hosts:

@@ -18,6 +18,7 @@
     seed: 0
     sensors: true
     spin: fast
+    spin_wait: 0.0
     start_timeout: 30.0
     t_end: 13.0
     watchdog_limit: 5

@@ -17,7 +17,9 @@ timeouts, and ``finished`` / ``exit_code``. :func:`spin` runs one or several par
     and its callback runs in the same pass: a step of the chain takes one pass and no DDS
     hop. Without that (``intra_process=False``), once a callback has run in a pass, every
     later subscription of the pass is tried too: the chain's next input is usually there
-    (published in that very callback).
+    (published in that very callback). A participant alone in its process with a
+    ``spin_wait`` (seconds; the stepper's parameter) polls its subscriptions that long
+    before it sleeps in the wait set: a busy wait that keeps one core.
 ``mode='executor'``
     plain ``SingleThreadedExecutor.spin_once`` (for comparison; see benchmarks/bench_graph.py).
 
@@ -213,6 +215,8 @@ class SpinStats:
         self.cpu = 0.0         # CPU time of the whole process (every thread, DDS's too)
         self.cpu_main = 0.0    # CPU time of the spinning (Python) thread
         self.intra_process: dict[str, int] | None = None   # IntraProcess.counts() (composed)
+        self.polled = 0        # messages the busy wait caught (a participant's spin_wait)
+        self.polling = 0.0     # seconds of busy wait (in ``wait``)
 
     def as_dict(self) -> dict[str, float]:
         """All figures, plus per-message microseconds."""
@@ -308,6 +312,10 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
     # the loop then sleeps that long after each pass and drains every queue it finds ready,
     # instead of waking once per message (honoured only if every participant sets it)
     batch = min(float(getattr(p, 'batch_period', 0.0) or 0.0) for p in parts) if parts else 0.0
+    # a participant alone in its process may busy-wait for its input (``spin_wait``:
+    # seconds, 0 = sleep at once); in a shared loop its input is another's callback
+    spinner = (parts[0] if len(parts) == 1 and mode == 'fast'
+               and hasattr(parts[0], 'spin_wait') else None)
     last_service = last_poll = 0.0
     st = stats if stats is not None else SpinStats()
     clock = time.perf_counter
@@ -337,16 +345,49 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                 st.executor += t2 - t1
                 t1 = t2
             # local messages waiting (intra-process): their callbacks run now, and DDS is
-            # polled only every _DDS_POLL_S (a wait set with nothing ready costs ~100 us
-            # here even with a zero timeout: a step's worth of the chain), or on every pass
-            # while DDS copies of them are due (a reader outside listens: the loop's own
-            # DDS queues are drained as they would be without intra-process delivery)
+            # polled only every _DDS_POLL_S, or on every pass while DDS copies of them are
+            # due (a reader outside listens: the loop's own DDS queues are drained as they
+            # would be without intra-process delivery). Such a poll takes from every
+            # subscription without a wait set: a take from an empty queue costs ~1 us,
+            # a wait with a zero timeout ~100 us here (Fast DDS sleeps on a timer that has
+            # expired already: the VM's timer interrupt, a step's worth of the chain)
             pending = bus is not None and bus.pending()
             polled = (not pending or now - last_poll >= _DDS_POLL_S
                       or bus.copies_due())
             wanted = None
-            ready: set = set()
-            if polled:
+            ready: set | None = set()
+            early = None
+            if polled and not pending and spinner is not None:
+                # a participant expecting its input within a step (a stepper whose
+                # measurement is out) polls for it before sleeping in the wait set: on a
+                # host whose idle CPUs sleep deeply the sleep's wake-up is what the chain
+                # waits for most (benchmarks/README.md, session 7); one core busy meanwhile
+                budget = spinner.spin_wait
+                if budget > 0:
+                    t_end = t1 + budget
+                    while early is None:
+                        for hd in handles:
+                            got = hd[0].take_message(hd[2], hd[3])
+                            if got is not None:
+                                early = (hd[1], got)
+                                break
+                        if clock() >= t_end:
+                            break
+                    t2 = clock()
+                    st.polling += t2 - t1
+                    st.wait += t2 - t1
+                    t1 = t2
+            if early is not None:
+                ready = None     # the one caught, then every subscription is tried
+                last_poll = now
+                st.wakeups += 1
+                st.polled += 1
+            elif polled and pending:
+                ready = None     # every subscription is tried
+                last_poll = now
+                bus.outside()
+                st.wakeups += 1
+            elif polled:
                 ws.clear_entities()
                 if choosers:
                     wanted = set(always)
@@ -356,24 +397,26 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
                 for h, _ptr, _t, _r, _cb, sub, _rd in handles:
                     if wanted is None or sub in wanted:
                         ws.add_subscription(h)
-                ws.wait(0 if pending else _wait_ns(parts))
+                ws.wait(_wait_ns(parts))
                 ready = set(ws.get_ready_entities('subscription'))
                 last_poll = now
                 if bus is not None:
                     bus.outside()
-                t2 = clock()
-                st.wait += t2 - t1
-                if ready or pending:
+                st.wait += clock() - t1
+                if ready:
                     st.wakeups += 1
                 elif wanted is None:
                     continue
             sweep = False
             for h, ptr, msg_type, raw, cb, sub, reader in handles:
-                if polled and (ptr in ready or sweep or (wanted is not None
-                                                         and sub not in wanted)):
+                if polled and (ready is None or ptr in ready or sweep
+                               or (wanted is not None and sub not in wanted)):
                     while True:
                         t3 = clock()
-                        got = h.take_message(msg_type, raw)
+                        if early is not None and early[0] == ptr:
+                            got, early = early[1], None
+                        else:
+                            got = h.take_message(msg_type, raw)
                         t4 = clock()
                         st.take += t4 - t3
                         if got is None:
@@ -474,9 +517,12 @@ def main_wrapper(build: Callable[[Any, StopFlag], Sequence[Any]], args: Sequence
             parts[0].node.get_logger().info(
                 'spin ({}): {:.2f} s total, wait {:.2f} s, take {:.2f} s, callbacks {:.2f} s, '
                 'executor {:.2f} s, {} messages, {} wakeups, cpu {:.2f} s (main thread '
-                '{:.2f} s){}'.format(
+                '{:.2f} s){}{}'.format(
                     mode, d['total'], d['wait'], d['take'], d['callbacks'], d['executor'],
                     d['messages'], d['wakeups'], d['cpu'], d['cpu_main'],
+                    '' if not d['polled'] and not d['polling'] else
+                    '; busy wait: {} messages caught in {:.2f} s'.format(
+                        d['polled'], d['polling']),
                     '' if not d.get('intra_process') else
                     '; intra-process: {local_messages} local messages, {dds_copies_sent} '
                     'also written to DDS, {dds_copies_dropped} DDS copies dropped'.format(

@@ -65,6 +65,10 @@ STEPPER_PARAMS = (
           'leave', range=(0.0, 60.0)),
     Param('spin', 'fast', '', 'spin loop (pwa_runtime.node.spin)',
           choices=('fast', 'executor')),
+    Param('spin_wait', 0.0, 's', 'poll for the command this long before sleeping in the '
+          'wait set (a busy wait, one core: for hosts whose idle CPUs sleep deeply and where '
+          'no PM QoS request can be held, benchmarks/README.md session 7); not while paced; '
+          '0 = sleep at once', range=(0.0, 0.01)),
     RUN_ID_PARAM,
     Param('participants', [], '', 'node names that must subscribe to measurement before step '
           '0 (the run\'s named participants, from the graph); empty: any min_subscribers '
@@ -350,6 +354,12 @@ class StepperNode:
         elif self.pacer.factor != rtf:
             self.pacer.rebase(rtf, self.stepper.k, now)
         return self.pacer
+
+    @property
+    def spin_wait(self) -> float:
+        """Seconds the spin loop polls for the command before it sleeps: the parameter
+        while the run goes unpaced, else 0."""
+        return self.p['spin_wait'] if self.state == 'running' and self.pacer is None else 0.0
 
     def next_wakeup(self) -> float | None:
         """When the next paced step is due (the spin loop wakes then), or None."""

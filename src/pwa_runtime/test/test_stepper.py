@@ -334,3 +334,21 @@ def test_a_teardown_that_hangs_leaves_with_the_exit_code_and_the_stacks():
     quick = subprocess.run([sys.executable, '-c', script.format(s=0)], capture_output=True,
                            text=True, timeout=30)
     assert quick.returncode == 0 and quick.stdout.strip() == 'returned', quick.stderr
+
+
+def test_the_busy_wait_holds_only_while_the_run_goes_unpaced():
+    """``spin_wait`` is what the spin loop polls for: the parameter during an unpaced run,
+    0 before it, after it and while paced (a paced stepper waits for the wall clock)."""
+    with ros_context() as ctx:
+        node = IntegratorNode(ctx, ['--ros-args', '-p', 'spin_wait:=0.002'])
+        try:
+            assert node.spin_wait == 0.0              # waiting for the other nodes
+            node.state = 'running'
+            assert node.spin_wait == 0.002
+            node.pacer = object()                     # real_time_factor > 0
+            assert node.spin_wait == 0.0
+            node.pacer = None
+            node.state = 'linger'
+            assert node.spin_wait == 0.0
+        finally:
+            node.node.destroy_node()
