@@ -15,6 +15,7 @@ from rclpy.serialization import serialize_message
 from pwa_bringup.bagio import (
     BagWriter,
     bag_counts,
+    iter_raw,
     needs_reindex,
     read_arrays,
     reindex,
@@ -139,3 +140,43 @@ def test_rows_with_other_labels_are_left_out_with_reason(tmp_path):
     arr = read_arrays(bag)['measurement']
     assert len(arr) == 1 and len(arr.rejected) == 1 and "'k,t,run,x'" in arr.rejected[0]
     assert from_msg(SPEC, to_msg(SPEC, arr.data[0]))[4] == 2.0
+
+
+def test_the_fast_message_write_gives_the_librarys_file_byte_for_byte(tmp_path):
+    """The storage writer's ``write`` (one struct pack) against rosbags' own
+    ``McapWriter.write``: the same messages (three topics, stamps out of order, bytes and
+    memoryview payloads, chunks closed by size and by flushes) give identical .mcap files."""
+    from rosbags.rosbag2.storage_mcap import McapWriter
+
+    rng = np.random.default_rng(5)
+    msgs = []
+    for i in range(9000):
+        topic = ('/measurement', '/command', '/clock')[i % 3]
+        ns = int(1_000_000 * i + rng.integers(-3_000_000, 3_000_000))
+        payload = rng.bytes(int(rng.integers(8, 600)))
+        msgs.append((topic, max(ns, 0), payload if i % 2 else memoryview(payload)))
+    files = []
+    for name, library in (('fast', False), ('library', True)):
+        w = BagWriter(tmp_path / name / 'bag', flush_period=3600)   # the same file name
+        for t in ('/measurement', '/command', '/clock'):
+            w.add_topic(t, 'std_msgs/msg/Float64MultiArray')
+        st = w._writer.storage
+        for i, (topic, ns, raw) in enumerate(msgs):
+            if library:
+                McapWriter.write(st, w._conns[topic], ns, raw)
+                w.counts[topic] += 1
+                w._writer.counts[w._conns[topic].id] += 1
+                w._writer.min_timestamp = min(ns, w._writer.min_timestamp)
+                w._writer.max_timestamp = max(ns, w._writer.max_timestamp)
+                w._dirty = True
+            else:
+                w.write(topic, ns, raw)
+            if i % 2500 == 2499:
+                w.flush()
+        w.close()
+        files.append((tmp_path / name / 'bag' / 'bag.mcap').read_bytes())
+    assert len(files[0]) > 2 * 2**20            # chunks were closed by size too
+    assert files[0] == files[1]
+    back = sorted((ns, topic, bytes(raw))
+                  for topic, _mt, ns, raw in iter_raw(tmp_path / 'fast' / 'bag'))
+    assert back == sorted((ns, topic, bytes(raw)) for topic, ns, raw in msgs)
