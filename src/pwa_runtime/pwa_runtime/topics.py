@@ -282,6 +282,7 @@ class TopicSpec:
         object.__setattr__(self, '_lo', tuple(max(lo, -_BIG) for lo, _ in ranges))
         object.__setattr__(self, '_hi', tuple(min(hi, _BIG) for _, hi in ranges))
         object.__setattr__(self, '_lockstep', self.fields[:HEADER_SIZE] == LOCKSTEP_FIELDS)
+        object.__setattr__(self, '_label', ','.join(self.fields))   # read per message
         if not self.name or any(c.isspace() for c in self.name):
             raise ValueError(f'TopicSpec: invalid topic name {self.name!r}')
         if not self.fields:
@@ -299,7 +300,7 @@ class TopicSpec:
     @property
     def label(self) -> str:
         """The ``layout.dim[0].label`` string: field names joined by commas."""
-        return ','.join(self.fields)
+        return self._label
 
     @property
     def size(self) -> int:
