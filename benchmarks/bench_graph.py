@@ -30,8 +30,8 @@ instead of the wait-set loop (processes-executor, composed-executor); SCHED_FIFO
 each (the machine's load moves single figures by +-30 %).
 
 Needs a built workspace. Numbers depend on the machine and its load: the measured figures,
-where the time goes and why RTF >= 1 across processes is out of reach on the project's 2-core
-VM are in benchmarks/README.md.
+where the time goes and what RTF across processes the project's 2-core VM reaches, with and
+without the PM QoS request, are in benchmarks/README.md.
 """
 
 from __future__ import annotations
