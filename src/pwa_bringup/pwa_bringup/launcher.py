@@ -878,6 +878,12 @@ def main(argv: list[str] | None = None) -> int:
             if a.recorder_nice and graph.recorder in group and len(group) > 1:
                 raise GraphError(f'--recorder-nice: the recorder {graph.recorder!r} shares a '
                                  'container; the niceness would slow its other nodes too')
+            if a.spin_wait and graph.stepper in group and len(group) > 1:
+                raise GraphError(f'--spin-wait: the stepper {graph.stepper!r} shares a '
+                                 'container; its commands come from the same loop')
+        if a.spin_wait and a.composed:
+            raise GraphError('--spin-wait: --composed runs the stepper in one loop with '
+                             'the node that answers it; there is no wait to poll through')
         plan = plan_run(graph, options, [_parse_set(s) for s in a.set], a.params_file,
                         a.run_id, hosts)
         if not a.composed:

@@ -457,6 +457,9 @@ def test_a_container_runs_the_chain_in_one_process_and_records_apart(tmp_path):
      "'controller' has --cpus"),
     (['--container', 'recorder,supervisor', '--recorder-nice', '10'],
      "the recorder 'recorder' shares a container"),
+    (['--container', 'hydraulic_plant,controller', '--spin-wait', '0.001'],
+     "the stepper 'hydraulic_plant' shares a container"),
+    (['--composed', '--spin-wait', '0.001'], 'no wait to poll through'),
 ])
 def test_a_bad_container_is_refused_with_one_line(tmp_path, capsys, args, words):
     code = main(['e41', '--bag', str(tmp_path / 'bag'), *args])

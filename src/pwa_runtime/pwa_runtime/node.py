@@ -348,9 +348,9 @@ def spin(participants: Iterable[Any], mode: str = 'fast', stop: StopFlag | None 
             # polled only every _DDS_POLL_S, or on every pass while DDS copies of them are
             # due (a reader outside listens: the loop's own DDS queues are drained as they
             # would be without intra-process delivery). Such a poll takes from every
-            # subscription without a wait set: a take from an empty queue costs ~1 us,
-            # a wait with a zero timeout ~100 us here (Fast DDS sleeps on a timer that has
-            # expired already: the VM's timer interrupt, a step's worth of the chain)
+            # subscription without a wait set: a take from an empty queue costs ~0.5 us,
+            # a wait with nothing ready 75-100 us here even with a zero timeout (the thread
+            # still sleeps in a futex wait; benchmarks/bench_wait.py), a step's worth
             pending = bus is not None and bus.pending()
             polled = (not pending or now - last_poll >= _DDS_POLL_S
                       or bus.copies_due())
