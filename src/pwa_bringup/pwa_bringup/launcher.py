@@ -924,7 +924,9 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
               '(PM QoS; --cpu-latency none leaves the host alone)', file=sys.stderr)
     elif a.cpu_latency_note:
         print(f'scenario: no CPU wake-up latency request ({a.cpu_latency_note}); RTF on a VM '
-              'is lower (benchmarks/README.md)', file=sys.stderr)
+              'is lower (benchmarks/README.md)' + (
+                  '; --spin-wait 0.0015 has the stepper poll for its commands instead'
+                  if not (a.composed or a.containers or a.spin_wait) else ''), file=sys.stderr)
     wall = time.monotonic()
     interrupt = _Interrupt().install()
     try:
