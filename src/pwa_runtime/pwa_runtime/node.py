@@ -555,6 +555,33 @@ TEARDOWN_S = 3.0
 LAST_RESORT_S = 2.0
 
 
+def _one_cpu() -> None:
+    """Every thread of this process onto one CPU of its set, for the DDS teardown.
+
+    What a hung teardown showed under gdb (a supervisor, session 7): the main thread in
+    Fast DDS 2.14's participant deletion (``rmw_destroy_node`` -> ``destroy_participant``
+    -> ``DomainParticipant::set_listener(nullptr)``), looping on the clock while it waits
+    for a discovery callback to end; that callback (``onReaderDiscovery``: another node's
+    reader went away meanwhile) blocked on a mutex in another thread. Our reading: the
+    loop re-takes the mutex before the woken thread, on the other CPU of a VM with slow
+    wake-ups, ever gets it (a live-lock). With every thread on one CPU the woken thread
+    runs while the looping one is off the CPU. E.4.1 runs of 1 s, tuned: 3 of 182 hung
+    without this, 0 of 220 with it. Best effort: nothing changes where the affinity cannot
+    be set.
+    """
+    import os
+
+    try:
+        cpu = min(os.sched_getaffinity(0))
+        for tid in os.listdir('/proc/self/task'):
+            try:
+                os.sched_setaffinity(int(tid), {cpu})
+            except OSError:
+                pass
+    except (AttributeError, OSError, ValueError):
+        pass
+
+
 def teardown(parts: Sequence[Any], ctx: Any, code: int, timeout: float = TEARDOWN_S,
              last_resort: bool = True) -> None:
     """Destroy the participants' nodes and shut ``ctx`` down; if that takes longer than
@@ -569,7 +596,10 @@ def teardown(parts: Sequence[Any], ctx: Any, code: int, timeout: float = TEARDOW
     again in session 6, with nothing in the log). So the process also arms faulthandler's
     own watchdog thread, which needs no GIL: if it is still alive ``LAST_RESORT_S`` after
     the guard's deadline (the teardown, or the interpreter's finalisation after it, hung),
-    every thread's stack goes to stderr and the process leaves with exit code 1."""
+    every thread's stack goes to stderr and the process leaves with exit code 1.
+
+    Before the participants go, every thread moves onto one CPU (:func:`_one_cpu`: what
+    the hangs were, and why one CPU ends them)."""
     import os
     import threading
 
@@ -587,6 +617,7 @@ def teardown(parts: Sequence[Any], ctx: Any, code: int, timeout: float = TEARDOW
     guard = threading.Timer(timeout, _leave)
     guard.daemon = True
     guard.start()
+    _one_cpu()
     try:
         for p in parts:
             try:

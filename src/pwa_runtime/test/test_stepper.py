@@ -352,3 +352,32 @@ def test_the_busy_wait_holds_only_while_the_run_goes_unpaced():
             assert node.spin_wait == 0.0
         finally:
             node.node.destroy_node()
+
+
+def test_the_teardown_puts_every_thread_of_the_process_on_one_cpu():
+    """teardown moves each thread of the process, not only the calling one, onto the lowest
+    CPU of the process's set before the DDS participant goes (``_one_cpu``)."""
+    import os
+    import subprocess
+    import sys
+
+    if len(os.sched_getaffinity(0)) < 2:
+        pytest.skip('one CPU: nothing to move')
+    script = ('import os, threading, types\n'
+              'from pwa_runtime.node import teardown\n'
+              'stop = threading.Event()\n'
+              'ts = [threading.Thread(target=stop.wait) for _ in range(3)]\n'
+              '[t.start() for t in ts]\n'
+              'seen = []\n'
+              'def destroy():\n'
+              '    seen.extend(os.sched_getaffinity(int(t))\n'
+              '                for t in os.listdir("/proc/self/task"))\n'
+              'node = types.SimpleNamespace(destroy_node=destroy)\n'
+              'teardown([types.SimpleNamespace(node=node)], None, 0, timeout=30,\n'
+              '         last_resort=False)\n'
+              'stop.set()\n'
+              'print(len(seen), sorted({min(a) for a in seen}), max(len(a) for a in seen))\n')
+    out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.split(maxsplit=1)
+    assert int(out[0]) >= 4                      # the main thread, the guard, the three
+    assert out[1].strip() == f'[{min(os.sched_getaffinity(0))}] 1', out
