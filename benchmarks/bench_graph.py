@@ -25,7 +25,11 @@ of session 4 one at a time (processes-permessage: ``--record-batch 0``; processe
 composed-session4); Fast DDS transports (processes-udp / -shm) and publication modes
 (processes-sync / -async: ``RMW_FASTRTPS_PUBLICATION_MODE``); rclpy's SingleThreadedExecutor
 instead of the wait-set loop (processes-executor, composed-executor); SCHED_FIFO
-(processes-fifo); CPU placement (processes-onecore, -pinned, and the fast setting so).
+(processes-fifo); CPU placement (processes-onecore, -pinned, and the fast setting so). The
+launcher's default ``--placement auto`` pins the graph's placement groups where the host has
+fewer CPUs than processes (on 2 CPUs: plant and supervisor on CPU 0, controller and
+recorder on CPU 1): processes-unplaced and processes-fast-unplaced are the two defaults
+with ``--placement none``, as before session 8.
 ``--repeat N`` runs the chosen settings N times, interleaved, and prints the median RTF of
 each (the machine's load moves single figures by +-30 %).
 
@@ -54,6 +58,13 @@ _SIM_TIME = [a for n in ('hydraulic_plant', 'supervisor', 'controller', 'recorde
 _SESSION4 = ['--record-batch', '0', *_SIM_TIME]
 #: the fast setting's options (supervisor one step behind, /clock every 20th, recorder nice 10)
 _FAST = ['--supervisor-lag', '1', '--clock-every', '20', '--recorder-nice', '10']
+def _pins(**cpu: int) -> list[str]:
+    """--cpus NODE=CPU for each node given."""
+    return [a for n, c in cpu.items() for a in ('--cpus', f'{n}={c}')]
+
+
+#: the graph's CPU placement off (the launcher's default, auto, pins it on 2 CPUs)
+_UNPLACED = ['--placement', 'none']
 #: the lockstep chain of E.4.1 on CPU 0, the recorder on CPU 1
 _CHAIN = ('hydraulic_plant', 'supervisor', 'controller')
 _PIN_CHAIN = [*(a for n in _CHAIN for a in ('--cpus', f'{n}=0')), '--cpus', 'recorder=1']
@@ -76,6 +87,9 @@ SETTINGS = {   # id: launcher options; the default graph records batched, off si
     'container-dds': ['--container', 'hydraulic_plant,supervisor,controller',
                       '--intra-process', 'off'],
     'processes-fast': _FAST,
+    # the scheduler places the processes (--placement none; the default before session 8)
+    'processes-unplaced': _UNPLACED,
+    'processes-fast-unplaced': [*_FAST, *_UNPLACED],
     # the plant busy-waits 1.5 ms for each command before it sleeps (stepper spin_wait)
     'processes-spin': _SPIN,
     'processes-fast-spin': [*_FAST, *_SPIN],
@@ -104,6 +118,14 @@ SETTINGS = {   # id: launcher options; the default graph records batched, off si
     'processes-pinned': _PIN_CHAIN,
     'processes-fast-pinned': [*_FAST, *_PIN_CHAIN],
     'processes-fast-split': [*_FAST, *_SPLIT],
+    # the other groupings of four processes on two CPUs (session 8; the default, auto, is
+    # plant + supervisor on CPU 0, controller + recorder on CPU 1)
+    'processes-split': _SPLIT,
+    'processes-split-pr': _pins(hydraulic_plant=0, recorder=0, supervisor=1, controller=1),
+    'processes-fast-split-pr': [*_FAST, *_pins(hydraulic_plant=0, recorder=0, supervisor=1,
+                                               controller=1)],
+    'processes-fast-split-psr': [*_FAST, *_pins(hydraulic_plant=0, supervisor=0, recorder=0,
+                                                controller=1)],
     # /clock k before measurement k (for ros2 bag record --use-sim-time): on the chain
     'processes-clockfirst': ['--set', 'hydraulic_plant.clock_first=true'],
 }

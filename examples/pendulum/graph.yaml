@@ -27,3 +27,8 @@ nodes:
     package: pwa_plant
     executable: pwa_model_plant
     parameters: {model_file: out/tutorial/pendulum.yaml, x0: [0.0, 0.0]}
+# where this host has fewer CPUs than the three processes (2 CPUs): the plant on one, the
+# controller that answers it and the recorder on the other (pwa_bringup.placement)
+placement:
+  - [plant]
+  - [controller, recorder]

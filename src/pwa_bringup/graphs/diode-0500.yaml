@@ -12,3 +12,6 @@ nodes:
 - {name: recorder, package: pwa_bringup, executable: recorder}
 - {name: controller, package: pwa_controller, executable: controller}
 - {name: diode_rig, package: diode_circuit, executable: diode_rig}
+placement:
+- [diode_rig]
+- [controller, recorder]

@@ -11,3 +11,6 @@ parameter_files: [$(find-pkg-share pwa_bringup)/config/diode-sine.yaml]
 nodes:
 - {name: recorder, package: pwa_bringup, executable: recorder}
 - {name: diode_rig, package: diode_circuit, executable: diode_rig}
+placement:
+- [diode_rig]
+- [recorder]

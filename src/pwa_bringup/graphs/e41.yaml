@@ -13,3 +13,6 @@ nodes:
 - {name: supervisor, package: mode_switch, executable: supervisor}
 - {name: controller, package: pwa_controller, executable: controller}
 - {name: hydraulic_plant, package: pwa_plant, executable: hydraulic_plant}
+placement:
+- [hydraulic_plant, supervisor]
+- [controller, recorder]

@@ -25,6 +25,9 @@ starts it and ``scenario NAME`` starts the shipped file ``share/pwa_bringup/grap
         host: plant_host              # optional: run with `scenario --host plant_host=PREFIX`
         container: chain              # optional: the nodes of one container share a process
                                       # (pwa_bringup.container; as `scenario --container`)
+    placement:                        # optional: nodes that share a CPU where the host has
+      - [plant, supervisor]           # fewer CPUs than processes, one CPU (or a share of
+      - [controller, recorder]        # them) per group (pwa_bringup.placement)
 
 A parameter file path is absolute, relative to the graph file's directory, or starts with
 ``$(find-pkg-share PKG)`` (as in ROS launch files). Parameter files are ROS parameter files;
@@ -59,7 +62,7 @@ FORMAT = 1
 _NAME = re.compile(r'^[A-Za-z_][A-Za-z0-9_]*$')
 _FIND_SHARE = re.compile(r'^\$\(find-pkg-share ([A-Za-z_][A-Za-z0-9_]*)\)/?(.*)$')
 _GRAPH_KEYS = ('format', 'name', 'description', 'source', 'stepper', 'recorder', 'expect',
-               'parameter_files', 'nodes')
+               'parameter_files', 'nodes', 'placement')
 _NODE_KEYS = ('name', 'package', 'executable', 'parameters', 'parameter_files', 'remaps',
               'host', 'container')
 
@@ -106,6 +109,7 @@ class Graph:
     description: str = ''
     source: str = ''
     path: Path | None = None
+    placement: tuple[tuple[str, ...], ...] = ()
 
     def node(self, name: str) -> GraphNode:
         """The node called ``name`` (KeyError naming the graph otherwise)."""
@@ -221,7 +225,33 @@ def graph_from_doc(doc: Any, where: str, path: Path | None = None) -> Graph:
     ordered = [n for n in nodes if n.name != stepper] + [n for n in nodes if n.name == stepper]
     return Graph(name, tuple(ordered), stepper, _str_list(where, 'expect', doc.get('expect')),
                  recorder, _str_list(where, 'parameter_files', doc.get('parameter_files')),
-                 doc.get('description', ''), doc.get('source', ''), path)
+                 doc.get('description', ''), doc.get('source', ''), path,
+                 _placement(where, doc.get('placement'), names))
+
+
+def _placement(where: str, value: Any, names: list[str]) -> tuple[tuple[str, ...], ...]:
+    """``placement``: a list of groups, each a non-empty list of node names; a node in one
+    group at most."""
+    if value is None:
+        return ()
+    if not isinstance(value, list) or not value:
+        raise GraphError(f"{where}: 'placement' must be a non-empty list of groups (lists of "
+                         f'node names), got {value!r}')
+    groups, seen = [], {}
+    for i, group in enumerate(value):
+        at = f'{where}: placement[{i}]'
+        if not isinstance(group, list) or not group or not all(
+                isinstance(n, str) and n for n in group):
+            raise GraphError(f'{at} must be a non-empty list of node names, got {group!r}')
+        for n in group:
+            if n not in names:
+                raise GraphError(f'{at}: {n!r} is not a node of the graph (nodes: '
+                                 f'{", ".join(names)}){_nearest(n, names)}')
+            if n in seen:
+                raise GraphError(f'{at}: node {n!r} is already in placement[{seen[n]}]')
+            seen[n] = i
+        groups.append(tuple(group))
+    return tuple(groups)
 
 
 def _yaml_file(path: Path, what: str) -> Any:
@@ -270,8 +300,12 @@ def graph_doc(graph: Graph) -> dict[str, Any]:
             d['remaps'] = dict(n.remaps)
         if n.host is not None:
             d['host'] = n.host
+        if n.container is not None:
+            d['container'] = n.container
         nodes.append(d)
     doc['nodes'] = nodes
+    if graph.placement:
+        doc['placement'] = [list(g) for g in graph.placement]
     return doc
 
 

@@ -15,7 +15,9 @@
    as ``scripts/ws.sh`` does), so two runs never share a bag.
 4. The nodes start as separate processes (the stepper last), each behind its host's command
    prefix (``--host NAME=PREFIX``, e.g. ``--host plant='ip netns exec h1'``), or all in this
-   process with ``--composed``. The launcher waits for the stepper, gives the others
+   process with ``--composed``. Where the host has fewer CPUs than processes, each group of
+   the graph's ``placement`` runs on a CPU of its own (``--placement auto``, the default;
+   :mod:`pwa_bringup.placement`). The launcher waits for the stepper, gives the others
    ``--grace`` s to leave, then SIGINTs, SIGTERMs and SIGKILLs what is left. SIGINT or SIGTERM
    to ``scenario`` is forwarded to the stepper (which ends the run ABORTED, so the others
    leave on their own and the bag records that status), then to whatever is still running
@@ -63,6 +65,7 @@ from .graph import (
     resolve_parameters,
     shipped_graph,
 )
+from .placement import Placement, plan_placement
 
 __all__ = ['DOMAIN_LOCKS', 'NODES', 'PARTICIPANTS', 'RUN_ID_MAX', 'check_parameters',
            'container_command', 'draw_run_id', 'find_executable', 'hold_domain', 'main',
@@ -339,6 +342,7 @@ class _Proc:
     popen: subprocess.Popen
     log: Path
     returncode: int | None = None
+    affinity: list[int] | None = None   # read back once it runs
     signals: list[str] = field(default_factory=list)
 
 
@@ -464,7 +468,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
                   cpus: dict[str, frozenset[int]] | None = None,
                   interrupt: _Interrupt | None = None,
                   containers: Sequence[Sequence[str]] = (),
-                  intra_process: bool = True) -> dict[str, Any]:
+                  intra_process: bool = True,
+                  placed: dict[str, frozenset[int]] | None = None) -> dict[str, Any]:
     """Start every node as its own process, wait for the stepper, stop the rest.
 
     ``containers``: groups of nodes that share a process each (:mod:`pwa_bringup.container`,
@@ -475,8 +480,10 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
     niceness, so that on a machine with fewer cores than processes the lockstep chain
     gets the CPU first; the recorder catches up while the others wait. ``cpus`` maps node
     names to the CPUs the node (every thread of it) may run on (``sched_setaffinity``; see
-    ``parse_cpus``). The nodes run in a
-    session of their own: a Ctrl-C in the terminal reaches only the launcher, which forwards
+    ``parse_cpus``); ``placed`` maps process labels (a node's name, ``container-<i>``) to
+    CPUs the same way (:func:`pwa_bringup.placement.plan_placement`). Each process's
+    affinity is read back once it runs (``affinity`` of the result, per node). The nodes run
+    in a session of their own: a Ctrl-C in the terminal reaches only the launcher, which forwards
     it (once) to every node.
     """
     if not 0 <= int(recorder_nice) <= 19:
@@ -492,6 +499,8 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
                for n in graph.nodes if n.name not in grouped]
     entries += [(f'container-{i}', container_command(plan, g, params_file, bag, intra_process),
                  0, None, tuple(g)) for i, g in enumerate(containers)]
+    entries = [(label, cmd, nice, pin if pin is not None else (placed or {}).get(label), nodes)
+               for label, cmd, nice, pin, nodes in entries]
     entries.sort(key=lambda e: graph.stepper in e[4])
     members = {label: nodes for label, _c, _n, _p, nodes in entries}
     try:
@@ -505,6 +514,10 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
                                          start_new_session=True,
                                          preexec_fn=_preexec(nice, pin))
             procs.append(_Proc(label, popen, log))
+            try:   # what the process was given (exec has happened: Popen returned)
+                procs[-1].affinity = sorted(os.sched_getaffinity(popen.pid))
+            except OSError:   # already gone: its exit status says why
+                pass
         t_end = time.monotonic() + timeout
         stepper = procs[-1]
         while time.monotonic() < t_end:
@@ -528,17 +541,18 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
             time.sleep(0.05)
     finally:
         _stop(procs, grace)
-    statuses = {}
+    statuses, affinity = {}, {}
     for p in procs:
         p.returncode = p.popen.wait()
         for name in members[p.node]:
             statuses[name] = {'exit_code': p.returncode, 'signals': p.signals,
                               'log': p.log.name}
+            affinity[name] = p.affinity
             if p.node != name:
                 statuses[name]['container'] = p.node
         if echo:
             sys.stderr.write(p.log.read_text())
-    return {'nodes': statuses, 'stepper': graph.stepper}
+    return {'nodes': statuses, 'stepper': graph.stepper, 'affinity': affinity}
 
 
 def run_composed(plan: RunPlan, params_file: Path, bag: Path, domain: int,
@@ -745,6 +759,30 @@ def _cpu_latency(a: argparse.Namespace) -> CpuLatencyRequest | None:
     return req
 
 
+def _placement(a: argparse.Namespace, plan: RunPlan) -> Placement:
+    """Where ``--placement`` puts the processes of this run (:mod:`.placement`)."""
+    graph = plan.graph
+    why = None
+    if a.placement == 'none':
+        why = '--placement none'
+    elif a.composed:
+        why = '--composed: one process'
+    elif a.cpu_map:
+        why = '--cpus pins the nodes it names, and no others'
+    elif plan.hosts:
+        why = "nodes run behind --host prefixes: this host's CPUs are not theirs"
+    elif plan.params[graph.stepper].get('spin_wait', 0) > 0:
+        why = ('the stepper busy-waits (spin_wait): the nodes that share its CPU would '
+               'wait behind it')
+    if why is not None:
+        return Placement(note=f'{why}: left to the scheduler' if graph.placement else '')
+    grouped = {name for g in a.containers for name in g}
+    processes = [(n.name, (n.name,)) for n in graph.nodes if n.name not in grouped]
+    processes += [(f'container-{i}', tuple(g)) for i, g in enumerate(a.containers)]
+    return plan_placement(graph.placement, processes, sorted(os.sched_getaffinity(0)),
+                          f'graph {graph.name}')
+
+
 def _parser() -> argparse.ArgumentParser:
     ap = _Parser(prog='scenario', description=__doc__.split('\n\n')[0])
     ap.add_argument('name', nargs='?', help='built-in scenario (scenario --list)')
@@ -806,6 +844,13 @@ def _parser() -> argparse.ArgumentParser:
                     help='CPU affinity of one node (every thread of its process), e.g. '
                          'recorder=1 or hydraulic_plant=0; repeatable (separate processes '
                          'only; benchmarks/README.md: the lockstep chain on one core)')
+    ap.add_argument('--placement', default='auto', choices=('auto', 'none'),
+                    help="auto (default): where this host has fewer CPUs than the graph has "
+                         "processes, pin each of the graph file's placement groups to a CPU "
+                         "of its own (pwa_bringup.placement; the built-in graphs: the stepper "
+                         "with the supervisor, the controller with the recorder); none: leave "
+                         "them to the scheduler. Off with --composed, --cpus, --host or "
+                         "--spin-wait")
     ap.add_argument('--cpu-latency', default='auto', metavar='auto|none|US',
                     help='hold a PM QoS CPU wake-up latency request of US microseconds '
                          '(/dev/cpu_dma_latency; 0: idle cores poll instead of halting) for '
@@ -927,6 +972,11 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
               'is lower (benchmarks/README.md)' + (
                   '; --spin-wait 0.0015 has the stepper poll for its commands instead'
                   if not (a.composed or a.containers or a.spin_wait) else ''), file=sys.stderr)
+    placement = _placement(a, plan)
+    if placement.note:
+        print(f'scenario: placement: {placement.note}' + (
+            ' (--placement none leaves them to the scheduler)' if placement.applied else ''),
+            file=sys.stderr)
     wall = time.monotonic()
     interrupt = _Interrupt().install()
     try:
@@ -952,7 +1002,8 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
                                    echo=a.echo_logs, recorder_nice=a.recorder_nice,
                                    env=env, interrupt=interrupt, cpus=a.cpu_map,
                                    containers=a.containers,
-                                   intra_process=a.intra_process == 'on')
+                                   intra_process=a.intra_process == 'on',
+                                   placed=placement.cpus)
             if interrupt.name:
                 result['interrupted'] = interrupt.name
     except FileNotFoundError as exc:
@@ -969,6 +1020,10 @@ def _run(a: argparse.Namespace, plan: RunPlan, bag: Path, rdir: Path, domain: in
         'hosts': {h: shlex.join(p) for h, p in plan.hosts.items()},
         'recorder_nice': 0 if a.composed else a.recorder_nice,
         'cpus': {n: sorted(c) for n, c in a.cpu_map.items()},
+        'placement': a.placement, 'placement_note': placement.note,
+        'placement_cpus': {p: sorted(c) for p, c in placement.cpus.items()},
+        # every process's CPU affinity as read back once it ran (None: gone before that)
+        'affinity': result.get('affinity'),
         'cpu_latency': a.cpu_latency, 'cpu_latency_us': a.cpu_latency_us,
         'cpu_latency_note': a.cpu_latency_note, 'host_idle': idle_state(),
         'model': plan.params[graph.stepper].get('model'),

@@ -7,8 +7,9 @@ and given to every node as ``run_id`` (launch argument ``run_id`` to pin it), th
 ``bag`` as launch argument ``bag``, and the run shut down when the stepper exits
 (``OnProcessExit`` -> ``Shutdown``). ``host`` is not expressed (``ros2 launch`` runs every
 node on this machine; use ``scenario --host`` for that), nor is ``container`` (each node its
-own process; ``scenario`` runs the containers). The ``launch`` package is not on
-PyPI, so the test suite parses the generated files with :mod:`ast` and compares them with the
+own process; ``scenario`` runs the containers), nor is ``placement`` (the scheduler places
+the nodes; ``prefix='taskset -c 0'`` on a ``Node`` pins one by hand). The ``launch``
+package is not on PyPI, so the test suite parses the generated files with :mod:`ast` and compares them with the
 graph files (``test_launch_files.py``).
 
 ``python -m pwa_bringup.launchgen GRAPH.yaml [-o OUT.launch.py]`` writes the launch file of

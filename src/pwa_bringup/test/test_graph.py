@@ -62,6 +62,14 @@ def _node(**over):
     (_doc(nodes=[_node(host=''), _node(name='rig')]), "node 'ctl': 'host' must be a non-empty"),
     (_doc(expect='measurement'), "'expect' must be a list of strings"),
     (_doc(recorder='rec'), "recorder 'rec' is not a node of the graph"),
+    (_doc(placement=[]), "'placement' must be a non-empty list of groups"),
+    (_doc(placement={'a': 'rig'}), "'placement' must be a non-empty list of groups"),
+    (_doc(placement=[['rig'], []]), 'placement[1] must be a non-empty list of node names'),
+    (_doc(placement=['rig']), "placement[0] must be a non-empty list of node names, got 'rig'"),
+    (_doc(placement=[['rig', 'ctrl']]), "placement[0]: 'ctrl' is not a node of the graph "
+                                        "(nodes: ctl, rig); did you mean 'ctl'?"),
+    (_doc(placement=[['rig'], ['ctl', 'rig']]),
+     "placement[1]: node 'rig' is already in placement[0]"),
 ])
 def test_bad_graphs_are_named(doc, message):
     with pytest.raises(GraphError) as exc:
@@ -74,11 +82,14 @@ def test_bad_graphs_are_named(doc, message):
 def test_graph_round_trip_and_stepper_last(tmp_path):
     doc = _doc(nodes=[_node(name='rig', package='diode_circuit', executable='diode_rig',
                             host='plant', remaps={'command': '/x/command'}),
-                      _node(parameters={'u_max': 0.5}, parameter_files=['c.yaml'])],
-               expect=['measurement', 'command'], description='d', source='s')
+                      _node(parameters={'u_max': 0.5}, parameter_files=['c.yaml'],
+                            container='c')],
+               expect=['measurement', 'command'], description='d', source='s',
+               placement=[['rig'], ['ctl']])
     g = graph_from_doc(doc, 'G')
     assert [n.name for n in g.nodes] == ['ctl', 'rig']        # the stepper starts last
     assert g.recorder is None and g.hosts == {'plant'}
+    assert g.placement == (('rig',), ('ctl',)) and g.containers == {'c': ('ctl',)}
     assert g.node('rig').remaps == (('command', '/x/command'),)
     again = graph_from_doc(graph_doc(g), 'G')
     assert again == g

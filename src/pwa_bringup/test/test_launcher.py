@@ -388,6 +388,37 @@ def test_a_run_with_cpus_and_a_cpu_latency_request(tmp_path):
         assert 'auto: none held' in run['cpu_latency_note']
 
 
+@pytest.mark.parametrize('extra, reason', [
+    ([], None),
+    (['--placement', 'none'], '--placement none: left to the scheduler'),
+    (['--spin-wait', '0.001'], 'the stepper busy-waits (spin_wait)'),
+])
+def test_the_graph_placement_pins_each_group_to_its_cpu(tmp_path, extra, reason):
+    """E.4.1's placement (plant with supervisor, controller with recorder) where this host
+    has fewer CPUs than the four processes: the affinity each process really had, read back
+    by the launcher, is its group's CPU; off (every process on every CPU) with --placement
+    none, with a busy-waiting stepper, and on a host with four CPUs or more."""
+    from pwa_bringup.placement import split_cpus
+
+    usable = sorted(os.sched_getaffinity(0))
+    bag = tmp_path / 'bag'
+    code = main(['e41', '--bag', str(bag), '--t-end', '0.05', *extra])
+    run = _run_json(bag)
+    assert code == 0 and run['complete'], run['reason']
+    nodes = ('hydraulic_plant', 'supervisor', 'controller', 'recorder')
+    if reason is None and 2 <= len(usable) < 4:
+        first, second = (sorted(c) for c in split_cpus(usable, 2))
+        want = {'hydraulic_plant': first, 'supervisor': first, 'controller': second,
+                'recorder': second}
+        assert run['placement_cpus'] == want and run['affinity'] == want
+        assert run['placement_note'].startswith("graph e41's placement, ")
+    else:
+        assert run['placement_cpus'] == {}
+        assert run['affinity'] == {n: usable for n in nodes}
+        assert (reason or f'{len(usable)} CPU') in run['placement_note']
+    assert run['placement'] == ('none' if '--placement' in extra else 'auto')
+
+
 def test_cpu_latency_auto_holds_0_us_where_it_may_and_none_holds_nothing(tmp_path, capsys,
                                                                         monkeypatch):
     """The launcher's default (auto) holds 0 us when the device may be written (a stand-in
