@@ -126,6 +126,8 @@ SETTINGS = {   # id: launcher options; the default graph records batched, off si
                                                controller=1)],
     'processes-fast-split-psr': [*_FAST, *_pins(hydraulic_plant=0, supervisor=0, recorder=0,
                                                 controller=1)],
+    'processes-fast-split-p': [*_FAST, *_pins(hydraulic_plant=0, supervisor=1, recorder=1,
+                                              controller=1)],
     # /clock k before measurement k (for ros2 bag record --use-sim-time): on the chain
     'processes-clockfirst': ['--set', 'hydraulic_plant.clock_first=true'],
 }
@@ -189,6 +191,8 @@ def _print_run(r: dict) -> None:
     print(f'  RTF {r["real_time_factor"]:.3f} ({steps} steps, {r["wall_time_s"]:.1f} s '
           f'run, {r["launcher_wall_s"]:.1f} s with start-up), complete: {r["complete"]}, '
           f'load average {r["loadavg"][0]} -> {r["loadavg"][1]}')
+    if r.get('placement_note'):   # what --placement did (the default, auto) or why not
+        print(f'    placement: {r["placement_note"]}')
     for node, s in sorted(r['spin_by_node'].items()):
         per = 1e6 / max(steps, 1)
         print(f'    {node:>18}: per step {s["total"] * per:7.0f} us = wait '
