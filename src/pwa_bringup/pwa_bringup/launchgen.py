@@ -9,8 +9,8 @@ and given to every node as ``run_id`` (launch argument ``run_id`` to pin it), th
 node on this machine; use ``scenario --host`` for that), nor is ``container`` (each node its
 own process; ``scenario`` runs the containers), nor is ``placement`` (the scheduler places
 the nodes; ``prefix='taskset -c 0'`` on a ``Node`` pins one by hand). The ``launch``
-package is not on PyPI, so the test suite parses the generated files with :mod:`ast` and compares them with the
-graph files (``test_launch_files.py``).
+package is not on PyPI, so the test suite parses the generated files with :mod:`ast` and
+compares them with the graph files (``test_launch_files.py``).
 
 ``python -m pwa_bringup.launchgen GRAPH.yaml [-o OUT.launch.py]`` writes the launch file of
 any graph file (a user's own graph included).
