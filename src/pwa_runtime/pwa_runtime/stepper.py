@@ -159,6 +159,7 @@ class StepperNode:
         self.linger: dict[str, Any] | None = None
         self._wall0 = 0.0
         self._due: float | None = None
+        self._prepared: tuple | None = None   # step k made ahead of its due time (paced)
         self.pacer: Pacer | None = None           # real_time_factor > 0: due times, lateness
         self._steps = steps
         self.wall_run = float('nan')
@@ -177,12 +178,18 @@ class StepperNode:
 
     # ------------------------------------------------------------------ protocol
     def _publish_step(self) -> None:
-        # measurement first: it starts the lockstep chain (supervisor, controller); /clock
-        # k goes out while they work. Published before it, /clock's delivery to every
-        # node's time source (~190 us wall here) sat on the chain's critical path. The
-        # nodes' lockstep logic never reads its ROS clock (in fast spin mode /clock is only
-        # taken in the executor passes, every 50 ms), and the bag stamps each message with
-        # its own t, so the order changes no result.
+        """Measurement k out now: the one :meth:`_prepare_step` made ahead (a paced step
+        whose command came before its due time), or made now."""
+        prep = self._prepared
+        self._prepared = None
+        if prep is None or prep[0] != self.stepper.k:
+            prep = self._prepare_step()
+        if prep is not None:
+            self._send_step(prep)
+
+    def _prepare_step(self) -> tuple | None:
+        """Everything of step k but the publish: the measurement, its check, its bytes and
+        /clock's; None if the run ended (the model left its plausible range)."""
         s = self.stepper
         k = s.k
         y = s.measurement()
@@ -191,14 +198,24 @@ class StepperNode:
         except TopicError as exc:
             self._finish(RunState.ABORTED, f'the plant model left its plausible range at '
                                            f'step {k} (t = {s.t:g} s): {exc}')
-            return
+            return None
         raw = encode_cdr(self.MEASUREMENT_SPEC, y)
-        b = self.batcher
-        clock = None
+        clock = ns = None
         if k % self.p['clock_every'] == 0:   # rosgraph_msgs/Clock, serialised by hand
             ns = int(round(s.t * 1e9))
             sec, nsec = divmod(ns, 1_000_000_000)
             clock = _CDR_HEADER + _CLOCK.pack(sec, nsec)
+        return k, y, raw, clock, ns
+
+    def _send_step(self, prep: tuple) -> None:
+        # measurement first: it starts the lockstep chain (supervisor, controller); /clock
+        # k goes out while they work. Published before it, /clock's delivery to every
+        # node's time source (~190 us wall here) sat on the chain's critical path. The
+        # nodes' lockstep logic never reads its ROS clock (in fast spin mode /clock is only
+        # taken in the executor passes, every 50 ms), and the bag stamps each message with
+        # its own t, so the order changes no result.
+        _k, y, raw, clock, ns = prep
+        b = self.batcher
         # /clock is volatile: a sample no reader is matched to (no node on sim time, no
         # `ros2 bag record /clock`; the recorder gets it in the batches) is not written
         to_dds = clock is not None and self.pub_clock.get_subscription_count() > 0
@@ -338,7 +355,11 @@ class StepperNode:
             return
         k = self.stepper.k
         if not pacer.ready(k, self._t_progress):
-            self._due = pacer.due(k)   # early: tick publishes it at its due time
+            # early: the step's work now, and at its due time (tick) only the publish; the
+            # lateness of a step whose command came in time is then the wake-up and the
+            # publish (E.4.1 at real-time factor 1: median 190 -> 150 us, session 8)
+            self._prepared = self._prepare_step()
+            self._due = pacer.due(k) if self._prepared is not None else None
             return
         self._publish_step()
         pacer.published(k, time.monotonic())

@@ -140,20 +140,26 @@ def test_qos_of_every_lockstep_endpoint_can_be_overridden():
 
 def test_a_paced_run_keeps_to_the_factor_and_reports_its_lateness():
     """real_time_factor 0.5 at dt = 1 ms: step k never goes out before 2k ms after step 0
-    (pacing waits for the due time, and the spin loop wakes at it), and the stepper's
-    end-of-run run_info carries the lateness record of every step."""
+    (pacing waits for the due time, and the spin loop wakes at it), its measurement is made
+    when its command is in (ahead of the due time: at the due time only the publish is
+    left), and the stepper's end-of-run run_info carries the lateness record of every step."""
     import time
 
-    sent = {}
+    sent, made = {}, []
 
     def react(p, topic, labels, data):
         if topic == 'measurement':
             sent[int(data[0])] = time.monotonic()
             p.send('command', encode_cdr(CMD, [data[0], data[1], data[2], 0.0, 0.0, 0]))
 
+    class Timed(Integrator):
+        def measure(self):
+            made.append(time.monotonic())
+            return super().measure()
+
     class Steady(IntegratorNode):
         def build_plant(self, p):
-            return Integrator(fail_at=-1)
+            return Timed(fail_at=-1)
 
     from std_msgs.msg import String
 
@@ -176,6 +182,11 @@ def test_a_paced_run_keeps_to_the_factor_and_reports_its_lateness():
     # after step 0 (one monotonic clock: the peer runs in this process)
     late = [sent[k] - (wall0 + 2e-3 * k) for k in range(50)]
     assert min(late) >= 0.0, min(late)
+    # one measurement per step, in order; the peer answers within the same millisecond, so
+    # (on any but a stalled machine) most steps are made before they are due
+    assert len(made) == 50
+    ahead = [made[k] < wall0 + 2e-3 * k for k in range(1, 50)]
+    assert sum(ahead) >= 25, sum(ahead)
     pace = timing['pacing']
     assert pace['steps'] == 50 and pace['period_us'] == 2000.0
     assert 0 <= pace['misses'] <= 50 and pace['median_us'] >= 0.0
