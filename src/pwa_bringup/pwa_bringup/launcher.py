@@ -69,8 +69,9 @@ from .placement import Placement, plan_placement
 
 __all__ = ['DOMAIN_LOCKS', 'NODES', 'PARTICIPANTS', 'RUN_ID_MAX', 'check_parameters',
            'container_command', 'draw_run_id', 'find_executable', 'hold_domain', 'main',
-           'node_command', 'parse_container', 'plan_run', 'recorder_expect', 'run_composed',
-           'run_dir_of', 'run_processes', 'scenario_parameters', 'write_params_file']
+           'node_command', 'parse_container', 'plan_run', 'process_labels', 'recorder_expect',
+           'run_composed', 'run_dir_of', 'run_processes', 'scenario_parameters',
+           'write_params_file']
 
 RUN_ID_MAX = MAX_RUN_ID   # contract item 1: the largest integer a float64 holds exactly
 DOMAIN_LOCKS = Path('/tmp/pwa_hybrid_domains')   # shared with scripts/ws.sh, pwa_runtime.testing
@@ -462,6 +463,15 @@ def container_command(plan: RunPlan, names: Sequence[str], params_file: Path, ba
     return cmd + [f'{name}={plan.graph.node(name).executable}' for name in names]
 
 
+def process_labels(graph: Graph, containers: Sequence[Sequence[str]] = ()
+                   ) -> list[tuple[str, tuple[str, ...]]]:
+    """(label, nodes) of every process a run starts, in the graph's order: a node outside
+    the containers under its own name, then ``container-<i>`` with its nodes."""
+    grouped = {name for g in containers for name in g}
+    out = [(n.name, (n.name,)) for n in graph.nodes if n.name not in grouped]
+    return out + [(f'container-{i}', tuple(g)) for i, g in enumerate(containers)]
+
+
 def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeout: float,
                   grace: float = 5.0, echo: bool = False, recorder_nice: int = 0,
                   env: dict[str, str] | None = None,
@@ -491,16 +501,18 @@ def run_processes(plan: RunPlan, params_file: Path, bag: Path, out: Path, timeou
     env = dict(os.environ if env is None else env)
     procs: list[_Proc] = []
     graph = plan.graph
-    grouped = {name for g in containers for name in g}
     # (label, command, niceness, CPUs, nodes): one per process, the stepper's last
-    entries = [(n.name, node_command(plan, n.name, params_file, bag, env),
-                int(recorder_nice) if n.name == graph.recorder else 0,
-                (cpus or {}).get(n.name), (n.name,))
-               for n in graph.nodes if n.name not in grouped]
-    entries += [(f'container-{i}', container_command(plan, g, params_file, bag, intra_process),
-                 0, None, tuple(g)) for i, g in enumerate(containers)]
-    entries = [(label, cmd, nice, pin if pin is not None else (placed or {}).get(label), nodes)
-               for label, cmd, nice, pin, nodes in entries]
+    entries = []
+    for label, nodes in process_labels(graph, containers):
+        if label.startswith('container-'):   # a node's name has no '-' (a ROS name)
+            cmd, nice = container_command(plan, nodes, params_file, bag, intra_process), 0
+            pin = None
+        else:
+            cmd = node_command(plan, label, params_file, bag, env)
+            nice = int(recorder_nice) if label == graph.recorder else 0
+            pin = (cpus or {}).get(label)
+        entries.append((label, cmd, nice,
+                        pin if pin is not None else (placed or {}).get(label), nodes))
     entries.sort(key=lambda e: graph.stepper in e[4])
     members = {label: nodes for label, _c, _n, _p, nodes in entries}
     try:
@@ -776,11 +788,8 @@ def _placement(a: argparse.Namespace, plan: RunPlan) -> Placement:
                'wait behind it')
     if why is not None:
         return Placement(note=f'{why}: left to the scheduler' if graph.placement else '')
-    grouped = {name for g in a.containers for name in g}
-    processes = [(n.name, (n.name,)) for n in graph.nodes if n.name not in grouped]
-    processes += [(f'container-{i}', tuple(g)) for i, g in enumerate(a.containers)]
-    return plan_placement(graph.placement, processes, sorted(os.sched_getaffinity(0)),
-                          f'graph {graph.name}')
+    return plan_placement(graph.placement, process_labels(graph, a.containers),
+                          sorted(os.sched_getaffinity(0)), f'graph {graph.name}')
 
 
 def _parser() -> argparse.ArgumentParser:
