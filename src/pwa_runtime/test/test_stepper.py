@@ -80,13 +80,17 @@ class RunawayNode(IntegratorNode):
         return Runaway(fail_at=10 ** 9)
 
 
-def test_a_measurement_outside_its_range_is_never_published():
+@pytest.mark.parametrize('rtf', [0.0, 0.5])
+def test_a_measurement_outside_its_range_is_never_published(rtf):
+    """Unpaced and paced (where the step is made ahead of its due time, when its command
+    is in): the run ends ABORTED at step 4 and the absurd value never goes out."""
     def react(p, topic, labels, data):
         if topic == 'measurement':
             p.send('command', encode_cdr(CMD, [data[0], data[1], data[2], 0.5, 0.5, 0]))
 
     with ros_context() as ctx:
-        node = RunawayNode(ctx, ['--ros-args', '-p', 'linger:=0.2'])
+        node = RunawayNode(ctx, ['--ros-args', '-p', 'linger:=0.2',
+                                 '-p', f'real_time_factor:={rtf}'])
         peer = Peer(ctx, listen=('measurement', 'run_status'), publish=('command',),
                     react=react)
         run(ctx, [node, peer], timeout=60)
